@@ -1,0 +1,41 @@
+"""Case ``pendulum``: a particle of mass ``m(t) = m0 - mu t`` on a massless rod of length ``l``.
+
+The pivot moves horizontally, ``y_p(t) = a sin(Omega t)`` (a prescribed coordinate), at height 0;
+``theta`` is measured from the downward vertical, counter-clockwise positive.  The particle is at
+``(y_p + l sin theta, -l cos theta)`` [m].  ``T`` has all of ``T0, T1, T2`` non-zero and
+``dV/dt = m' g z != 0``, so every term of the checking function is exercised.
+"""
+from __future__ import annotations
+
+import sympy as sp
+
+from harness.case import Case, InputError, register_case
+from harness.laws import Linear, Smooth
+from harness.model import Model, t
+
+
+@register_case
+class Pendulum(Case):
+    name = "pendulum"
+    description = "particle of mass m0 - mu t on a rod, pivot driven a sin(Omega t); T0, T1, T2 and dV/dt all non-zero"
+    params = {"m0": 10.0, "mu": 0.5, "l": 2.0, "a": 0.1, "Omega": 3.0, "theta0": 0.3,
+              "theta0_dot": 0.0, "t_end": 10.0}
+    state_params = ("theta0", "theta0_dot", "t_end")
+    t_end = 10.0
+    h = 0.01
+
+    def check_params(self, p):
+        if p["m0"] <= 0 or p["l"] <= 0:
+            raise InputError("pendulum: m0 [kg] and l [m] must be > 0")
+
+    def build_model(self, p):
+        m = Model("pendulum")
+        th, = m.coordinates("theta")
+        yp = m.prescribed("y_p", Smooth(p["a"] * sp.sin(p["Omega"] * t), t,
+                                        label=f"{p['a']:g} sin({p['Omega']:g} t) m"))
+        m.add_body("bob", Linear(p["m0"], -p["mu"]),
+                   (yp + p["l"] * sp.sin(th), -p["l"] * sp.cos(th)))
+        return m
+
+    def initial_state(self, problem, p):
+        return [p["theta0"]], [p["theta0_dot"]]

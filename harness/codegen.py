@@ -1,0 +1,106 @@
+"""Numeric code from sympy expressions: one common-subexpression block, straight-line Python on floats.
+
+Why not ``lambdify``: a scalar right-hand side is dominated by call and array overhead; straight-line
+code with ``math`` functions on Python floats, the small SPD solve written out, and one ``cse`` block
+for everything a step needs is several times faster (issue 9 measured it).
+"""
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import sympy as sp
+from sympy.printing.pycode import PythonCodePrinter
+
+
+class _Printer(PythonCodePrinter):
+    def _print_Pow(self, expr, rational=False):
+        b, e = expr.as_base_exp()
+        if e == 2:
+            s = self._print(b)
+            return f"({s})*({s})" if not b.is_Symbol else f"{s}*{s}"
+        if e == -1:
+            return f"1.0/({self._print(b)})"
+        if e == sp.Rational(1, 2):
+            return f"math.sqrt({self._print(b)})"
+        return super()._print_Pow(expr, rational=rational)
+
+
+_printer = _Printer({"fully_qualified_modules": True, "standard": "python3"})
+
+
+def _pyname(sym: sp.Symbol) -> str:
+    return "s_" + "".join(ch if ch.isalnum() else "_" for ch in sym.name)
+
+
+def emit_block(args: Sequence[Sequence[sp.Symbol]], arg_names: Sequence[str],
+               exprs: Sequence[sp.Expr]) -> tuple[list[str], list[str], dict]:
+    """Statements computing ``exprs`` from the unpacked argument vectors.
+
+    Returns ``(lines, result_names, subs)``: the code lines (without indentation), the names holding
+    each expression's value, and the symbol -> Python name map used.
+    """
+    names: dict = {}
+    lines: list[str] = []
+    for group, gname in zip(args, arg_names):
+        if len(group) == 0:
+            continue
+        pyn = [_pyname(s) for s in group]
+        for s, n in zip(group, pyn):
+            names[s] = n
+        lines.append(", ".join(pyn) + ("," if len(pyn) == 1 else "") + f" = {gname}")
+    repl, reduced = sp.cse(list(exprs), symbols=sp.numbered_symbols("c_"), order="none")
+    sub_map = {s: sp.Symbol(n) for s, n in names.items()}
+    for sym, e in repl:
+        lines.append(f"{sym.name} = {_printer.doprint(e.xreplace(sub_map))}")
+    results = []
+    for k, e in enumerate(reduced):
+        rn = f"out_{k}"
+        lines.append(f"{rn} = {_printer.doprint(sp.sympify(e).xreplace(sub_map))}")
+        results.append(rn)
+    return lines, results, names
+
+
+def emit_spd_solve(n: int, m_names: Sequence[str], r_names: Sequence[str], x_prefix: str = "a_") -> list[str]:
+    """Unrolled Cholesky solve of ``M x = r`` for symmetric positive definite ``M`` (row-major names).
+
+    The mass matrix of a proper model is SPD; a non-positive pivot raises ``ValueError`` (math
+    domain error) which the driver reports as a singular mass matrix.
+    """
+    L = {}
+    lines = []
+    for j in range(n):
+        s = m_names[j * n + j]
+        terms = " - ".join([s] + [f"L_{j}_{k}*L_{j}_{k}" for k in range(j)])
+        lines.append(f"L_{j}_{j} = math.sqrt({terms})")
+        lines.append(f"iL_{j} = 1.0/L_{j}_{j}")
+        for i in range(j + 1, n):
+            terms = " - ".join([m_names[i * n + j]] + [f"L_{i}_{k}*L_{j}_{k}" for k in range(j)])
+            lines.append(f"L_{i}_{j} = ({terms})*iL_{j}")
+        L[j] = True
+    for i in range(n):
+        terms = " - ".join([r_names[i]] + [f"L_{i}_{k}*w_{k}" for k in range(i)])
+        lines.append(f"w_{i} = ({terms})*iL_{i}")
+    for i in reversed(range(n)):
+        terms = " - ".join([f"w_{i}"] + [f"L_{k}_{i}*{x_prefix}{k}" for k in range(i + 1, n)])
+        lines.append(f"{x_prefix}{i} = ({terms})*iL_{i}")
+    return lines
+
+
+def compile_source(src: str, fname: str, label: str):
+    """Compile generated source and return the function ``fname`` from it."""
+    ns = {"math": math}
+    code = compile(src, f"<generated {label}>", "exec")
+    exec(code, ns)
+    fn = ns[fname]
+    fn.__source__ = src
+    return fn
+
+
+def make_function(fname: str, args: Sequence[Sequence[sp.Symbol]], arg_names: Sequence[str],
+                  exprs: Sequence[sp.Expr], label: str = "") -> callable:
+    """A function ``fname(*arg_names) -> tuple of floats`` evaluating ``exprs``."""
+    lines, results, _ = emit_block(args, arg_names, exprs)
+    body = "\n    ".join(lines + [f"return ({', '.join(results)}{',' if len(results) == 1 else ''})"])
+    src = f"def {fname}({', '.join(arg_names)}):\n    {body}\n"
+    return compile_source(src, fname, label or fname)

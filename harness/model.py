@@ -1,0 +1,276 @@
+"""Planar model description: bodies with time-varying mass, prescribed motions, springs, dampers.
+
+Conventions (method.md): ground frame ``y`` horizontal (right), ``z`` vertical (up); gravity
+``g = 9.81 m/s^2`` along ``-z``; potential-energy datum ``z = datum`` (default 0, ground level);
+SI units, angles in rad, counter-clockwise positive.
+
+A model is declarative: expressions are sympy expressions in
+
+* the generalized coordinates ``q`` (``Model.coordinates``) and, for forces only, their velocities
+  ``q'`` (``Model.velocities``);
+* time-law symbols (``Model.law``): prescribed coordinates ``p(t)`` and any other law (mass, inertia,
+  a mass-centre offset), each backed by a :class:`harness.laws.TimeLaw`;
+* the time ``t`` (``harness.model.t``) for explicit time dependence.
+
+The equation generator (:mod:`harness.nielsen`) turns it into ``M(q,t) q'' = r(q,q',t)`` and the
+rates of the checking function.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import sympy as sp
+
+from .laws import TimeLaw, as_law
+
+#: the time symbol usable in every expression [s]
+t = sp.Symbol("t", real=True)
+#: gravitational acceleration along -z [m/s^2]
+G_ACC = 9.81
+
+MASS_FLOW_LAWS = ("paper", "comoving")
+
+
+class ModelError(ValueError):
+    """A model description that cannot be used (the message says what is wrong)."""
+
+
+@dataclass
+class Body:
+    """A rigid body (or a particle with ``inertia = 0``).
+
+    ``mass`` [kg] and ``inertia`` [kg m^2] (central, about the out-of-plane axis) are numbers or
+    expressions in law symbols (and ``t``); ``position`` is the mass centre ``(y, z)`` [m] and
+    ``angle`` the absolute angle [rad], expressions in ``q``, law symbols and ``t``.
+    ``mass_flow``: ``paper`` (``d(m v)/dt = F``: the shed mass leaves at rest; the default) or
+    ``comoving`` (the shed mass leaves with the body's velocity: ``m dv/dt = F``), or None to use the
+    model's setting.
+    """
+
+    name: str
+    mass: object
+    position: Sequence
+    inertia: object = 0
+    angle: object = 0
+    mass_flow: str | None = None
+
+
+@dataclass
+class Spring:
+    """A conservative spring ``V = 1/2 k J u^2`` with deformation ``u(q, p, t)`` [m or rad].
+
+    ``unilateral=True`` makes it a bilinear unilateral (contact) spring: its state ``J`` is 1 while
+    ``u > 0`` (compressed), else 0, and its zero crossings are contact events.  ``gate`` names a
+    unilateral spring whose state multiplies this one (e.g. a pad's shear spring, active only while
+    the pad is in contact); a gated spring stays in ``V`` only if the gate cannot open while it is
+    deformed, otherwise model it as a :class:`ForceElement` (method.md).
+    """
+
+    name: str
+    deformation: object
+    stiffness: float
+    unilateral: bool = False
+    gate: str | None = None
+
+
+@dataclass
+class ForceElement:
+    """A non-conservative spring-damper on a deformation ``u``: generalized force
+    ``f = -G (k u + c u') (du/dq)^T``, ``G`` the state of the gating contact (1 if ``gate`` is None).
+
+    ``stiffness`` k [N/m], ``damping`` c [N s/m].  Its work enters ``Z`` (so ``C`` stays continuous when
+    the gate opens on a deformed spring).
+    """
+
+    name: str
+    deformation: object
+    stiffness: float = 0.0
+    damping: float = 0.0
+    gate: str | None = None
+
+
+@dataclass
+class PointForce:
+    """An applied force ``F = (F_y, F_z)`` [N] at the point ``point = (y, z)``; ``f = (dP/dq)^T F``.
+
+    ``force`` components may depend on ``q``, ``q'``, law symbols and ``t``.
+    """
+
+    name: str
+    point: Sequence
+    force: Sequence
+    gate: str | None = None
+
+
+@dataclass
+class StopCondition:
+    """A terminal event: the run stops when ``expr(q, p, t)`` reaches 0 from below; status ``status``."""
+
+    name: str
+    expr: object
+    status: str = "stopped"
+
+
+@dataclass
+class LawSymbol:
+    name: str
+    law: TimeLaw
+    symbol: sp.Symbol
+    kind: str  # "prescribed" or "parameter"
+
+
+class Model:
+    """A planar multibody model of the class of method.md.
+
+    Build it with :meth:`coordinates`, :meth:`law`, :meth:`add_body`, :meth:`add_spring`,
+    :meth:`add_force`, ...; hand it to :func:`harness.problem.compile_model`.
+    """
+
+    def __init__(self, name: str, g: float = G_ACC, datum: float = 0.0, mass_flow: str = "paper"):
+        if mass_flow not in MASS_FLOW_LAWS:
+            raise ModelError(f"mass_flow must be one of {', '.join(MASS_FLOW_LAWS)}, got {mass_flow!r}")
+        self.name = name
+        self.g = float(g)
+        self.datum = float(datum)
+        self.mass_flow = mass_flow
+        self.q: list[sp.Symbol] = []
+        self.qd: list[sp.Symbol] = []
+        self.laws: list[LawSymbol] = []
+        self.bodies: list[Body] = []
+        self.springs: list[Spring] = []
+        self.force_elements: list[ForceElement] = []
+        self.point_forces: list[PointForce] = []
+        self.generalized_forces: list[list] = []
+        self.potentials: list = []
+        self.stops: list[StopCondition] = []
+        self.outputs: dict[str, object] = {}
+        self.parameters: dict[str, object] = {}
+
+    # -- symbols -------------------------------------------------------------------------------
+    def coordinates(self, names: str | Sequence[str]) -> list[sp.Symbol]:
+        """Declare the generalized coordinates; returns their symbols (velocities: ``self.qd``)."""
+        if isinstance(names, str):
+            names = names.replace(",", " ").split()
+        for nm in names:
+            if nm in self._names():
+                raise ModelError(f"name {nm!r} used twice")
+            self.q.append(sp.Symbol(nm, real=True))
+            self.qd.append(sp.Symbol(nm + "_dot", real=True))
+        return list(self.q[-len(names):])
+
+    @property
+    def velocities(self) -> list[sp.Symbol]:
+        return list(self.qd)
+
+    def law(self, name: str, law, kind: str = "parameter") -> sp.Symbol:
+        """Declare a time law; returns the symbol that stands for its value in expressions.
+
+        ``kind='prescribed'`` for a prescribed (rheonomic) coordinate ``p(t)``, ``'parameter'`` for a
+        mass, inertia or offset law.  Its derivatives enter the equations automatically.
+        """
+        if name in self._names():
+            raise ModelError(f"name {name!r} used twice")
+        sym = sp.Symbol(name, real=True)
+        self.laws.append(LawSymbol(name, as_law(law), sym, kind))
+        return sym
+
+    def prescribed(self, name: str, law) -> sp.Symbol:
+        return self.law(name, law, kind="prescribed")
+
+    def _names(self):
+        return {s.name for s in self.q} | {ls.name for ls in self.laws}
+
+    # -- elements ------------------------------------------------------------------------------
+    def add_body(self, name, mass, position, inertia=0, angle=0, mass_flow=None) -> Body:
+        """Add a body; a :class:`TimeLaw` given as mass or inertia becomes a law ``m_<name>``/``j_<name>``."""
+        if isinstance(mass, TimeLaw):
+            mass = self.law(f"m_{name}", mass)
+        if isinstance(inertia, TimeLaw):
+            inertia = self.law(f"j_{name}", inertia)
+        if mass_flow is not None and mass_flow not in MASS_FLOW_LAWS:
+            raise ModelError(f"mass_flow of body {name!r} must be one of "
+                             f"{', '.join(MASS_FLOW_LAWS)}, got {mass_flow!r}")
+        body = Body(name, sp.sympify(mass), tuple(sp.sympify(c) for c in position),
+                    sp.sympify(inertia), sp.sympify(angle), mass_flow)
+        self.bodies.append(body)
+        return body
+
+    def add_spring(self, name, deformation, stiffness, unilateral=False, gate=None) -> Spring:
+        s = Spring(name, sp.sympify(deformation), float(stiffness), unilateral, gate)
+        self.springs.append(s)
+        return s
+
+    def add_force_element(self, name, deformation, stiffness=0.0, damping=0.0, gate=None):
+        e = ForceElement(name, sp.sympify(deformation), float(stiffness), float(damping), gate)
+        self.force_elements.append(e)
+        return e
+
+    def add_damper(self, name, deformation, damping, gate=None):
+        """A viscous damper ``f = -G c u' (du/dq)^T`` on deformation ``u``."""
+        return self.add_force_element(name, deformation, 0.0, damping, gate)
+
+    def add_point_force(self, name, point, force, gate=None):
+        pf = PointForce(name, tuple(sp.sympify(c) for c in point),
+                        tuple(sp.sympify(c) for c in force), gate)
+        self.point_forces.append(pf)
+        return pf
+
+    def add_generalized_force(self, f: Sequence):
+        """An applied generalized force vector (one entry per coordinate) in ``q, q', laws, t``."""
+        if len(f) != len(self.q):
+            raise ModelError(f"a generalized force needs {len(self.q)} components, got {len(f)}")
+        self.generalized_forces.append([sp.sympify(c) for c in f])
+
+    def add_potential(self, expr):
+        """An extra potential-energy term ``V += expr`` [J]."""
+        self.potentials.append(sp.sympify(expr))
+
+    def stop_when(self, name, expr, status="stopped"):
+        """Stop the run when ``expr`` (in ``q``, laws, ``t``) crosses 0 upwards."""
+        self.stops.append(StopCondition(name, sp.sympify(expr), status))
+
+    def add_output(self, name, expr):
+        """An extra trajectory column, an expression in ``q, q', q''``, laws, law rates, contacts, t."""
+        self.outputs[name] = sp.sympify(expr)
+
+    # -- derived views -------------------------------------------------------------------------
+    @property
+    def contacts(self) -> list[Spring]:
+        return [s for s in self.springs if s.unilateral]
+
+    def validate(self):
+        """Check the description for consistency; raise :class:`ModelError` naming the problem."""
+        if not self.q:
+            raise ModelError(f"model {self.name!r} has no generalized coordinate")
+        if not self.bodies:
+            raise ModelError(f"model {self.name!r} has no body")
+        known = set(self.q) | {ls.symbol for ls in self.laws} | {t}
+        contact_names = {c.name for c in self.contacts}
+        for b in self.bodies:
+            for e in (b.mass, b.inertia, b.angle, *b.position):
+                extra = e.free_symbols - known
+                if extra:
+                    raise ModelError(f"body {b.name!r} uses unknown symbols "
+                                     f"{sorted(map(str, extra))}")
+            if len(b.position) != 2:
+                raise ModelError(f"body {b.name!r}: position must be (y, z)")
+        for el in [*self.springs, *self.force_elements, *self.point_forces]:
+            if el.gate is not None and el.gate not in contact_names:
+                raise ModelError(f"{el.name!r} is gated by {el.gate!r}, which is not a unilateral "
+                                 f"spring (known: {sorted(contact_names) or 'none'})")
+        names = [b.name for b in self.bodies]
+        if len(set(names)) != len(names):
+            raise ModelError("body names must be unique")
+
+    def law_symbols(self):
+        return [ls.symbol for ls in self.laws]
+
+    def breakpoints(self, t0: float, t1: float) -> list[float]:
+        """All law breakpoints strictly inside ``(t0, t1)``, sorted, merged within 1e-12 s."""
+        pts = sorted({b for ls in self.laws for b in ls.law.breakpoints(t0, t1)})
+        merged: list[float] = []
+        for b in pts:
+            if not merged or b - merged[-1] > 1e-12:
+                merged.append(b)
+        return merged

@@ -1,0 +1,233 @@
+"""Equations of motion by Nielsen's equation, and the rates of the checking function.
+
+From ``T``, ``V``, ``f`` of a :class:`harness.model.Model` this module builds, symbolically,
+
+* Nielsen's equation (paper eq. 1) literally: ``Tdot = dT/dt`` with symbols for ``q''``, then
+  ``dTdot/dq' - 2 dT/dq = f - dV/dq``, which is linear in ``q''``: ``M(q,t) q'' = r(q,q',t)``;
+* the rates ``Z_T' = q'^T dTdot/dq' - Tdot`` (eq. 4) and
+  ``Z' = -q'^T f - dV/dt|explicit - 2 q'^T dT/dq`` (eq. 3);
+* Lagrange's form ``d/dt(dT/dq') - dT/dq = f - dV/dq`` as an independent second formulation.
+
+No ``simplify`` anywhere: expressions are kept as derived and shared by ``cse`` at code generation.
+
+Symbols: for a coordinate ``y`` the velocity is ``y_dot`` and the acceleration ``y_ddot``; for a law
+``beta`` its rates are ``beta_dot``, ``beta_ddot``; the contact state of unilateral spring ``L`` is
+``J_L`` (1 closed, 0 open).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+from .model import Model, t
+
+
+@dataclass
+class Symbols:
+    """The symbols the generated expressions are written in."""
+
+    q: list
+    qd: list
+    qdd: list
+    law: list          # law values
+    law_d: list        # first derivatives
+    law_dd: list       # second derivatives
+    J: list            # contact states of the unilateral springs
+    t: sp.Symbol = t
+
+    @property
+    def state(self):
+        return self.q + self.qd
+
+    @property
+    def laws_all(self):
+        return self.law + self.law_d + self.law_dd
+
+
+def make_symbols(model: Model) -> Symbols:
+    return Symbols(
+        q=list(model.q), qd=list(model.qd),
+        qdd=[sp.Symbol(s.name + "_ddot", real=True) for s in model.q],
+        law=[ls.symbol for ls in model.laws],
+        law_d=[sp.Symbol(ls.name + "_dot", real=True) for ls in model.laws],
+        law_dd=[sp.Symbol(ls.name + "_ddot", real=True) for ls in model.laws],
+        J=[sp.Symbol("J_" + c.name, real=True) for c in model.contacts],
+    )
+
+
+def total_derivative(expr, S: Symbols):
+    """``d expr / dt`` along the motion: chain rule through ``q, q'``, the laws and explicit ``t``."""
+    expr = sp.sympify(expr)
+    fs = expr.free_symbols
+    out = sp.diff(expr, S.t) if S.t in fs else sp.S.Zero
+    for x, xd in zip(S.q + S.qd + S.law + S.law_d, S.qd + S.qdd + S.law_d + S.law_dd):
+        if x in fs:
+            out += sp.diff(expr, x) * xd
+    return out
+
+
+def gradient(expr, xs):
+    return [sp.diff(expr, x) for x in xs]
+
+
+@dataclass
+class Energies:
+    """``T``, ``V`` (with ``V_g``, ``V_s``) and the generalized non-conservative force ``f``."""
+
+    T: sp.Expr
+    V: sp.Expr
+    V_g: sp.Expr
+    V_s: sp.Expr
+    f: list
+    body_velocities: dict = field(default_factory=dict)
+
+
+def _gate(model: Model, S: Symbols, el) -> sp.Expr:
+    """The 0/1 factor switching an element: its own contact state, times its gate's."""
+    Jof = {c.name: J for c, J in zip(model.contacts, S.J)}
+    g = sp.S.One
+    if getattr(el, "unilateral", False):
+        g *= Jof[el.name]
+    if el.gate is not None:
+        g *= Jof[el.gate]
+    return g
+
+
+def energies(model: Model, S: Symbols, mutate: dict | None = None) -> Energies:
+    """Kinetic energy, potential energy and non-conservative forces of the model (method.md)."""
+    mutate = mutate or {}
+    T = sp.S.Zero
+    Vg = sp.S.Zero
+    f = [sp.S.Zero] * len(S.q)
+    vel = {}
+    g = -model.g if mutate.get("gravity_sign") else model.g
+    for b in model.bodies:
+        v = [total_derivative(c, S) for c in b.position]
+        w = total_derivative(b.angle, S)
+        vel[b.name] = (v, w)
+        T += sp.Rational(1, 2) * b.mass * (v[0] ** 2 + v[1] ** 2)
+        if b.inertia != 0:
+            T += sp.Rational(1, 2) * b.inertia * w ** 2
+        Vg += b.mass * g * (b.position[1] - model.datum)
+        flow = b.mass_flow or model.mass_flow
+        if flow == "comoving":
+            # shed mass leaves with the body's velocity: m dv/dt = F, i.e. d(m v)/dt = F + m' v
+            md = total_derivative(b.mass, S)
+            jd = total_derivative(b.inertia, S)
+            for i, qi in enumerate(S.q):
+                f[i] += md * (sp.diff(b.position[0], qi) * v[0] + sp.diff(b.position[1], qi) * v[1])
+                if b.inertia != 0:
+                    f[i] += jd * sp.diff(b.angle, qi) * w
+    Vs = sp.S.Zero
+    for s in model.springs:
+        Vs += sp.Rational(1, 2) * s.stiffness * _gate(model, S, s) * s.deformation ** 2
+    V = Vg + Vs + sum(model.potentials, sp.S.Zero)
+    for e in model.force_elements:
+        u = e.deformation
+        ud = total_derivative(u, S)
+        gate = sp.S.One if mutate.get("ungated_dampers") else _gate(model, S, e)
+        force = -gate * (e.stiffness * u + e.damping * ud)
+        for i, qi in enumerate(S.q):
+            f[i] += force * sp.diff(u, qi)
+    for pf in model.point_forces:
+        gate = _gate(model, S, pf)
+        for i, qi in enumerate(S.q):
+            f[i] += gate * (sp.diff(pf.point[0], qi) * pf.force[0] + sp.diff(pf.point[1], qi) * pf.force[1])
+    for gf in model.generalized_forces:
+        f = [a + b for a, b in zip(f, gf)]
+    return Energies(T, V, Vg, Vs, f, vel)
+
+
+@dataclass
+class Equations:
+    """``M q'' = r`` and the checking-function rates, symbolic.
+
+    ``ZT_rate`` is linear in ``q''``; it is stored as ``ZT0 + ZT_coef . q''`` so that numeric code
+    evaluates it after solving for ``q''``.
+    """
+
+    S: Symbols
+    en: Energies
+    M: sp.Matrix
+    r: list
+    ZT_rate: sp.Expr
+    Z_rate: sp.Expr
+    ZT0: sp.Expr
+    ZT_coef: list
+    dT_dq: list
+    form: str = "nielsen"
+
+
+def _split_linear(exprs, xs):
+    """``e = e0 + A x`` for expressions linear in ``xs``: returns ``(e0 list, A rows)``."""
+    zero = {x: 0 for x in xs}
+    e0 = [sp.sympify(e).xreplace(zero) for e in exprs]
+    A = [[sp.diff(e, x) for x in xs] for e in exprs]
+    return e0, A
+
+
+def derive(model: Model, form: str = "nielsen", mutate: dict | None = None) -> Equations:
+    """Generate the equations of motion and checking-function rates of ``model``.
+
+    ``form='nielsen'`` (paper eq. 1) or ``'lagrange'``.  ``mutate`` injects named coding errors into
+    the *equations of motion only* (the rates keep the correct ``T, V, f``) for the oracle's
+    seeded-failure tests; see :data:`MUTATIONS`.
+    """
+    model.validate()
+    mutate = dict(mutate or {})
+    S = make_symbols(model)
+    en = energies(model, S)
+    en_eom = energies(model, S, mutate) if mutate else en
+    n = len(S.q)
+    T = en.T
+    dT_dq = gradient(T, S.q)
+    Tdot = total_derivative(T, S)
+    dTdot_dqd = gradient(Tdot, S.qd)
+
+    Te = en_eom.T
+    dTe_dq = gradient(Te, S.q) if mutate else dT_dq
+    if form == "nielsen":
+        Tdot_e = total_derivative(Te, S) if mutate else Tdot
+        dTdot_e = gradient(Tdot_e, S.qd) if mutate else dTdot_dqd
+        factor = 1 if mutate.get("nielsen_factor_1") else 2
+        lhs = [a - factor * b for a, b in zip(dTdot_e, dTe_dq)]
+    elif form == "lagrange":
+        lhs = [total_derivative(sp.diff(Te, v), S) - b for v, b in zip(S.qd, dTe_dq)]
+    else:
+        raise ValueError(f"form must be 'nielsen' or 'lagrange', got {form!r}")
+    dV_dq = gradient(en_eom.V, S.q)
+    if mutate.get("drop_dT_dq"):
+        lhs = [a + (2 if form == "nielsen" else 1) * b for a, b in zip(lhs, dTe_dq)]
+    lhs0, M_rows = _split_linear(lhs, S.qdd)
+    M = sp.Matrix(M_rows)
+    r = [fi - dv - l0 for fi, dv, l0 in zip(en_eom.f, dV_dq, lhs0)]
+    if mutate.get("drop_mass_rate"):
+        # remove every term proportional to a mass/inertia rate (the N q' term)
+        rates = {sd: 0 for ls, sd in zip(model.laws, S.law_d) if ls.kind != "prescribed"}
+        r = [ri.xreplace(rates) for ri in r]
+    if mutate.get("transpose_M"):
+        M = M.T
+    if "skew" in mutate:
+        G = mutate["skew"]
+        r = [ri - sum(G[i][j] * S.qd[j] for j in range(n)) for i, ri in enumerate(r)]
+
+    # checking-function rates from the correct T, V, f
+    ZT_rate = sum((v * d for v, d in zip(S.qd, dTdot_dqd)), sp.S.Zero) - Tdot
+    dV_dt = sp.diff(en.V, S.t) + sum((sp.diff(en.V, L) * Ld for L, Ld in zip(S.law, S.law_d)), sp.S.Zero)
+    Z_rate = (-sum((v * fi for v, fi in zip(S.qd, en.f)), sp.S.Zero) - dV_dt
+              - 2 * sum((v * d for v, d in zip(S.qd, dT_dq)), sp.S.Zero))
+    (ZT0,), (ZT_coef,) = _split_linear([ZT_rate], S.qdd)
+    return Equations(S, en, M, r, ZT_rate, Z_rate, ZT0, ZT_coef, dT_dq, form)
+
+
+#: seeded coding errors for the oracle tests: name -> what it does
+MUTATIONS = {
+    "drop_mass_rate": "drop every term with a mass or inertia rate from r (the N q' term)",
+    "drop_dT_dq": "drop the dT/dq term of the equations",
+    "nielsen_factor_1": "factor 1 instead of 2 before dT/dq in Nielsen's equation",
+    "transpose_M": "use the transposed mass matrix (only wrong if M is built unsymmetric)",
+    "gravity_sign": "wrong sign of gravity in the equations",
+    "ungated_dampers": "dampers and force elements acting outside contact",
+    "skew": "add a power-free skew-symmetric term G q' (G^T = -G) to the equations",
+}

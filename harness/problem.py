@@ -1,0 +1,278 @@
+"""The compiled numeric problem every solver sees.
+
+First-order form ``y' = F(t, y)`` with ``y = [q, q', Z_T, Z]`` (for RK4 and the ``solve_ivp`` methods)
+and second-order form ``M(q,t) q'' = r(q, q', t)`` with the Jacobians ``dr/dq``, ``dr/dq'`` and
+``d(M a)/dq`` (for the Newmark family).
+
+Two things are *modes* of an evaluation, not of the problem:
+
+* the contact states ``J`` of the unilateral springs: either given (frozen inside a segment, as an
+  event-locating solver does) or ``None`` = taken from the state itself (``J_i = 1`` iff ``u_i > 0``);
+* the law pieces: ``select=None`` evaluates every law at ``t`` (right-continuous at a breakpoint,
+  with :data:`harness.laws.BREAKPOINT_TOL`), ``select=s`` takes the pieces containing ``s`` (one-sided
+  values inside a segment or a breakpoint-aware step).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+import sympy as sp
+
+from .codegen import compile_source, emit_block, emit_spd_solve, make_function
+from .model import Model, ModelError
+from .nielsen import Equations, derive
+
+
+class SingularMassMatrix(ArithmeticError):
+    """The mass matrix is not positive definite at the state (a degenerate model or a blow-up)."""
+
+
+@dataclass
+class Problem:
+    """Numeric functions of one model, generated from its :class:`harness.nielsen.Equations`."""
+
+    model: Model
+    eq: Equations
+    n: int
+    names: list
+    law_names: list
+    contact_names: list
+    _accel: object = field(repr=False, default=None)
+    _eom: object = field(repr=False, default=None)
+    _post: object = field(repr=False, default=None)
+    _gaps: object = field(repr=False, default=None)
+    _jac: object = field(repr=False, default=None)
+    output_names: list = field(default_factory=list)
+    stop_names: list = field(default_factory=list)
+    stop_status: list = field(default_factory=list)
+    generation_s: float = 0.0
+
+    # -- laws and contacts ---------------------------------------------------------------------
+    def law_values(self, t: float, select: float | None = None) -> list:
+        """``[L..., L'..., L''...]`` of every law at ``t`` (pieces chosen at ``select``)."""
+        vals = [ls.law.evaluate(t, select) for ls in self.model.laws]
+        return [v[0] for v in vals] + [v[1] for v in vals] + [v[2] for v in vals]
+
+    def gaps(self, t: float, y: Sequence[float], lv=None) -> list:
+        """Deformations ``u_i`` of the unilateral springs (compression positive), in contact order."""
+        if not self.contact_names:
+            return []
+        lv = self.law_values(t) if lv is None else lv
+        return list(self._gaps(t, y, lv))
+
+    def contact_state(self, t, y, lv=None) -> list:
+        """``J_i = 1.0`` iff ``u_i > 0`` at the state."""
+        return [1.0 if u > 0.0 else 0.0 for u in self.gaps(t, y, lv)]
+
+    def breakpoints(self, t0: float, t1: float) -> list:
+        return self.model.breakpoints(t0, t1)
+
+    # -- first-order form ----------------------------------------------------------------------
+    def accel(self, t, y, lv, J):
+        """``(q'', Z_T', Z')`` at state ``y`` (``q, q'`` first) with law values ``lv``, contacts ``J``."""
+        try:
+            return self._accel(t, y, lv, J)
+        except ValueError as exc:  # math domain error in the Cholesky pivot
+            raise SingularMassMatrix(f"mass matrix not positive definite at t = {t:.6g} s") from exc
+
+    def rhs(self, t: float, y, J=None, select=None) -> np.ndarray:
+        """``F(t, y)`` for ``y = [q, q', Z_T, Z]``; ``J``/``select`` as in the module docstring."""
+        lv = self.law_values(t, select)
+        if J is None:
+            J = [1.0 if u > 0.0 else 0.0 for u in self._gaps(t, y, lv)] if self.contact_names else ()
+        n = self.n
+        qdd, zt, z = self.accel(t, y, lv, J)
+        out = np.empty(2 * n + 2)
+        out[:n] = y[n:2 * n]
+        out[n:2 * n] = qdd
+        out[2 * n] = zt
+        out[2 * n + 1] = z
+        return out
+
+    def jacobian(self, t, y, J=None, select=None) -> np.ndarray:
+        """``dF/dy`` for implicit solvers: exact for the ``q, q'`` rows; the ``Z_T, Z`` rows are left
+        zero (they are quadratures: nothing depends on them, so Newton converges without them)."""
+        n = self.n
+        q, v = np.asarray(y[:n]), np.asarray(y[n:2 * n])
+        lv = self.law_values(t, select)
+        if J is None:
+            J = self.contact_state(t, y, lv)
+        qdd, _, _ = self.accel(t, y, lv, J)
+        M, dr_dq, dr_dv, dMa_dq = self.second_order_jacobians(t, q, v, qdd, lv, J)
+        Jm = np.zeros((2 * n + 2, 2 * n + 2))
+        Jm[:n, n:2 * n] = np.eye(n)
+        Jm[n:2 * n, :n] = np.linalg.solve(M, dr_dq - dMa_dq)
+        Jm[n:2 * n, n:2 * n] = np.linalg.solve(M, dr_dv)
+        return Jm
+
+    # -- second-order form ---------------------------------------------------------------------
+    def mass_matrix_and_rhs(self, t, q, v, lv=None, J=None):
+        """``(M, r)`` at ``(q, q', t)`` as ndarrays, ``M`` of shape (n, n)."""
+        lv = self.law_values(t) if lv is None else lv
+        y = list(q) + list(v)
+        if J is None:
+            J = self.contact_state(t, y, lv)
+        out = self._eom(t, y, lv, J)
+        n = self.n
+        return np.array(out[:n * n]).reshape(n, n), np.array(out[n * n:n * n + n])
+
+    def rates(self, t, q, v, a, lv=None, J=None):
+        """``(Z_T', Z')`` at ``(q, q', q'')``: the checking-function rates (paper eqs. 3, 4)."""
+        lv = self.law_values(t) if lv is None else lv
+        y = list(q) + list(v)
+        if J is None:
+            J = self.contact_state(t, y, lv)
+        out = self._eom(t, y, lv, J)
+        n = self.n
+        zt0, coef, z = out[n * n + n], out[n * n + n + 1:n * n + 2 * n + 1], out[-1]
+        return zt0 + float(np.dot(coef, a)), z
+
+    def second_order_jacobians(self, t, q, v, a, lv=None, J=None):
+        """``(M, dr/dq, dr/dq', d(M a)/dq)`` at ``(q, q', a, t)``, each (n, n)."""
+        if self._jac is None:
+            self._jac = _compile_jacobians(self.eq)
+        lv = self.law_values(t) if lv is None else lv
+        y = list(q) + list(v)
+        if J is None:
+            J = self.contact_state(t, y, lv)
+        out = np.array(self._jac(t, y, list(a), lv, J))
+        n = self.n
+        return tuple(out[k * n * n:(k + 1) * n * n].reshape(n, n) for k in range(4))
+
+    # -- post-processing -----------------------------------------------------------------------
+    def post(self, t, y, qdd, lv, J):
+        """``(T, V, V_g, V_s, outputs..., stops...)`` at one state."""
+        return self._post(t, y, qdd, lv, J)
+
+    def stop_values(self, t, y, lv=None) -> list:
+        if not self.stop_names:
+            return []
+        lv = self.law_values(t) if lv is None else lv
+        J = self.contact_state(t, y, lv)
+        n = self.n
+        out = self._post(t, y, [0.0] * n, lv, J)
+        return list(out[4 + len(self.output_names):])
+
+    def first_nonpositive_mass(self, t0: float, t1: float):
+        """``(body name, time)`` of the first body mass or inertia law reaching <= 0 in [t0, t1]."""
+        fn = _mass_function(self)
+        edges = [t0] + self.breakpoints(t0, t1) + [t1]
+        for a, b in zip(edges[:-1], edges[1:]):
+            ts = np.linspace(a, b, 401)
+            for k, s in enumerate(ts):
+                vals = fn(s, self.law_values(s, select=0.5 * (a + b)))
+                for i, val in enumerate(vals):
+                    if val <= 0.0 and not (self._is_particle_inertia(i)):
+                        if k == 0:
+                            return self._mass_label(i), float(s)
+                        lo, hi = ts[k - 1], s
+                        for _ in range(100):
+                            mid = 0.5 * (lo + hi)
+                            if fn(mid, self.law_values(mid, 0.5 * (a + b)))[i] <= 0.0:
+                                hi = mid
+                            else:
+                                lo = mid
+                        return self._mass_label(i), float(hi)
+        return None
+
+    def _is_particle_inertia(self, i):
+        nb = len(self.model.bodies)
+        return i >= nb and self.model.bodies[i - nb].inertia == 0
+
+    def _mass_label(self, i):
+        nb = len(self.model.bodies)
+        return (f"mass of body {self.model.bodies[i].name!r}" if i < nb
+                else f"inertia of body {self.model.bodies[i - nb].name!r}")
+
+
+def _mass_function(p: Problem):
+    """``masses(t, lv) -> (m_1.., j_1..)`` of every body, compiled on first use."""
+    if getattr(p, "_massfn", None) is None:
+        S = p.eq.S
+        exprs = [b.mass for b in p.model.bodies] + [b.inertia for b in p.model.bodies]
+        p._massfn = make_function("masses", [[], S.laws_all], ["t", "lv"], exprs, "masses")
+    return p._massfn
+
+
+def _compile_accel(eq: Equations, n: int):
+    """``accel(t, y, lv, J) -> (q'' list, Z_T', Z')``: one cse block, unrolled Cholesky."""
+    S = eq.S
+    exprs = list(eq.M) + list(eq.r) + [eq.ZT0] + list(eq.ZT_coef) + [eq.Z_rate]
+    lines, res, _ = emit_block([S.state, S.laws_all, S.J], ["y[:%d]" % (2 * n), "lv", "J"], exprs)
+    m_names, r_names = res[:n * n], res[n * n:n * n + n]
+    zt0, coef, z = res[n * n + n], res[n * n + n + 1:n * n + 2 * n + 1], res[-1]
+    lines += emit_spd_solve(n, m_names, r_names)
+    acc = [f"a_{i}" for i in range(n)]
+    zt = " + ".join([zt0] + [f"{c}*{a}" for c, a in zip(coef, acc)])
+    lines.append(f"return [{', '.join(acc)}], {zt}, {z}")
+    src = "def accel(t, y, lv, J):\n    " + "\n    ".join(lines) + "\n"
+    return compile_source(src, "accel", "accel")
+
+
+def _compile_eom(eq: Equations, n: int):
+    """``eom(t, y, lv, J) -> M (row-major), r, Z_T0, Z_T coefficients, Z'`` as one flat tuple."""
+    S = eq.S
+    exprs = list(eq.M) + list(eq.r) + [eq.ZT0] + list(eq.ZT_coef) + [eq.Z_rate]
+    lines, res, _ = emit_block([S.state, S.laws_all, S.J], ["y[:%d]" % (2 * n), "lv", "J"], exprs)
+    lines.append(f"return ({', '.join(res)},)")
+    src = "def eom(t, y, lv, J):\n    " + "\n    ".join(lines) + "\n"
+    return compile_source(src, "eom", "eom")
+
+
+def _compile_post(eq: Equations, model: Model, n: int):
+    S = eq.S
+    en = eq.en
+    exprs = [en.T, en.V, en.V_g, en.V_s] + list(model.outputs.values()) + [s.expr for s in model.stops]
+    lines, res, _ = emit_block([S.state, S.qdd, S.laws_all, S.J],
+                               ["y[:%d]" % (2 * n), "qdd", "lv", "J"], exprs)
+    lines.append(f"return ({', '.join(res)},)")
+    src = "def post(t, y, qdd, lv, J):\n    " + "\n    ".join(lines) + "\n"
+    return compile_source(src, "post", "post")
+
+
+def _compile_gaps(eq: Equations, model: Model, n: int):
+    S = eq.S
+    exprs = [c.deformation for c in model.contacts]
+    lines, res, _ = emit_block([S.q, S.laws_all], ["y[:%d]" % n, "lv"], exprs)
+    lines.append(f"return ({', '.join(res)},)")
+    src = "def gaps(t, y, lv):\n    " + "\n    ".join(lines) + "\n"
+    return compile_source(src, "gaps", "gaps")
+
+
+def _compile_jacobians(eq: Equations):
+    S = eq.S
+    n = len(S.q)
+    a = S.qdd
+    Ma = [sum((eq.M[i, j] * a[j] for j in range(n)), sp.S.Zero) for i in range(n)]
+    dr_dq = [sp.diff(eq.r[i], S.q[j]) for i in range(n) for j in range(n)]
+    dr_dv = [sp.diff(eq.r[i], S.qd[j]) for i in range(n) for j in range(n)]
+    dMa = [sp.diff(Ma[i], S.q[j]) for i in range(n) for j in range(n)]
+    exprs = list(eq.M) + dr_dq + dr_dv + dMa
+    lines, res, _ = emit_block([S.state, S.qdd, S.laws_all, S.J],
+                               ["y[:%d]" % (2 * n), "a", "lv", "J"], exprs)
+    lines.append(f"return ({', '.join(res)},)")
+    src = "def jac(t, y, a, lv, J):\n    " + "\n    ".join(lines) + "\n"
+    return compile_source(src, "jac", "jac")
+
+
+def compile_model(model: Model, form: str = "nielsen", mutate: dict | None = None) -> Problem:
+    """Derive (:func:`harness.nielsen.derive`) and compile ``model`` into a :class:`Problem`."""
+    import time
+
+    t0 = time.perf_counter()
+    eq = derive(model, form=form, mutate=mutate)
+    n = len(eq.S.q)
+    p = Problem(model=model, eq=eq, n=n, names=[s.name for s in model.q],
+                law_names=[ls.name for ls in model.laws],
+                contact_names=[c.name for c in model.contacts],
+                output_names=list(model.outputs), stop_names=[s.name for s in model.stops],
+                stop_status=[s.status for s in model.stops])
+    p._accel = _compile_accel(eq, n)
+    p._eom = _compile_eom(eq, n)
+    p._post = _compile_post(eq, model, n)
+    p._gaps = _compile_gaps(eq, model, n) if model.contacts else None
+    p.generation_s = time.perf_counter() - t0
+    return p
