@@ -1,0 +1,152 @@
+"""Command line: ``python -m harness cases|solvers|run|sweep|report|gate`` (architecture.md, contract).
+
+Exit codes: 0 success; 1 a run or gate failed its criterion; 2 bad input (one line on stderr saying
+what is wrong and what would be right; nothing written).
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import math
+import sys
+
+from .case import InputError, case_names, get_case
+
+#: subcommands implemented in their own modules: name -> (module, help)
+EXTERNAL = {
+    "sweep": ("harness.sweep", "convergence table of (solver, h) runs on one case"),
+    "report": ("harness.report", "HTML + CSV report on the built-in cases"),
+    "gate": ("harness.gate", "CI gate: thresholds on delta_E; exit 0 pass, 1 fail, 2 bad config"),
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise InputError(f"{self.prog}: {message}")
+
+
+def parse_sets(items) -> dict:
+    """``['k=v', ...]`` -> dict; a malformed item is bad input."""
+    out = {}
+    for it in items or []:
+        if "=" not in it:
+            raise InputError(f"--set {it!r} is not KEY=VALUE")
+        k, v = it.split("=", 1)
+        out[k.strip()] = v.strip()
+    return out
+
+
+def positive_float(name):
+    """argparse type: a finite number > 0."""
+    def conv(text):
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not math.isfinite(v) or v <= 0:
+            raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+        return v
+    return conv
+
+
+def cmd_cases(args):
+    for name in case_names():
+        c = get_case(name)
+        print(f"{name:12s} {c.description}")
+        ps = ", ".join(f"{k}={v}" for k, v in c.params.items())
+        print(f"{'':12s} parameters: {ps}")
+    return 0
+
+
+def cmd_solvers(args):
+    from solvers import load_all, registry
+
+    load_all()
+    for name, cls in registry.items():
+        kind = "adaptive" if cls.adaptive else "fixed-step"
+        if cls.implicit:
+            kind += ", implicit"
+        sets = ", ".join(f"{k}={p.default}" for k, p in cls.params.items()) or "-"
+        print(f"{name:16s} order {cls.order:<2d} {kind:22s} {cls.description}")
+        print(f"{'':16s} settings: {sets}")
+    return 0
+
+
+def _progress(t, t_end):
+    print(f"\r  t = {t:8.4f} / {t_end:g} s", end="", file=sys.stderr, flush=True)
+
+
+def cmd_run(args):
+    from .io import write_run
+    from .simulate import run
+
+    case = get_case(args.case)
+    r = run(case, args.solver, h=args.h, t_end=args.t_end, params=parse_sets(args.set),
+            output_dt=args.output_dt, rtol=args.rtol, atol=args.atol,
+            breakpoint_aware=args.breakpoint_aware, land_on_events=args.land_on_events,
+            progress=_progress if sys.stderr.isatty() else None)
+    if sys.stderr.isatty():
+        print(file=sys.stderr)
+    out = args.out or f"runs/{case.name}"
+    write_run(r, out)
+    print(r.summary_line())
+    print(f"wrote {out}/trajectory.csv, summary.json, events.csv")
+    return 0 if r.status in ("ok", "tipped", "stopped") else 1
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="python -m harness", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", parser_class=_Parser)
+    sub.add_parser("cases", help="list the cases")
+    sub.add_parser("solvers", help="list the solvers and their settings")
+    r = sub.add_parser("run", help="run one case with one solver")
+    r.add_argument("case")
+    r.add_argument("--solver", default="rk4", help="NAME[:KEY=VALUE]... (see `solvers`)")
+    r.add_argument("--h", type=positive_float("--h"), help="step size [s] (fixed-step solvers)")
+    r.add_argument("--rtol", type=positive_float("--rtol"))
+    r.add_argument("--atol", type=positive_float("--atol"))
+    r.add_argument("--t-end", type=positive_float("--t-end"), help="end time [s]")
+    r.add_argument("--output-dt", type=positive_float("--output-dt"), help="output grid spacing [s]")
+    r.add_argument("--set", action="append", metavar="KEY=VALUE", help="case parameter")
+    r.add_argument("--breakpoint-aware", action="store_true",
+                   help="fixed step: split steps at law breakpoints (jumps of m', p'')")
+    r.add_argument("--land-on-events", action="store_true",
+                   help="fixed step: cut steps at breakpoints and located contact switches")
+    r.add_argument("--out", help="output folder (default runs/CASE)")
+    for name, (mod, hlp) in EXTERNAL.items():
+        sp = sub.add_parser(name, help=hlp)
+        try:
+            m = importlib.import_module(mod)
+        except ModuleNotFoundError as exc:
+            if exc.name != mod:
+                raise
+            sp.set_defaults(_missing=mod)
+            continue
+        m.add_arguments(sp)
+        sp.set_defaults(_func=m.main)
+    return p
+
+
+def main(argv=None) -> int:
+    from solvers.base import SettingsError
+
+    from .model import ModelError
+
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if args.command is None:
+            parser.print_help()
+            return 2
+        if getattr(args, "_missing", None):
+            raise InputError(f"subcommand {args.command!r} is not available in this build")
+        if hasattr(args, "_func"):
+            return int(args._func(args) or 0)
+        return {"cases": cmd_cases, "solvers": cmd_solvers, "run": cmd_run}[args.command](args)
+    except (InputError, SettingsError, ModelError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
