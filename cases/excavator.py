@@ -1,0 +1,220 @@
+"""Case ``excavator``: a planar 20 t hydraulic excavator on two elastic track pads (the paper's Fig. 2).
+
+The contract is ``docs/cases/excavator.md``; every number here comes from it.  Free coordinates
+``q = [y, z, phi]``: displacement of the mass centre of the undercarriage (body 1) from ``(0, H1)``
+[m] and its rotation [rad, counter-clockwise positive].  Prescribed coordinates ``beta`` (boom relative
+to body 1), ``gamma`` (arm relative to boom), ``eta`` (bucket relative to arm) [rad].  The loaded
+bucket's mass ``m5 = 600 + mL(t)`` [kg], ``j5 = 150 + 0.35^2 mL(t)`` [kg m^2]; its mass centre is
+fixed in the bucket (the load sits at it), and the shed load leaves at rest (``d(m5 v5)/dt = F``).
+
+Ground: rear pad ``P1`` and front pad ``P2`` on body 1, each a vertical unilateral spring
+(``c_z``, compression ``u_z = -z_P`` positive), a shear spring (``c_y``, ``u_y = y_P - y_P0``) and a
+vertical viscous damper (``d_z``); shear spring and damper act only while their pad is in contact.
+With ``shear=V`` (the spec's form, used by the examples) the shear springs are in ``V``; with
+``shear=f`` they are gated force elements whose work enters ``Z``, so that ``C`` stays continuous
+when a deformed pad opens (method.md): use it for any variant in which a pad can lift off.
+
+Variants: ``example=A`` (boom at constant rate 0.2 rad/s, constant load) and ``example=B`` (trapezoidal
+boom-rate profile with ``beta''`` jumps at 0, 2, 3, 5 s, load discharged in ``[3.5, 4.5)`` s).
+``boom_scale`` multiplies the boom's rate law (1 = the spec); a large value (e.g. ``example=B
+boom_scale=8``) makes the rear pad lift off, the test of the contact events.  ``datum`` [m] is the
+height of the potential-energy datum (the spec's ``delta_E`` values are for ``datum = 0``, ground).
+
+Initial state: the static equilibrium ``dV/dq = 0`` at ``t = 0`` (both pads closed, prescribed
+angles frozen at ``p(0)``), found by Newton from ``q = (0, -0.01, 0)``; ``q'(0) = 0``.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import sympy as sp
+
+from harness.case import Case, InputError, register_case
+from harness.laws import Constant, Linear, PiecewiseLinear, Trapezoidal
+from harness.model import Model
+
+#: geometry [m] (spec table "Bodies and coordinates")
+H1 = 0.50
+A_HINGE = (0.50, 1.45)      # boom foot in the body-1 frame
+R2 = (-0.70, 1.00)          # superstructure mass centre in the body-1 frame
+L_AB, L_BC = 5.70, 2.90     # boom and arm lengths
+S3, S4, S5 = 2.60, 1.10, 0.70   # mass-centre distances along the boom, arm, bucket axes
+PAD_A = 1.80                # half distance of the pads
+#: masses [kg] and central inertias [kg m^2] of bodies 1-4, the empty bucket, the load's radius of gyration
+M1, J1, M2, J2, M3, J3, M4, J4 = 8000.0, 14000.0, 8000.0, 16000.0, 1800.0, 5000.0, 900.0, 650.0
+M5_EMPTY, J5_EMPTY, R_GYR_LOAD = 600.0, 150.0, 0.35
+#: initial prescribed angles [rad]
+BETA0, GAMMA0, ETA0 = -0.10, -1.40, -1.00
+
+
+def rot(a, v):
+    """``R(a) v`` for a body-frame vector ``v = (u, w)`` (``u`` along the body axis)."""
+    c, s = sp.cos(a), sp.sin(a)
+    return (c * v[0] - s * v[1], s * v[0] + c * v[1])
+
+
+def _add(p, d):
+    return (p[0] + d[0], p[1] + d[1])
+
+
+def boom_law(example: str, scale: float = 1.0):
+    """The boom angle ``beta(t)`` [rad] of example A or B, its rate multiplied by ``scale``."""
+    if example == "A":
+        return Linear(BETA0, 0.2 * scale)
+    a = scale * math.pi / 16
+    return Trapezoidal(BETA0, [0.0, 2.0, 3.0, 5.0], [a, 0.0, -a, 0.0])
+
+
+def load_law(example: str, mL: float):
+    """The bucket load ``mL(t)`` [kg]: constant in A; discharged linearly in ``[3.5, 4.5)`` s in B."""
+    if example == "A":
+        return Constant(mL)
+    return PiecewiseLinear([3.5, 4.5], [mL, 0.0])
+
+
+@register_case
+class Excavator(Case):
+    name = "excavator"
+    description = ("20 t excavator on two elastic track pads, boom/arm/bucket prescribed, loaded bucket "
+                   "(example=A ramp, example=B trapezoid + discharge)")
+    params = {"example": "A", "t_end": 6.0, "mL": 1400.0, "c_z": 1.0e7, "c_y": 3.0e7, "d_z": 1.0e4,
+              "boom_scale": 1.0, "datum": 0.0, "shear": "V"}
+    choices = {"example": ("A", "B"), "shear": ("V", "f")}
+    state_params = ("t_end",)
+    t_end = 6.0
+    h = 0.005
+
+    def check_params(self, p):
+        for key in ("c_z", "c_y"):
+            if p[key] <= 0:
+                raise InputError(f"excavator: {key}={p[key]:g} N/m must be > 0")
+        if p["d_z"] < 0:
+            raise InputError(f"excavator: d_z={p['d_z']:g} N s/m must be >= 0")
+        if p["mL"] < 0:
+            raise InputError(f"excavator: mL={p['mL']:g} kg must be >= 0")
+
+    # -- model ---------------------------------------------------------------------------------
+    def build_model(self, p):
+        m = Model(f"excavator-{p['example']}", datum=p["datum"])
+        y, z, phi = m.coordinates("y z phi")
+        beta = m.prescribed("beta", boom_law(p["example"], p["boom_scale"]))
+        gamma = m.prescribed("gamma", Constant(GAMMA0))
+        eta = m.prescribed("eta", Constant(ETA0))
+        mL = m.law("mL", load_law(p["example"], p["mL"]))
+
+        O1 = (y, H1 + z)
+        th3 = phi + beta
+        th4 = th3 + gamma
+        th5 = th4 + eta
+        A = _add(O1, rot(phi, A_HINGE))
+        B = _add(A, rot(th3, (L_AB, 0)))
+        C = _add(B, rot(th4, (L_BC, 0)))
+        r = {1: O1, 2: _add(O1, rot(phi, R2)), 3: _add(A, rot(th3, (S3, 0))),
+             4: _add(B, rot(th4, (S4, 0))), 5: _add(C, rot(th5, (S5, 0)))}
+        m5 = M5_EMPTY + mL
+        j5 = J5_EMPTY + R_GYR_LOAD**2 * mL
+        m.add_body("undercarriage", M1, r[1], J1, phi)
+        m.add_body("superstructure", M2, r[2], J2, phi)
+        m.add_body("boom", M3, r[3], J3, th3)
+        m.add_body("arm", M4, r[4], J4, th4)
+        m.add_body("bucket", m5, r[5], j5, th5)
+
+        for i, (pad, sgn) in enumerate((("rear", -1), ("front", +1)), start=1):
+            P = _add(O1, rot(phi, (sgn * PAD_A, -H1)))
+            uz = -P[1]
+            uy = P[0] - sgn * PAD_A
+            zname = f"pad_{pad}_z"
+            m.add_spring(zname, uz, p["c_z"], unilateral=True)
+            if p["shear"] == "V":
+                m.add_spring(f"pad_{pad}_y", uy, p["c_y"], gate=zname)
+            else:
+                m.add_force_element(f"pad_{pad}_y", uy, stiffness=p["c_y"], gate=zname)
+            m.add_damper(f"pad_{pad}_d", uz, p["d_z"], gate=zname)
+            J = sp.Symbol("J_" + zname, real=True)
+            uz_dot = sum(sp.diff(uz, qi) * qd for qi, qd in zip(m.q, m.qd))
+            m.add_output(f"u_z_{pad}", uz)
+            m.add_output(f"u_y_{pad}", uy)
+            m.add_output(f"F_z_{pad}", J * p["c_z"] * uz)            # spring force on the machine [N]
+            m.add_output(f"F_d_{pad}", J * p["d_z"] * uz_dot)        # damper force on the machine [N]
+            m.add_output(f"F_y_{pad}", -J * p["c_y"] * uy)           # shear force on the machine [N]
+            m.add_output(f"J_{pad}", J)
+        for nm, pt in (("A", A), ("B", B), ("C", C)):
+            m.add_output(f"{nm}_y", pt[0])
+            m.add_output(f"{nm}_z", pt[1])
+        for k, rk in r.items():
+            m.add_output(f"r{k}_y", rk[0])
+            m.add_output(f"r{k}_z", rk[1])
+        masses = [M1, M2, M3, M4, m5]
+        mtot = sum(masses)
+        m.add_output("z_G", sum(mk * rk[1] for mk, rk in zip(masses, r.values())) / mtot)
+        m.add_output("m5", m5)
+        m.add_output("j5", j5)
+        m.add_output("beta", beta)
+        m.add_output("gamma", gamma)
+        m.add_output("eta", eta)
+        m.add_output("beta_rate", sp.Symbol("beta_dot", real=True))
+        m.add_output("beta_acc", sp.Symbol("beta_ddot", real=True))
+        return m
+
+    # -- initial state -------------------------------------------------------------------------
+    def initial_state(self, problem, p):
+        qs = static_equilibrium(problem)
+        return qs, np.zeros(3)
+
+
+def _static_functions(problem):
+    """``(grad V, Hess V)(q, lv, J)`` of the problem's ``V``, compiled once per problem."""
+    fns = getattr(problem, "_excavator_static", None)
+    if fns is None:
+        S = problem.eq.S
+        V = problem.eq.en.V
+        grad = [sp.diff(V, qi) for qi in S.q]
+        hess = [[sp.diff(gi, qj) for qj in S.q] for gi in grad]
+        args = (S.q, S.laws_all, S.J)
+        fns = (sp.lambdify(args, grad, "math"), sp.lambdify(args, hess, "math"))
+        problem._excavator_static = fns
+    return fns
+
+
+def static_equilibrium(problem, q_start=(0.0, -0.01, 0.0), t0: float = 0.0, tol: float = 1e-13):
+    """Newton on ``dV/dq = 0`` at ``t0`` with both pads closed and the laws frozen at ``t0``.
+
+    Returns ``q_s`` [m, m, rad].  Raises :class:`harness.case.InputError` if Newton does not converge
+    or a pad is open at the result (no two-pad equilibrium for these parameters).
+    """
+    grad, hess = _static_functions(problem)
+    lv = problem.law_values(t0)
+    J = [1.0] * len(problem.contact_names)
+    q = np.array(q_start, float)
+    for _ in range(50):
+        g = np.array(grad(q, lv, J), float)
+        dq = np.linalg.solve(np.array(hess(q, lv, J), float), -g)
+        q += dq
+        if np.max(np.abs(dq)) < tol:
+            break
+    else:
+        raise InputError("excavator: Newton for the static equilibrium did not converge; "
+                         "check c_z, c_y and mL")
+    u = problem.gaps(t0, list(q) + [0.0] * 3, lv)
+    if min(u) <= 0:
+        raise InputError(f"excavator: a pad is open in the static equilibrium (u_z = "
+                         f"{u[0]:.3g}, {u[1]:.3g} m); reduce mL or the reach")
+    return q
+
+
+def linearized_modes(problem, q_s, t0: float = 0.0):
+    """Undamped natural frequencies [Hz] and mode shapes of the base at ``q_s``.
+
+    ``M = d2T/dq'2`` and ``K = d2V/dq2`` at ``q_s``, prescribed angles frozen at ``p(t0)``, both pads
+    closed.  Returns ``(f, modes)``, frequencies ascending, modes as columns.
+    """
+    from scipy.linalg import eigh
+
+    _, hess = _static_functions(problem)
+    lv = problem.law_values(t0)
+    J = [1.0] * len(problem.contact_names)
+    K = np.array(hess(q_s, lv, J), float)
+    Mm, _ = problem.mass_matrix_and_rhs(t0, q_s, np.zeros(3), lv, J)
+    w2, modes = eigh(K, Mm)
+    return np.sqrt(w2) / (2 * math.pi), modes
