@@ -1,0 +1,338 @@
+"""CI gate: thresholds on ``delta_E`` (and ``delta_K``, ``err_ref``, observed order) per run.
+
+``python -m harness gate [--config FILE]`` exits 0 when every threshold holds, 1 with a table of the
+failures (measured, bound, by how much), 2 for a bad configuration (one line naming the key).
+
+Configuration (TOML, parsed with :mod:`tomllib`): by default the ``[tool.harness.gate]`` table of the
+project's ``pyproject.toml`` (found from the current directory upwards), like coverage's
+``fail_under``; ``--config FILE`` reads another file, either a ``pyproject.toml``-like file with that
+table or a plain file whose top level is the table.  Each check is one ``[[...check]]`` entry::
+
+    [[tool.harness.gate.check]]
+    case = "oscillator"          # python -m harness cases
+    solver = "rk4"               # NAME[:KEY=VALUE]... (python -m harness solvers)
+    h = 0.01                     # step size [s], or a list [0.02, 0.01] (fixed-step solvers only)
+    params = {mu = 0.05}         # case parameters (optional)
+    t_end = 10.0                 # [s] (optional; default the case's)
+    breakpoint_aware = false     # fixed-step options of harness.simulate.run (optional)
+    land_on_events = false
+    status = "ok"                # expected run status (optional)
+    delta_E_max = 1e-4           # bounds: measured <= bound (dimensionless) ...
+    delta_K_max = 1e-4
+    err_ref_max = 1e-6           # ... max error against the sweep's reference [m, rad]
+    order_min = 3.8              # ... observed order >= bound (needs an h list)
+    name = "free text"           # label in the tables (optional)
+
+``delta_E``/``delta_K`` bounds apply to every ``h`` of a check; they come from
+:func:`harness.simulate.run`.  ``err_ref_max`` and ``order_min`` are measured by
+:func:`harness.sweep.sweep` (the one place where reference solutions and orders are computed).
+"""
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .case import InputError, get_case
+
+#: bound keys -> (quantity measured, kind): "max" means measured <= bound, "min" measured >= bound
+BOUNDS = {"delta_E_max": ("delta_E", "max"), "delta_K_max": ("delta_K", "max"),
+          "err_ref_max": ("err_ref", "max"), "order_min": ("order", "min")}
+OPTION_KEYS = {"case", "solver", "h", "params", "t_end", "breakpoint_aware", "land_on_events",
+               "status", "name"}
+#: run statuses that count as a finished run when no ``status`` is given
+FINISHED = ("ok", "tipped", "stopped")
+
+
+@dataclass
+class Check:
+    """One configured check: a run setting and its bounds (``quantity -> (kind, bound)``)."""
+
+    key: str
+    case: str
+    solver: str
+    hs: list
+    params: dict = field(default_factory=dict)
+    t_end: float | None = None
+    breakpoint_aware: bool = False
+    land_on_events: bool = False
+    status: str | None = None
+    name: str = ""
+    bounds: dict = field(default_factory=dict)
+
+    @property
+    def label(self) -> str:
+        if self.name:
+            return self.name
+        ps = " ".join(f"{k}={v}" for k, v in self.params.items())
+        opts = " aware" if self.breakpoint_aware else ""
+        opts += " land" if self.land_on_events else ""
+        return f"{self.case} {ps} {self.solver}{opts}".replace("  ", " ").strip()
+
+    @property
+    def needs_sweep(self) -> bool:
+        return "err_ref" in self.bounds or "order" in self.bounds
+
+
+@dataclass
+class Result:
+    """One bound checked on one run (``h`` None for adaptive solvers and for the order)."""
+
+    check: str
+    case: str
+    solver: str
+    setting: str
+    quantity: str
+    kind: str
+    bound: float
+    measured: float
+    passed: bool
+    status: str = ""
+    note: str = ""
+
+    @property
+    def by(self) -> str:
+        """How far the measured value is on the wrong (or right) side of the bound."""
+        m, b = self.measured, self.bound
+        if not math.isfinite(m):
+            return "not finite"
+        if self.kind == "max":
+            return f"x{m / b:.3g} of bound" if b > 0 else f"{m - b:+.3g}"
+        return f"{m - b:+.3g}"
+
+
+# ---------------------------------------------------------------------------------------------
+def find_pyproject(start: str | Path | None = None) -> Path | None:
+    """The nearest ``pyproject.toml`` from ``start`` (default: the current directory) upwards."""
+    p = Path(start or os.getcwd()).resolve()
+    for d in (p, *p.parents):
+        f = d / "pyproject.toml"
+        if f.is_file():
+            return f
+    return None
+
+
+def _default_config_path() -> Path:
+    f = find_pyproject()
+    if f is None or "gate" not in tomllib.loads(f.read_text()).get("tool", {}).get("harness", {}):
+        # run from elsewhere: the project's own pyproject (beside the package)
+        f = Path(__file__).resolve().parent.parent / "pyproject.toml"
+    return f
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def load_config(path: str | Path | None = None) -> list[Check]:
+    """Parse and validate a gate configuration; bad input raises :class:`InputError` naming the key."""
+    path = Path(path) if path else _default_config_path()
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"--config {path}: no such file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: not valid TOML ({exc})") from None
+    prefix = "tool.harness.gate"
+    table = data.get("tool", {}).get("harness", {}).get("gate")
+    if table is None:
+        if "tool" in data:
+            raise InputError(f"{path}: no [tool.harness.gate] table")
+        table, prefix = data, ""
+    if not isinstance(table, dict):
+        raise InputError(f"{path}: {prefix or 'gate'} must be a table")
+    extra = set(table) - {"check"}
+    if extra:
+        k = sorted(extra)[0]
+        raise InputError(f"{path}: {_key(prefix, k)}: unknown key (valid: check)")
+    entries = table.get("check")
+    if not isinstance(entries, list) or not entries:
+        raise InputError(f"{path}: {_key(prefix, 'check')}: need at least one [[check]] entry")
+    return [_parse_check(f"{path}: {_key(prefix, f'check[{i}]')}", e) for i, e in enumerate(entries)]
+
+
+def _key(prefix, k):
+    return f"{prefix}.{k}" if prefix else k
+
+
+def _parse_check(key: str, e) -> Check:
+    from solvers import make_solver
+    from solvers.base import SettingsError
+
+    if not isinstance(e, dict):
+        raise InputError(f"{key}: must be a table")
+    unknown = set(e) - OPTION_KEYS - set(BOUNDS)
+    if unknown:
+        raise InputError(f"{key}.{sorted(unknown)[0]}: unknown key "
+                         f"(valid: {', '.join(sorted(OPTION_KEYS | set(BOUNDS)))})")
+    for req in ("case", "solver"):
+        if not isinstance(e.get(req), str):
+            raise InputError(f"{key}.{req}: required, a string")
+    try:
+        case = get_case(e["case"])
+    except InputError as exc:
+        raise InputError(f"{key}.case: {exc}") from None
+    try:
+        slv = make_solver(e["solver"])
+    except SettingsError as exc:
+        raise InputError(f"{key}.solver: {exc}") from None
+    params = e.get("params", {})
+    if not isinstance(params, dict):
+        raise InputError(f"{key}.params: must be a table of case parameters")
+    try:
+        case.resolve(params)
+    except InputError as exc:
+        raise InputError(f"{key}.params: {exc}") from None
+    hs = e.get("h")
+    if hs is None:
+        hs = [None] if slv.adaptive else [case.h]
+    else:
+        if slv.adaptive:
+            raise InputError(f"{key}.h: solver {slv.name!r} is adaptive; set its tolerances in the "
+                             f"solver string (e.g. 'DOP853:rtol=1e-10'), not h")
+        hs = hs if isinstance(hs, list) else [hs]
+        for v in hs:
+            if not _is_number(v) or v <= 0:
+                raise InputError(f"{key}.h: {v!r} is not a step size > 0 [s]")
+    for opt in ("breakpoint_aware", "land_on_events"):
+        if not isinstance(e.get(opt, False), bool):
+            raise InputError(f"{key}.{opt}: must be true or false")
+    t_end = e.get("t_end")
+    if t_end is not None and (not _is_number(t_end) or t_end <= 0):
+        raise InputError(f"{key}.t_end: {t_end!r} is not a time > 0 [s]")
+    status = e.get("status")
+    if status is not None and not isinstance(status, str):
+        raise InputError(f"{key}.status: must be a string such as 'ok' or 'tipped'")
+    bounds = {}
+    for bk, (qty, kind) in BOUNDS.items():
+        if bk in e:
+            v = e[bk]
+            if not _is_number(v):
+                raise InputError(f"{key}.{bk}: {v!r} is not a finite number")
+            if kind == "max" and v <= 0:
+                raise InputError(f"{key}.{bk}: {v!r} must be > 0")
+            bounds[qty] = (kind, float(v))
+    if not bounds and status is None:
+        raise InputError(f"{key}: no bound (give one of {', '.join(BOUNDS)})")
+    if "order" in bounds and len(hs) < 2:
+        raise InputError(f"{key}.order_min: an observed order needs a list of at least two h")
+    chk = Check(key=key, case=case.name, solver=e["solver"], hs=hs, params=dict(params),
+                t_end=t_end, breakpoint_aware=e.get("breakpoint_aware", False),
+                land_on_events=e.get("land_on_events", False), status=status,
+                name=str(e.get("name", "")), bounds=bounds)
+    if chk.needs_sweep and _sweep_module() is None:
+        raise InputError(f"{key}: err_ref_max/order_min need harness.sweep, which is not in this build")
+    return chk
+
+
+def _sweep_module():
+    try:
+        from . import sweep
+    except ModuleNotFoundError as exc:
+        if exc.name != "harness.sweep":
+            raise
+        return None
+    return sweep
+
+
+# ---------------------------------------------------------------------------------------------
+def _setting(h):
+    return "adaptive" if h is None else f"h={h:g}"
+
+
+def evaluate(checks: list[Check], progress=None) -> list[Result]:
+    """Run every check; one :class:`Result` per (check, h, bound).
+
+    ``progress(text)`` (optional) is called before each check.
+    """
+    from .simulate import run
+
+    out: list[Result] = []
+    for i, c in enumerate(checks):
+        if progress:
+            progress(f"gate {i + 1}/{len(checks)}: {c.label}")
+        rows = []          # (h, status, {quantity: value})
+        if c.needs_sweep:
+            sw = _sweep_module().sweep(c.case, [c.solver], [h for h in c.hs if h is not None] or None,
+                                       params=c.params or None)
+            for _, r in sw.table.iterrows():
+                rows.append((float(r["h"]) if r["h"] == r["h"] else None, str(r["status"]),
+                             {q: float(r[q]) for q in ("delta_E", "delta_K", "err_ref", "order")
+                              if q in r}))
+        else:
+            for h in c.hs:
+                r = run(c.case, c.solver, h=h, params=c.params or None, t_end=c.t_end,
+                        breakpoint_aware=c.breakpoint_aware, land_on_events=c.land_on_events)
+                rows.append((h, r.status, {"delta_E": r.delta_E, "delta_K": r.delta_K}))
+        for h, status, vals in rows:
+            base = dict(check=c.label, case=c.case, solver=c.solver, setting=_setting(h), status=status)
+            if c.status is not None:
+                ok = status == c.status
+                out.append(Result(**base, quantity="status", kind="eq", bound=math.nan,
+                                  measured=math.nan, passed=ok,
+                                  note="" if ok else f"status {status!r}, expected {c.status!r}"))
+            elif status not in FINISHED:
+                out.append(Result(**base, quantity="status", kind="eq", bound=math.nan,
+                                  measured=math.nan, passed=False, note=f"run {status}"))
+            for qty, (kind, bound) in c.bounds.items():
+                v = vals.get(qty, math.nan)
+                if qty == "order" and not math.isfinite(v):
+                    continue                      # the coarsest h has no order
+                ok = math.isfinite(v) and (v <= bound if kind == "max" else v >= bound)
+                out.append(Result(**base, quantity=qty, kind=kind, bound=bound, measured=v,
+                                  passed=bool(ok)))
+    return out
+
+
+def results_frame(results: list[Result]):
+    """The results as a pandas DataFrame (one row per bound checked)."""
+    import pandas as pd
+
+    return pd.DataFrame([dict(check=r.check, case=r.case, solver=r.solver, setting=r.setting,
+                              quantity=r.quantity, bound=r.bound, measured=r.measured,
+                              by=r.by if r.quantity != "status" else r.note, passed=r.passed,
+                              status=r.status) for r in results])
+
+
+def format_table(results: list[Result]) -> str:
+    """A fixed-width text table of ``results`` (measured, bound, by how much)."""
+    head = ("check", "setting", "quantity", "measured", "bound", "by")
+    rows = []
+    for r in results:
+        if r.quantity == "status":
+            rows.append((r.check, r.setting, "status", r.status, "", r.note))
+        else:
+            rel = "<=" if r.kind == "max" else ">="
+            rows.append((r.check, r.setting, r.quantity, f"{r.measured:.3e}", f"{rel} {r.bound:.3e}",
+                         r.by))
+    w = [max(len(str(x)) for x in col) for col in zip(head, *rows)]
+    line = lambda xs: "  ".join(str(x).ljust(n) for x, n in zip(xs, w)).rstrip()  # noqa: E731
+    return "\n".join([line(head), line(["-" * n for n in w]), *map(line, rows)])
+
+
+# ---------------------------------------------------------------------------------------------
+def add_arguments(parser):
+    parser.add_argument("--config", metavar="FILE",
+                        help="TOML file with the thresholds (default: [tool.harness.gate] in pyproject.toml)")
+    parser.add_argument("--quiet", action="store_true", help="print only the failures")
+
+
+def main(args) -> int:
+    checks = load_config(args.config)
+    t0 = time.perf_counter()
+    results = evaluate(checks, progress=lambda s: print(s, file=sys.stderr, flush=True))
+    failed = [r for r in results if not r.passed]
+    wall = time.perf_counter() - t0
+    if not getattr(args, "quiet", False):
+        print(format_table(results))
+        print()
+    if failed:
+        print(f"gate FAILED: {len(failed)} of {len(results)} thresholds ({wall:.1f} s)")
+        print(format_table(failed))
+        return 1
+    print(f"gate passed: {len(results)} thresholds in {len(checks)} checks ({wall:.1f} s)")
+    return 0

@@ -1,0 +1,74 @@
+"""Pytest helpers for users' own models: assert that a run's checking function stays small.
+
+Example::
+
+    from harness.simulate import run
+    from harness.testing import assert_delta_E
+
+    def test_my_crane():
+        r = run(my_case, "rk4", h=0.005)
+        assert_delta_E(r, below=1e-6)
+
+On failure the message gives the measured ``delta_E``, the bound, where in time ``|C|`` peaked
+(``run.t_peak_C``), ``max|C|`` and the energy scale, the run's status and its setting, so a failing
+test says at once whether the step is too large everywhere or something happens at one instant
+(a contact switch, a jump of ``m'`` or ``p''``).
+
+The fixture :func:`harness_run` (available when this module is loaded as a pytest plugin with
+``pytest -p harness.testing`` or ``pytest_plugins = ["harness.testing"]``) returns
+:func:`harness.simulate.run`.
+"""
+from __future__ import annotations
+
+import math
+
+__all__ = ["assert_delta_E", "delta_E_message", "harness_run"]
+
+
+def delta_E_message(run, below: float) -> str:
+    """The failure text of :func:`assert_delta_E` for ``run`` and the bound ``below``."""
+    h = run.stats.get("h")
+    setting = f"h={h:g} s" if isinstance(h, (int, float)) and h else "adaptive"
+    lines = [
+        f"delta_E = {run.delta_E:.3e} is not below {below:.3e} "
+        f"({run.delta_E / below:.3g} x the bound)" if math.isfinite(run.delta_E) and below > 0 else
+        f"delta_E = {run.delta_E!r} is not below {below:.3e}",
+        f"  |C| peaked at t = {run.t_peak_C:.6g} s: max|C| = {run.max_abs_C:.3e} J "
+        f"on an energy scale sup max(|E|,|Z_T|,|Z|) = {run.max_scale:.3e} J (datum z = {run.datum:g} m)",
+        f"  run: {run.case} with {run.solver} ({setting}), status {run.status}, "
+        f"t = [0, {run.t_stop:.6g}] s, {run.stats.get('n_steps', '?')} steps, {len(run.events)} events",
+    ]
+    if run.status != "ok" and run.message:
+        lines.append(f"  message: {run.message}")
+    return "\n".join(lines)
+
+
+def assert_delta_E(run, below: float):
+    """Assert ``run.delta_E < below``; raise :class:`AssertionError` with a readable message.
+
+    Parameters
+    ----------
+    run : :class:`harness.simulate.Run`
+    below : the bound on ``delta_E = sup|C| / sup max(|E|, |Z_T|, |Z|)`` (dimensionless, > 0).
+
+    A non-finite ``delta_E`` (a diverged run) fails.
+    """
+    if not (isinstance(below, (int, float)) and math.isfinite(below) and below > 0):
+        raise ValueError(f"below must be a finite number > 0, got {below!r}")
+    d = run.delta_E
+    if not (math.isfinite(d) and d < below):
+        __tracebackhide__ = True  # noqa: F841  (pytest: show the assertion, not this frame)
+        raise AssertionError(delta_E_message(run, below))
+
+
+try:  # the fixture exists only where pytest is installed
+    import pytest
+
+    @pytest.fixture
+    def harness_run():
+        """:func:`harness.simulate.run`, for tests that simulate a case."""
+        from .simulate import run
+
+        return run
+except ImportError:  # pragma: no cover
+    pass

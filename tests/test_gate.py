@@ -1,0 +1,93 @@
+"""The CI gate: exit 0 when the thresholds hold, 1 with a readable table when one fails, 2 on a bad
+configuration (one line naming the key)."""
+from __future__ import annotations
+
+import math
+import textwrap
+
+import pytest
+
+from harness import gate
+from harness.cli import main as cli_main
+from harness.simulate import run
+
+# a short oscillator run keeps these tests fast (t_end = 1 s, 100 RK4 steps)
+CHECK = """
+[[tool.harness.gate.check]]
+case = "oscillator"
+solver = "rk4"
+h = 0.05
+t_end = 1.0
+delta_E_max = {bound}
+"""
+
+
+def _write(tmp_path, text, name="gate.toml"):
+    f = tmp_path / name
+    f.write_text(textwrap.dedent(text))
+    return str(f)
+
+
+@pytest.fixture(scope="module")
+def measured():
+    """delta_E of the configured run, measured independently of the gate."""
+    return run("oscillator", "rk4", h=0.05, t_end=1.0).delta_E
+
+
+def test_default_config_parses():
+    checks = gate.load_config()
+    assert checks and all(c.bounds or c.status for c in checks)
+
+
+def test_holding_threshold_exits_0(tmp_path, measured, capsys):
+    cfg = _write(tmp_path, CHECK.format(bound=2 * measured))
+    assert cli_main(["gate", "--config", cfg]) == 0
+    out = capsys.readouterr().out
+    assert "gate passed" in out and f"{measured:.3e}" in out
+
+
+def test_broken_threshold_exits_1_with_table(tmp_path, measured, capsys):
+    bound = measured / 10
+    cfg = _write(tmp_path, CHECK.format(bound=bound))
+    assert cli_main(["gate", "--config", cfg]) == 1
+    out = capsys.readouterr().out
+    failed = out.split("gate FAILED")[1]
+    assert "measured" in failed and "bound" in failed and "by" in failed
+    row = [ln for ln in failed.splitlines() if "delta_E" in ln][0]
+    assert f"{measured:.3e}" in row and f"{bound:.3e}" in row
+    assert "x10 of bound" in row                      # by how much: measured / bound
+
+
+def test_results_match_an_independent_run(tmp_path, measured):
+    cfg = _write(tmp_path, CHECK.format(bound=1.0))
+    (res,) = gate.evaluate(gate.load_config(cfg))
+    assert res.passed and math.isclose(res.measured, measured, rel_tol=1e-12)
+
+
+def test_pyproject_style_and_plain_files(tmp_path):
+    plain = _write(tmp_path, CHECK.format(bound=1.0).replace("tool.harness.gate.", ""))
+    assert gate.load_config(plain)[0].case == "oscillator"
+
+
+@pytest.mark.parametrize("text, key", [
+    (CHECK.format(bound=1.0).replace('"oscillator"', '"oscilator"'), "check[0].case"),
+    (CHECK.format(bound=1.0).replace('"rk4"', '"rk5"'), "check[0].solver"),
+    (CHECK.format(bound='"small"'), "check[0].delta_E_max"),
+    (CHECK.format(bound=1.0).replace("delta_E_max", "delta_e_max"), "check[0].delta_e_max"),
+    (CHECK.format(bound=1.0) + 'params = {m_0 = 2.0}\n', "check[0].params"),
+    (CHECK.format(bound=-1.0), "check[0].delta_E_max"),
+    (CHECK.format(bound=1.0).replace("h = 0.05", "h = 0"), "check[0].h"),
+    (CHECK.format(bound=1.0) + "order_min = 3.5\n", "check[0].order_min"),
+    ("[tool.harness.gate]\n", "tool.harness.gate.check"),
+    ("[[tool.harness.gate.check]\n", "not valid TOML"),
+])
+def test_bad_config_exits_2_with_one_line(tmp_path, capsys, text, key):
+    cfg = _write(tmp_path, text)
+    assert cli_main(["gate", "--config", cfg]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and key in err, err
+
+
+def test_missing_file_exits_2(tmp_path, capsys):
+    assert cli_main(["gate", "--config", str(tmp_path / "nope.toml")]) == 2
+    assert "no such file" in capsys.readouterr().err
