@@ -1,0 +1,78 @@
+"""The command line: outputs of `run`, and bad input as one line, exit 2, nothing written."""
+import json
+import os
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "harness", *args], capture_output=True, text=True,
+                          cwd=cwd or ROOT, timeout=120)
+
+
+def test_run_writes_trajectory_summary_and_events(tmp_path):
+    out = tmp_path / "o"
+    p = cli("run", "pendulum", "--solver", "rk4", "--h", "0.01", "--output-dt", "0.1", "--out", str(out))
+    assert p.returncode == 0, p.stderr
+    assert "delta_E=" in p.stdout
+    traj = pd.read_csv(out / "trajectory.csv")
+    for col in ("t", "theta", "theta_dot", "T", "V", "E", "Z_T", "Z", "C"):
+        assert col in traj.columns
+    assert traj["t"].iloc[1] == pytest.approx(0.1)
+    s = json.loads((out / "summary.json").read_text())
+    for key in ("case", "solver", "settings", "t_end", "status", "message", "delta_E", "max_abs_C",
+                "max_scale", "n_steps", "n_rejected", "n_rhs", "n_jac", "n_events", "wall_s", "versions"):
+        assert key in s
+    assert s["status"] == "ok" and s["n_steps"] == 1000 and s["n_rhs"] == 4000
+    assert (out / "events.csv").exists()
+
+
+def test_cases_and_solvers_listing():
+    assert "oscillator" in cli("cases").stdout
+    out = cli("solvers").stdout
+    for name in ("rk4", "DOP853", "Radau", "BDF", "LSODA", "RK45", "RK23"):
+        assert name in out
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["run", "nope"], "valid: "),
+    (["run", "oscillator", "--solver", "foo"], "valid: "),
+    (["run", "oscillator", "--h", "0"], "--h"),
+    (["run", "oscillator", "--h", "-0.01"], "--h"),
+    (["run", "oscillator", "--t-end", "0"], "--t-end"),
+    (["run", "oscillator", "--set", "k=nan"], "finite"),
+    (["run", "oscillator", "--set", "k=inf"], "finite"),
+    (["run", "oscillator", "--set", "mu=0.2", "--t-end", "10"], "t = 5 s"),
+    (["run", "oscillator", "--set", "nope=1"], "valid: "),
+    (["run", "oscillator", "--solver", "DOP853:rtol=-1"], "rtol"),
+    (["run", "oscillator", "--h", "0.001", "--output-dt", "0.0015"], "multiple"),
+])
+def test_bad_input_is_one_line_exit_2_nothing_written(tmp_path, capsys, args, needle):
+    from harness.cli import main
+
+    out = tmp_path / "never"
+    assert main([*args, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "Traceback" not in err, err
+    assert needle in lines[0]
+    assert not out.exists()
+
+
+def test_bad_input_in_a_subprocess():
+    p = cli("run", "oscillator", "--set", "mu=0.2", "--t-end", "10")
+    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "reaches zero at t = 5 s" in p.stderr
+
+
+def test_blow_up_is_a_status_not_a_traceback(tmp_path):
+    # RK4 is unstable for w h > 2.83: w = 10 rad/s, h = 0.5 s grows x by ~21 per step until overflow
+    p = cli("run", "oscillator", "--set", "mu=0", "--h", "0.5", "--t-end", "400", "--out", str(tmp_path / "d"))
+    assert p.returncode == 1
+    assert "status=diverged" in p.stdout and "t = " in p.stdout
+    s = json.loads((tmp_path / "d" / "summary.json").read_text())
+    assert s["status"] == "diverged"
