@@ -35,6 +35,7 @@ import numpy as np
 from . import checking
 from .case import Case, InputError, Setup, get_case
 from .problem import Problem, SingularMassMatrix
+from solvers.base import ConvergenceError
 
 #: stop a run whose contacts switch more often than this (chattering)
 MAX_EVENTS = 20000
@@ -275,6 +276,9 @@ def _fixed_step_loop(setup: Setup, solver, ev: Evaluator, h: float, t_end: float
                     sub_t = t_new
                     ts.append(sub_t)
                     ys.append(state.y.copy())
+        except ConvergenceError as exc:
+            status, message = "failed", f"{exc} (failed at t = {exc.t:.6g} s)"
+            break
         except (_Diverged, SingularMassMatrix, OverflowError, ZeroDivisionError, FloatingPointError) as exc:
             t_bad = exc.args[0] if isinstance(exc, _Diverged) else ta
             status, message = "diverged", f"non-finite state or singular mass matrix at t = {t_bad:.6g} s"

@@ -35,6 +35,17 @@ class SettingsError(ValueError):
     """A bad solver name or setting (the message names it and what would be right)."""
 
 
+class ConvergenceError(ArithmeticError):
+    """An implicit solver's iteration did not converge on a step; ``t`` [s] is the step's start.
+
+    The fixed-step driver turns it into status ``failed`` with the time (not a traceback).
+    """
+
+    def __init__(self, t: float, message: str):
+        super().__init__(message)
+        self.t = float(t)
+
+
 @dataclass(frozen=True)
 class Param:
     """A solver setting: default, a check returning an error text (or None), a docstring."""
