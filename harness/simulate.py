@@ -202,6 +202,28 @@ def _hermite_gap_root(problem, ev, t0, y0, t1, y1, idx, n):
     return hi
 
 
+def _deflated_gap(ev, i, t0, y0, n):
+    """Event function of gap ``i`` for a segment that starts on its own zero at ``t0``.
+
+    The located switch leaves the gap at round-off (either sign) and the gap may cross zero again
+    inside the first step (a short lift-off), which a sign test on the step ends cannot see.
+    ``u(t) / (t - t0)`` removes the known root: it starts at ``u'(t0)`` (the side the gap moves
+    to) and changes sign at the next zero of ``u`` only.
+    """
+    y0 = np.asarray(y0, float)
+    u0 = ev.gaps(t0, y0)[i]
+    eps = 1e-7 * max(1.0, abs(t0))
+    y_ahead = y0.copy()
+    y_ahead[:n] += eps * y0[n:2 * n]
+    rate0 = (ev.gaps(t0 + eps, y_ahead)[i] - u0) / eps
+
+    def fn(s, yy):
+        if s - t0 <= 0.0:
+            return rate0
+        return (ev.gaps(s, yy)[i] - u0) / (s - t0)
+    return fn
+
+
 def _state_J(problem, t, y, h):
     """Contact states at the start of a step; a gap at zero (just landed) takes the side it moves to."""
     n = problem.n
@@ -237,6 +259,7 @@ def _fixed_step_loop(setup: Setup, solver, ev: Evaluator, h: float, t_end: float
     split = breakpoint_aware or land_on_events
     bps = problem.breakpoints(0.0, N * h + 0.5 * h) if split else []
     gaps_prev = problem.gaps(0.0, y0)
+    landed = None  # (contact, state) of a switch the last step was cut to land on
     n_steps = 0
     t_last_print = time.perf_counter()
     for k in range(N):
@@ -252,6 +275,11 @@ def _fixed_step_loop(setup: Setup, solver, ev: Evaluator, h: float, t_end: float
                         ev.select = sub_t + 0.5 * hh
                     if land_on_events:
                         ev.J = _state_J(problem, sub_t, state.y, hh)
+                        if landed is not None:
+                            # the step ended on a located switch: the RK state's gap is only
+                            # near zero (either side), so apply the flip instead of re-reading it
+                            ev.J[landed[0]] = landed[1]
+                            landed = None
                     new = solver.step(ev, sub_t, state, hh)
                     n_steps += 1
                     if not np.all(np.isfinite(new.y)):
@@ -272,6 +300,7 @@ def _fixed_step_loop(setup: Setup, solver, ev: Evaluator, h: float, t_end: float
                                 t_new = t_star
                             events.append(_event(t_new, problem.contact_names[i_star],
                                                  "opening" if ev.J[i_star] > 0 else "closing"))
+                            landed = (i_star, 0.0 if ev.J[i_star] > 0 else 1.0)
                     state = new
                     sub_t = t_new
                     ts.append(sub_t)
@@ -322,13 +351,17 @@ def _adaptive_loop(setup: Setup, solver, ev: Evaluator, t_end: float, progress):
     status, message = "ok", ""
     n_steps = n_rej = 0
     nc = len(problem.contact_names)
+    switched = None  # (contact index, time) of the switch the current segment starts at
     while t < t_end - 1e-14:
         seg_end = next(b for b in edges if b > t + 1e-14)
         ev.select = 0.5 * (t + seg_end)
         ev.J = list(J)
         evs = []
         for i in range(nc):
-            fn = (lambda s, yy, i=i: ev.gaps(s, yy)[i])
+            if switched is not None and switched[0] == i and switched[1] == t:
+                fn = _deflated_gap(ev, i, t, y, problem.n)
+            else:
+                fn = (lambda s, yy, i=i: ev.gaps(s, yy)[i])
             fn.terminal = True
             fn.direction = -1.0 if J[i] > 0 else 1.0
             evs.append(fn)
@@ -367,6 +400,7 @@ def _adaptive_loop(setup: Setup, solver, ev: Evaluator, t_end: float, progress):
                     status, message = "diverged", f"more than {MAX_EVENTS} contact switches (chattering)"
                     break
                 t, y = te, ye
+                switched = (k, te)
                 continue
             s = k - nc
             status = problem.stop_status[s]
