@@ -1,0 +1,315 @@
+"""Mutation tests of the oracle: realistic coding errors injected into the equations of motion.
+
+Each mutation of :data:`CATALOGUE` changes ``M q'' = r`` only; the checking-function rates
+``Z_T'``, ``Z'`` and the energies keep the correct ``T, V, f`` (as a wrong hand-coded or generated
+EOM would be judged by a correct oracle).  Two oracles judge each mutated run:
+
+* ``C`` / ``delta_E`` along the mutated trajectory (a tight solver), flagged when ``delta_E`` exceeds
+  a threshold set from the clean runs (``THRESHOLD_FACTOR`` x the largest clean ``delta_E``);
+* the second formulation: the accelerations ``q''`` of the mutated equations against those of
+  Lagrange's form of the *correct* model at random states, flagged when they differ by more than
+  ``SECOND_FORM_TOL`` (relative).
+
+``C' = q'^T e`` for an error ``e`` in the equations (method.md), so an error that does no power
+(``q'^T e = 0``: a skew-symmetric ``G q'``, a transposed momentum Jacobian) leaves ``C`` at the
+integration error: only the second formulation sees it.
+
+Model-level mutations (``offset_wrong_frame``, ``transposed_rotation``) derive the EOM from a wrong
+model, built by the case with the parameter ``offset_frame`` (the ``random-tree`` case has it), and
+the rates from the correct one.  :func:`detection_matrix` runs the whole catalogue on random trees.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import sympy as sp
+
+from . import nielsen
+from .case import get_case
+from .model import Model
+from .problem import Problem, _compile_accel, _compile_eom, _compile_gaps, _compile_post, compile_model
+
+#: the tight solver of the detection runs
+SOLVER = "DOP853:rtol=1e-10:atol=1e-10"
+#: delta_E flags a mutation when above this factor times the largest clean delta_E of the sample
+THRESHOLD_FACTOR = 10.0
+#: the second formulation flags a relative difference of q'' above this
+SECOND_FORM_TOL = 1e-7
+#: an equation change below this (relative, in q'') counts as no change: the mutation is inert
+INERT_TOL = 1e-10
+
+
+@dataclass(frozen=True)
+class Mutation:
+    """A seeded coding error: ``level`` 'eom' (a change of ``r``) or 'model' (EOM of a wrong model)."""
+
+    name: str
+    description: str
+    power_free: bool = False
+    level: str = "eom"
+    offset_frame: str | None = None
+
+
+CATALOGUE = {m.name: m for m in [
+    Mutation("drop_mass_rate", "every term with a mass or inertia rate m', j' dropped from r "
+             "(the N q' term of d/dt(M q'))"),
+    Mutation("drop_dT_dq", "the -2 dT/dq term of Nielsen's equation dropped"),
+    Mutation("nielsen_factor_1", "factor 1 instead of 2 before dT/dq in Nielsen's equation"),
+    Mutation("transposed_jacobian", "the momentum Jacobian P = d(dT/dq')/dq used transposed in "
+             "d/dt(dT/dq') = ... + P q' (the Coriolis term): P^T q'", power_free=True),
+    Mutation("gravity_sign", "wrong sign of gravity in dV/dq"),
+    Mutation("missing_dV_dt", "V's explicit time dependence (mass laws, prescribed coordinates, "
+             "offsets) frozen at t = 0 in dV/dq: a V(q) without dV/dt"),
+    Mutation("ungated_dampers", "contact dampers acting outside contact (gate dropped)"),
+    Mutation("offset_wrong_frame", "mass-centre offset rotated with the parent's angle instead of "
+             "the body's", level="model", offset_frame="parent"),
+    Mutation("transposed_rotation", "mass-centre offset rotated with R(theta)^T instead of R(theta)",
+             level="model", offset_frame="transposed"),
+    Mutation("skew", "a power-free skew-symmetric term G q' (G^T = -G) added to the equations "
+             "(trees with >= 2 coordinates)", power_free=True),
+]}
+
+
+# ---------------------------------------------------------------------------------------------
+def mass_rate_symbols(model: Model, S: nielsen.Symbols) -> list:
+    """The rate symbols of the laws a body mass or inertia depends on."""
+    used = set()
+    for b in model.bodies:
+        used |= sp.sympify(b.mass).free_symbols | sp.sympify(b.inertia).free_symbols
+    return [sd for ls, sd in zip(model.laws, S.law_d) if ls.symbol in used]
+
+
+def skew_matrix(n: int, scale: float, rng) -> list:
+    """A random ``n x n`` skew-symmetric matrix (entries ~ ``scale``) as nested lists."""
+    A = rng.normal(size=(n, n)) * scale
+    G = 0.5 * (A - A.T)
+    return [[float(G[i, j]) for j in range(n)] for i in range(n)]
+
+
+def mutate_equations(eq: nielsen.Equations, model: Model, name: str, *, skew=None,
+                     eom_eq: nielsen.Equations | None = None) -> nielsen.Equations:
+    """``eq`` with mutation ``name`` applied to ``M`` and ``r`` (rates untouched).
+
+    ``skew``: the matrix ``G`` of the ``skew`` mutation; ``eom_eq``: the equations of the wrong model
+    for a model-level mutation.
+    """
+    S = eq.S
+    n = len(S.q)
+    r = list(eq.r)
+    M = eq.M
+    if name == "drop_mass_rate":
+        zero = {s: 0 for s in mass_rate_symbols(model, S)}
+        r = [ri.xreplace(zero) for ri in r]
+    elif name == "drop_dT_dq":
+        r = [ri - 2 * d for ri, d in zip(r, eq.dT_dq)]
+    elif name == "nielsen_factor_1":
+        r = [ri - d for ri, d in zip(r, eq.dT_dq)]
+    elif name == "transposed_jacobian":
+        p = nielsen.gradient(eq.en.T, S.qd)
+        P = [[sp.diff(p[i], S.q[j]) for j in range(n)] for i in range(n)]
+        r = [ri + sum(((P[i][j] - P[j][i]) * S.qd[j] for j in range(n)), sp.S.Zero)
+             for i, ri in enumerate(r)]
+    elif name == "gravity_sign":
+        r = [ri + 2 * d for ri, d in zip(r, nielsen.gradient(eq.en.V_g, S.q))]
+    elif name == "missing_dV_dt":
+        frozen = {S.t: 0.0}
+        for ls in model.laws:
+            frozen[ls.symbol] = ls.law.evaluate(0.0)[0]
+        V0 = eq.en.V.xreplace(frozen)
+        r = [ri + a - b for ri, a, b in zip(r, nielsen.gradient(eq.en.V, S.q), nielsen.gradient(V0, S.q))]
+    elif name == "ungated_dampers":
+        f_wrong = nielsen.energies(model, S, {"ungated_dampers": True}).f
+        r = [ri + a - b for ri, a, b in zip(r, f_wrong, eq.en.f)]
+    elif name == "skew":
+        G = skew if skew is not None else [[0] * n for _ in range(n)]
+        r = [ri - sum((G[i][j] * S.qd[j] for j in range(n)), sp.S.Zero) for i, ri in enumerate(r)]
+    elif CATALOGUE.get(name) is not None and CATALOGUE[name].level == "model":
+        if eom_eq is None:
+            raise ValueError(f"mutation {name!r} needs the equations of the wrong model (eom_eq)")
+        M, r = eom_eq.M, list(eom_eq.r)
+    else:
+        raise ValueError(f"unknown mutation {name!r} (valid: {', '.join(CATALOGUE)})")
+    return dataclasses.replace(eq, M=M, r=r)
+
+
+def compile_equations(model: Model, eq: nielsen.Equations, share: Problem | None = None) -> Problem:
+    """A :class:`harness.problem.Problem` from given equations (as ``compile_model`` does after
+    deriving).  ``share``: a problem of the same model whose post-processing, gap and ``eom``
+    functions are reused (they depend on the correct ``T, V`` only, apart from ``M`` in ``T_rel``),
+    so that only the acceleration function is generated anew."""
+    t0 = time.perf_counter()
+    n = len(eq.S.q)
+    p = Problem(model=model, eq=eq, n=n, names=[s.name for s in model.q],
+                law_names=[ls.name for ls in model.laws],
+                contact_names=[c.name for c in model.contacts],
+                output_names=list(model.outputs), stop_names=[s.name for s in model.stops],
+                stop_status=[s.status for s in model.stops])
+    p._accel = _compile_accel(eq, n)
+    if share is not None:
+        p._eom, p._post, p._gaps = share._eom, share._post, share._gaps
+    else:
+        p._eom = _compile_eom(eq, n)
+        p._post = _compile_post(eq, model, n)
+        p._gaps = _compile_gaps(eq, model, n) if model.contacts else None
+    p.generation_s = time.perf_counter() - t0
+    return p
+
+
+def random_states(problem: Problem, q0, t_end: float, k: int, rng):
+    """``k`` random ``(t, y, lv, J)`` around ``q0``: q +- 0.3, q' ~ N(0, 1), t in [0, t_end], J in {0, 1}."""
+    n = problem.n
+    out = []
+    for _ in range(k):
+        t = float(rng.uniform(0.0, t_end))
+        y = np.concatenate([np.asarray(q0) + rng.normal(0.0, 0.3, n), rng.normal(0.0, 1.0, n)])
+        J = [float(rng.integers(0, 2)) for _ in problem.contact_names]
+        out.append((t, y, problem.law_values(t), J))
+    return out
+
+
+def accel_difference(pa: Problem, pb: Problem, states) -> float:
+    """``max |q''_a - q''_b| / max(|q''_b|, 1e-12)`` over ``states``; ``inf`` where ``a`` fails."""
+    worst = 0.0
+    for t, y, lv, J in states:
+        ab = np.asarray(pb.accel(t, y, lv, J)[0])
+        try:
+            aa = np.asarray(pa.accel(t, y, lv, J)[0])
+        except ArithmeticError:
+            return math.inf
+        worst = max(worst, float(np.max(np.abs(aa - ab)) / max(float(np.max(np.abs(ab))), 1e-12)))
+    return worst
+
+
+# ---------------------------------------------------------------------------------------------
+def tree_trial(seed: int, case: str = "random-tree", mutations=None, n_states: int = 8,
+               solver: str = SOLVER, params: dict | None = None) -> list[dict]:
+    """Clean and mutated runs of one random tree: one row per mutation (plus ``clean``).
+
+    Row fields: ``seed, mutation, n_q, n_bodies, inert`` (the mutation does not change this tree's
+    equations), ``delta_E`` (of the run with the mutated EOM), ``status``, ``second_form_diff``
+    (relative ``q''`` difference to Lagrange's form of the correct model), ``eq_change`` (to the
+    clean Nielsen equations), ``gen_s``, ``run_s``.
+    """
+    from .simulate import run
+
+    cs = get_case(case)
+    p = {"seed": seed, **(params or {})}
+    setup = cs.setup(p)
+    clean = setup.problem
+    model = clean.model
+    lagrange = compile_model(cs.build_model(cs.resolve(p)), form="lagrange")
+    rng = np.random.default_rng([seed, 2024])
+    states = random_states(clean, setup.q0, setup.t_end, n_states, rng)
+    mutations = list(CATALOGUE) if mutations is None else list(mutations)
+    t_run = time.perf_counter()
+    r0 = run(cs, solver, setup=setup)
+    rows = [dict(seed=seed, mutation="clean", n_q=clean.n, n_bodies=len(model.bodies), inert=False,
+                 delta_E=r0.delta_E, status=r0.status,
+                 second_form_diff=accel_difference(clean, lagrange, states), eq_change=0.0,
+                 gen_s=clean.generation_s, run_s=time.perf_counter() - t_run)]
+    M0, _ = clean.mass_matrix_and_rhs(0.0, setup.q0, setup.qd0)
+    scale = float(np.mean(np.diag(M0)))
+    for name in mutations:
+        mut = CATALOGUE[name]
+        t_gen = time.perf_counter()
+        eom_eq = None
+        if mut.level == "model":
+            wrong = cs.build_model(cs.resolve({**p, "offset_frame": mut.offset_frame}))
+            eom_eq = nielsen.derive(wrong)
+        G = skew_matrix(clean.n, scale, rng) if name == "skew" else None
+        eq_m = mutate_equations(clean.eq, model, name, skew=G, eom_eq=eom_eq)
+        pm = compile_equations(model, eq_m, share=clean)
+        gen_s = time.perf_counter() - t_gen
+        change = accel_difference(pm, clean, states)
+        row = dict(seed=seed, mutation=name, n_q=clean.n, n_bodies=len(model.bodies),
+                   inert=bool(change <= INERT_TOL), eq_change=change,
+                   second_form_diff=accel_difference(pm, lagrange, states), gen_s=gen_s)
+        t_run = time.perf_counter()
+        if row["inert"]:
+            row.update(delta_E=math.nan, status="inert")
+        else:
+            su = dataclasses.replace(setup, problem=pm)
+            try:
+                rm = run(cs, solver, setup=su)
+                row.update(delta_E=rm.delta_E, status=rm.status)
+            except Exception as exc:  # noqa: BLE001  (a mutated EOM may break anything: flagged)
+                row.update(delta_E=math.inf, status=f"error: {type(exc).__name__}")
+        row["run_s"] = time.perf_counter() - t_run
+        rows.append(row)
+    return rows
+
+
+def trials(n_trees: int, seed: int = 0, mutations=None, progress=None) -> "pandas.DataFrame":
+    """:func:`tree_trial` on the trees ``seed, seed + 1, ..., seed + n_trees - 1`` (long format)."""
+    import pandas as pd
+
+    rows = []
+    for k in range(n_trees):
+        rows += tree_trial(seed + k, mutations=mutations)
+        if progress:
+            progress(k + 1, n_trees)
+    return pd.DataFrame(rows)
+
+
+def summarize(df) -> "pandas.DataFrame":
+    """The detection matrix from :func:`trials` rows: one row per mutation.
+
+    Columns: ``mutation, power_free, n_trees, n_applicable`` (trees whose equations it changes),
+    ``threshold`` (the delta_E threshold: THRESHOLD_FACTOR x the largest clean delta_E),
+    ``C_detect`` and ``second_detect`` (fraction of applicable trees flagged), ``min_ratio`` and
+    ``median_ratio`` (mutated / clean delta_E over the applicable trees), ``n_failed_runs``.
+    """
+    import pandas as pd
+
+    clean = df[df.mutation == "clean"].set_index("seed")
+    thr = THRESHOLD_FACTOR * float(clean.delta_E.max())
+    out = [dict(mutation="clean", power_free=False, n_trees=len(clean), n_applicable=len(clean),
+                threshold=thr, C_detect=float(np.mean(clean.delta_E > thr)),
+                second_detect=float(np.mean(clean.second_form_diff > SECOND_FORM_TOL)),
+                min_ratio=1.0, median_ratio=1.0, n_failed_runs=int(np.sum(clean.status != "ok")),
+                max_clean_delta_E=float(clean.delta_E.max()),
+                max_clean_second_diff=float(clean.second_form_diff.max()))]
+    for name, mut in CATALOGUE.items():
+        d = df[(df.mutation == name)]
+        if d.empty:
+            continue
+        a = d[~d.inert]
+        ratio = a.delta_E.values / clean.loc[a.seed, "delta_E"].values if len(a) else np.array([])
+        out.append(dict(mutation=name, power_free=mut.power_free, n_trees=len(d), n_applicable=len(a),
+                        threshold=thr,
+                        C_detect=float(np.mean(a.delta_E > thr)) if len(a) else math.nan,
+                        second_detect=float(np.mean(a.second_form_diff > SECOND_FORM_TOL)) if len(a) else math.nan,
+                        min_ratio=float(np.min(ratio)) if len(a) else math.nan,
+                        median_ratio=float(np.median(ratio)) if len(a) else math.nan,
+                        n_failed_runs=int(np.sum(~a.status.isin(["ok"])))))
+    return pd.DataFrame(out)
+
+
+def detection_matrix(n_trees: int, seed: int = 0) -> "pandas.DataFrame":
+    """Per mutation, the fraction of random trees in which ``C`` (delta_E) and the second formulation
+    flag it, and the smallest ratio of mutated to clean ``delta_E`` (see :func:`summarize`)."""
+    return summarize(trials(n_trees, seed))
+
+
+def write_detection_matrix(path, n_trees: int, seed: int = 0, trials_path=None) -> "pandas.DataFrame":
+    """Compute the detection matrix and write it as CSV to ``path`` (and the per-tree rows to
+    ``trials_path`` if given); returns the matrix."""
+    df = trials(n_trees, seed)
+    if trials_path is not None:
+        df.to_csv(trials_path, index=False)
+    mat = summarize(df)
+    mat.to_csv(path, index=False)
+    return mat
+
+
+if __name__ == "__main__":  # python -m harness.mutation N SEED OUT.csv
+    import sys
+
+    n, s = int(sys.argv[1]) if len(sys.argv) > 1 else 20, int(sys.argv[2]) if len(sys.argv) > 2 else 0
+    out = sys.argv[3] if len(sys.argv) > 3 else "detection_matrix.csv"
+    mat = write_detection_matrix(out, n, s, trials_path=out.replace(".csv", "_trials.csv"),)
+    print(mat.to_string(index=False))
