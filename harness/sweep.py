@@ -1,0 +1,826 @@
+"""Convergence tables: grids of (solver, h) runs on one case, a tight reference, orders and damping.
+
+``sweep(case, solvers, hs)`` runs every (fixed-step solver, h) and every (adaptive solver, tol) of the
+grid as an independent job (a local process pool by default, or an existing Dask cluster), and
+judges each run three ways:
+
+* **oracle**: ``delta_E``, ``delta_K`` and ``max|C|`` on the solver's own steps (:mod:`harness.checking`);
+* **reference**: ``err_ref`` = ``max_n max_i |q_i(t_n) - q_i,ref(t_n)|`` [m or rad, as the coordinates]
+  on the run's grid (a fixed-step run's ``t_n = n h``; an adaptive run's dense output on the
+  reference grid).  The reference is the case's exact solution where one exists (``case.exact(p)``),
+  otherwise a tight run (:data:`REFERENCE_SOLVER`, contact switches located, restarted at every
+  breakpoint) sampled by its dense output on a grid that contains every swept grid.  It is checked
+  by its own ``delta_E`` and by a second, different tight solver (:data:`CHECK_SOLVER`), and cached
+  on disk (key: case, parameters, interval, grid, solvers, harness version and a hash of the model
+  code; the key is stored in the file and verified on load);
+* **damping**: ``amp_ratio`` and ``period_err`` of the case's dominant free vibration against the
+  reference (:mod:`harness.damping`); on the linear oscillator (``oscillator --set mu=0``) next to the
+  theory of the scheme's amplification matrix (:mod:`solvers.amplification`).
+
+Orders (:mod:`harness.orders`): ``order`` between neighbouring h (log-log slope, any ratio), flagged
+instead of computed where an error is at round-off; a least-squares fit over the asymptotic range
+for ``err_ref`` and ``delta_E`` per solver (``Sweep.orders``).  Adaptive solvers are fitted against
+the tolerance (tolerance proportionality: slope 1 is ideal).
+
+The default sweep of each case is :data:`DEFAULT_SWEEPS` (used by ``python -m harness sweep CASE``
+without options and by the report).
+"""
+from __future__ import annotations
+
+import hashlib
+import inspect
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from .case import InputError, get_case
+from .damping import DampingSpec, measure
+from .orders import fit_order, observed_orders
+
+#: the tight reference and its independent check (a different method family)
+REFERENCE_SOLVER = "DOP853:rtol=1e-12:atol=1e-13"
+CHECK_SOLVER = "Radau:rtol=1e-10:atol=1e-12"
+_EPS = float(np.finfo(float).eps)
+#: the statuses of a run that ended as the case intends (not a numerical failure)
+FINISHED = ("ok", "tipped", "stopped")
+
+
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SweepDefaults:
+    """The default sweep of a case: solvers, step sizes [s], tolerances, the damping measurement.
+
+    ``damping``: a :class:`DampingSpec` or a function of the resolved parameters returning one;
+    ``linear_omega``: function of the parameters returning the natural circular frequency
+    ``w`` [rad/s] where the case is the linear constant-coefficient oscillator (theory columns),
+    else None; ``atol_ratio``: ``atol = atol_ratio * tol`` for the adaptive solvers.
+    """
+
+    solvers: tuple
+    hs: tuple
+    tols: tuple = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
+    damping: Any = None
+    linear_omega: Callable | None = None
+    atol_ratio: float = 1e-3
+
+    def damping_for(self, p: dict) -> DampingSpec | None:
+        return self.damping(p) if callable(self.damping) else self.damping
+
+
+_NEWMARK = ("newmark-avg", "newmark-linear", "newmark-damped", "hht", "genalpha")
+
+
+def _oscillator_omega(p):
+    const = p["mu"] == 0 and (p["law"] == "linear" or p["mu2"] == 0)
+    return math.sqrt(p["k"] / p["m0"]) if const else None
+
+
+#: the default sweep of each case, in one visible place
+DEFAULT_SWEEPS: dict[str, SweepDefaults] = {
+    "oscillator": SweepDefaults(
+        solvers=("rk4",) + _NEWMARK + ("DOP853",),
+        hs=(0.08, 0.04, 0.02, 0.01, 0.005),
+        tols=(1e-5, 1e-6, 1e-7, 1e-8, 1e-9),
+        damping=DampingSpec("x", window=("last", 0.3), method="fit"),
+        linear_omega=_oscillator_omega),
+    "pendulum": SweepDefaults(
+        solvers=("rk4", "newmark-avg", "hht", "DOP853"),
+        hs=(0.04, 0.02, 0.01, 0.005),
+        damping=DampingSpec("theta", window=("last", 0.3), detrend=None, method="peak")),
+    "excavator": SweepDefaults(
+        solvers=("rk4", "newmark-avg", "hht", "genalpha", "DOP853"),
+        hs=(0.03, 0.02, 0.01, 0.005, 0.0025),
+        tols=(1e-6, 1e-8, 1e-10),
+        damping=lambda p: DampingSpec("y", window=(0.5, 1.5) if p["example"] == "A" else (5.0, 6.0),
+                                      detrend=2, method="peak")),
+    "crane": SweepDefaults(
+        solvers=("rk4", "newmark-avg", "hht", "DOP853"),
+        hs=(0.03, 0.02, 0.01, 0.005, 0.0025),
+        tols=(1e-6, 1e-8, 1e-10),
+        damping=DampingSpec("y", window=(0.5, 1.5), detrend=2, method="peak")),
+}
+
+
+def defaults_for(case) -> SweepDefaults:
+    """The case's entry of :data:`DEFAULT_SWEEPS`, or a generic one (rk4 and DOP853 around ``case.h``)."""
+    if case.name in DEFAULT_SWEEPS:
+        return DEFAULT_SWEEPS[case.name]
+    h = float(case.h)
+    return SweepDefaults(solvers=("rk4", "DOP853"), hs=(4 * h, 2 * h, h, h / 2),
+                         damping=None)
+
+
+# ---------------------------------------------------------------------------------------------
+def parse_list(text, name: str, positive: bool = True) -> list:
+    """``"a,b,c"`` -> floats; empty, non-numeric or (``positive``) non-positive entries are bad input."""
+    if isinstance(text, (list, tuple)):
+        items = list(text)
+    else:
+        items = [s for s in str(text).split(",")]
+    if not items or all(str(s).strip() == "" for s in items):
+        raise InputError(f"{name} is empty; give a comma list of numbers > 0, e.g. 0.02,0.01,0.005")
+    out = []
+    for s in items:
+        try:
+            v = float(s)
+        except (TypeError, ValueError):
+            raise InputError(f"{name}: {s!r} is not a number (give a comma list of numbers > 0)") from None
+        if not math.isfinite(v) or (positive and v <= 0):
+            raise InputError(f"{name}: {s!r} must be a finite number > 0")
+        out.append(v)
+    if len(set(out)) != len(out):
+        raise InputError(f"{name}: {text!r} repeats a value")
+    return out
+
+
+def common_grid(hs, max_ratio: int = 2000) -> float | None:
+    """The largest ``dt`` with every ``h / dt`` an integer (to 1e-9 relative), or None."""
+    hmin = min(hs)
+    for k in range(1, max_ratio + 1):
+        dt = hmin / k
+        if all(abs(h / dt - round(h / dt)) < 1e-9 * (h / dt) for h in hs):
+            return dt
+    return None
+
+
+def _on_grid(t, h):
+    r = np.asarray(t, float) / h
+    return np.abs(r - np.round(r)) < 1e-9 * np.maximum(1.0, r)
+
+
+# ---------------------------------------------------------------------------------------------
+def run_task(task: dict) -> dict:
+    """One run of the sweep (executed in a worker): its summary numbers and its coordinates on the
+    comparison grid.  Any exception is recorded as the row's status, never raised."""
+    from .simulate import run
+
+    out = {"index": task["index"]}
+    try:
+        r = run(task["case"], task["spec"], h=task["h"], params=task["params"],
+                output_dt=task["output_dt"], breakpoint_aware=task["breakpoint_aware"])
+    except Exception as exc:  # noqa: BLE001  (a failed run is a row, not the end of the sweep)
+        msg = f"{type(exc).__name__}: {exc}".splitlines()[0]
+        out.update(status="error", message=msg, t=np.empty(0), q=np.empty((0, 0)))
+        return out
+    t, q = np.asarray(r.t, float), np.asarray(r.q, float)
+    if task["h"] is not None:
+        keep = _on_grid(t, task["h"])
+        t, q = t[keep], q[keep]
+    st = r.stats
+    sizes = np.asarray(r.step_sizes, float)
+    out.update(status=r.status, message=r.message, delta_E=r.delta_E, delta_K=r.delta_K,
+               delta_P=r.delta_P, max_abs_C=r.max_abs_C, n_rhs=int(st.get("n_rhs", 0)),
+               n_jac=int(st.get("n_jac", 0)), n_steps=int(st.get("n_steps", 0)),
+               n_rejected=int(st.get("n_rejected", 0)), wall_s=float(st.get("wall_s", math.nan)),
+               t_stop=float(r.t_stop), h_min=float(sizes.min()) if sizes.size else math.nan,
+               h_max=float(sizes.max()) if sizes.size else math.nan, n_events=len(r.events),
+               names=list(r.names), t=t, q=q)
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+_CODE_FILES = ("harness/model.py", "harness/nielsen.py", "harness/problem.py", "harness/simulate.py",
+               "harness/laws.py", "harness/codegen.py", "harness/checking.py", "solvers/scipy_ivp.py")
+
+
+def _code_hash(case) -> str:
+    """sha256 over the case module's source and the core files a reference depends on."""
+    root = Path(__file__).resolve().parent.parent
+    hsh = hashlib.sha256()
+    files = [Path(inspect.getfile(type(case)))] + [root / f for f in _CODE_FILES]
+    for f in files:
+        try:
+            hsh.update(f.read_bytes())
+        except OSError:
+            hsh.update(str(f).encode())
+    return hsh.hexdigest()[:16]
+
+
+def default_cache_dir() -> Path:
+    """``$HARNESS_CACHE`` or ``.harness-cache`` in the working directory."""
+    return Path(os.environ.get("HARNESS_CACHE", ".harness-cache"))
+
+
+def reference_key(case, p: dict, t_end: float, dt: float, check: bool) -> dict:
+    """The cache key of a reference: everything its numbers depend on."""
+    from . import __version__
+
+    return {"case": case.name, "params": {k: p[k] for k in sorted(p)}, "t_end": repr(float(t_end)),
+            "dt": repr(float(dt)), "solver": REFERENCE_SOLVER, "check": CHECK_SOLVER if check else None,
+            "harness": __version__, "code": _code_hash(case)}
+
+
+@dataclass
+class Reference:
+    """The reference solution of one sweep on one grid ``t_k = k dt``.
+
+    ``kind`` is ``"exact"`` (``case.exact(p)``) or ``"solver"`` (a tight run); ``q`` (m, rad) on ``t``;
+    ``t_stop`` [s] is where it ends (a tip-over stops the reference too); ``info`` says how it was
+    made and checked.
+    """
+
+    kind: str
+    dt: float
+    t: np.ndarray
+    q: np.ndarray
+    t_stop: float
+    status: str
+    info: dict = field(default_factory=dict)
+    exact: Callable | None = None
+
+    def at(self, t) -> np.ndarray:
+        """The reference coordinates at times ``t`` (on its grid, or anywhere for an exact one)."""
+        t = np.asarray(t, float)
+        if self.exact is not None:
+            return _exact_q(self.exact, t, self.q.shape[1])
+        k = np.round(t / self.dt).astype(int)
+        if np.any(np.abs(k * self.dt - t) > 1e-9 * max(1.0, float(np.max(np.abs(t), initial=0)))) \
+                or np.any(k >= len(self.t)):
+            raise ValueError("time not on the reference grid")
+        return self.q[k]
+
+
+def _exact_q(fn, t, n):
+    q = np.asarray(fn(t)[0], float)
+    if q.ndim == 1:
+        q = q[:, None]
+    elif q.shape[0] == n and q.shape[1] == len(t) and n != len(t):
+        q = q.T
+    return q
+
+
+def _tight_run(case, spec, params, t_end, dt):
+    from .simulate import run
+
+    return run(case, spec, params=params, t_end=t_end, output_dt=dt)
+
+
+def _run_info(r) -> dict:
+    return {"solver": r.solver, "status": r.status, "message": r.message, "t_stop": r.t_stop,
+            "delta_E": r.delta_E, "delta_K": r.delta_K, "max_abs_C": r.max_abs_C,
+            "n_steps": r.stats["n_steps"], "n_rhs": r.stats["n_rhs"], "n_events": len(r.events),
+            "wall_s": r.stats["wall_s"]}
+
+
+def _agreement(ta, qa, tb, qb):
+    n = min(len(ta), len(tb))
+    if n == 0:
+        return math.nan
+    return float(np.max(np.abs(qa[:n] - qb[:n])))
+
+
+def get_reference(case, params: dict, t_end: float, dt: float, cache=True, check: bool = True,
+                  log=None) -> Reference:
+    """The reference of ``case`` on the grid ``t_k = k dt``, ``0 <= t_k <= t_end`` (see module doc).
+
+    ``cache``: True (:func:`default_cache_dir`), False, or a folder.  ``check``: also run
+    :data:`CHECK_SOLVER` and report its agreement (for an exact reference: the tight solver's
+    agreement with the exact solution).
+    """
+    p = case.resolve(params)
+    ex = case.exact(p)
+    n_grid = int(round(t_end / dt))
+    tgrid = np.arange(n_grid + 1) * dt
+    key = reference_key(case, p, t_end, dt, check)
+    if ex is not None:
+        info = {"kind": "exact", "source": f"{type(case).__name__}.exact(p), the case's closed-form "
+                                          f"solution", "grid_dt": dt, "t_end": t_end}
+        n = len(case.setup(params).q0)
+        q = _exact_q(ex, tgrid, n)
+        if check:
+            r = _tight_run(case, REFERENCE_SOLVER, params, t_end, dt)
+            info["check"] = _run_info(r)
+            info["check"]["agreement"] = _agreement(tgrid, q, r.t, r.q)
+            info["agreement"] = info["check"]["agreement"]
+        return Reference("exact", dt, tgrid, q, float(tgrid[-1]), "ok", info, ex)
+
+    path = None
+    if cache is not False:
+        folder = default_cache_dir() if cache is True else Path(cache)
+        digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
+        path = folder / f"ref-{case.name}-{digest}.npz"
+        if path.exists():
+            try:
+                with np.load(path, allow_pickle=False) as z:
+                    stored = json.loads(str(z["key"]))
+                    if stored == key:
+                        info = json.loads(str(z["info"]))
+                        info["cache"] = {"path": str(path), "hit": True, "key": key}
+                        return Reference("solver", dt, z["t"], z["q"], float(info["t_stop"]),
+                                         info["status"], info)
+            except (OSError, ValueError, KeyError):
+                pass  # unreadable or stale: recompute and overwrite
+    if log:
+        log(f"reference: {REFERENCE_SOLVER} on {case.name} (t_end = {t_end:g} s, grid {dt:g} s)")
+    r = _tight_run(case, REFERENCE_SOLVER, params, t_end, dt)
+    info = {"kind": "solver", **_run_info(r), "grid_dt": dt, "t_end": t_end,
+            "events_located": True, "restarted_at_breakpoints": True}
+    if check:
+        if log:
+            log(f"reference check: {CHECK_SOLVER}")
+        rc = _tight_run(case, CHECK_SOLVER, params, t_end, dt)
+        info["check"] = _run_info(rc)
+        info["check"]["agreement"] = _agreement(r.t, r.q, rc.t, rc.q)
+        info["agreement"] = info["check"]["agreement"]
+    ref = Reference("solver", dt, np.asarray(r.t, float), np.asarray(r.q, float), float(r.t_stop),
+                    r.status, info)
+    if path is not None and r.status in FINISHED:
+        from .io import _clean
+
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(path.name + f".{os.getpid()}.tmp.npz")
+        np.savez(tmp, t=ref.t, q=ref.q, key=json.dumps(key, sort_keys=True),
+                 info=json.dumps(_clean(info)))
+        os.replace(tmp, path)
+    info["cache"] = {"path": str(path) if path else None, "hit": False, "key": key}
+    return ref
+
+
+# ---------------------------------------------------------------------------------------------
+class _Progress:
+    """A one-line progress bar on stderr (one line per run when stderr is not a terminal)."""
+
+    def __init__(self, total: int, label: str, enabled: bool, stream=None):
+        self.total, self.label, self.enabled = total, label, enabled
+        self.stream = stream or sys.stderr
+        self.done = 0
+        self.t0 = time.perf_counter()
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+
+    def log(self, text):
+        if self.enabled:
+            print(("\r" if self.tty else "") + text, file=self.stream, flush=True)
+
+    def update(self, what: str):
+        self.done += 1
+        if not self.enabled:
+            return
+        width = 30
+        fill = int(width * self.done / max(self.total, 1))
+        bar = "#" * fill + "-" * (width - fill)
+        text = (f"sweep {self.label} [{bar}] {self.done}/{self.total}  "
+                f"{time.perf_counter() - self.t0:6.1f} s  {what}")
+        if self.tty:
+            print("\r" + text[:120].ljust(120), end="", file=self.stream, flush=True)
+            if self.done == self.total:
+                print(file=self.stream, flush=True)
+        else:
+            print(text, file=self.stream, flush=True)
+
+
+def _map_local(tasks, jobs, progress):
+    results = {}
+    if jobs <= 1 or len(tasks) <= 1:
+        for t in tasks:
+            results[t["index"]] = run_task(t)
+            progress.update(t["label"])
+        return results
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+        futs = {pool.submit(run_task, t): t for t in tasks}
+        for f in as_completed(futs):
+            t = futs[f]
+            try:
+                results[t["index"]] = f.result()
+            except Exception as exc:  # noqa: BLE001  (a worker that died)
+                results[t["index"]] = {"index": t["index"], "status": "error",
+                                       "message": f"{type(exc).__name__}: {exc}".splitlines()[0],
+                                       "t": np.empty(0), "q": np.empty((0, 0))}
+            progress.update(t["label"])
+    return results
+
+
+def _map_dask(tasks, scheduler, progress):
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise InputError("--executor dask needs dask.distributed: pip install 'harness[dask]'") from None
+    own = not isinstance(scheduler, Client)
+    if own and not scheduler:
+        raise InputError("--executor dask needs --scheduler ADDRESS (e.g. tcp://127.0.0.1:8786)")
+    client = Client(scheduler) if own else scheduler
+    try:
+        futs = client.map(run_task, tasks, pure=False)
+        labels = {f.key: t["label"] for f, t in zip(futs, tasks)}
+        results = {}
+        for f in as_completed(futs):
+            try:
+                res = f.result()
+            except Exception as exc:  # noqa: BLE001
+                i = futs.index(f)
+                res = {"index": tasks[i]["index"], "status": "error",
+                       "message": f"{type(exc).__name__}: {exc}".splitlines()[0],
+                       "t": np.empty(0), "q": np.empty((0, 0))}
+            results[res["index"]] = res
+            progress.update(labels[f.key])
+        return results
+    finally:
+        if own:
+            client.close()
+
+
+# ---------------------------------------------------------------------------------------------
+def _theory(solver, omega, h, n_steps, x0, v0) -> dict:
+    """Amplification-matrix theory of a fixed-step scheme on ``x'' + w^2 x = 0`` at ``Omega = w h``.
+
+    ``amp_ratio_theory = |lambda|^n`` (principal root, n steps); ``amp_start_theory``: the principal
+    mode's amplitude at ``t = 0`` for the run's initial state (the scheme's start-up amplitude) over
+    the exact amplitude, so that the measured ``amp_ratio`` is their product.
+    """
+    try:
+        from solvers import amplification as am
+    except ImportError:
+        return {}
+    name = solver.name
+    if name not in am.SCHEMES:
+        return {}
+    sp = {k: v for k, v in solver.settings.items() if k in am.SCHEMES[name]}
+    Om = omega * h
+    th = am.theory_columns(name, Om, **sp)
+    out = {"Omega": Om, "rho": th["rho"], "xi_bar": th["xi_bar"],
+           "period_err_theory": th["period_err"],
+           "amp_ratio_theory": th["amp_ratio"] ** n_steps if th["amp_ratio"] == th["amp_ratio"] else math.nan}
+    A = am.amplification_matrix(name, Om, **sp)
+    if A.shape[0] == 2:
+        X0 = np.array([x0, v0 / omega])
+    else:
+        X0 = np.array([x0, h * v0, -(h * omega) ** 2 * x0])
+    lam, V = np.linalg.eig(A)
+    c = np.linalg.solve(V, X0.astype(complex))
+    k = int(np.argmax(np.where(lam.imag > 1e-13, np.abs(lam), -1.0)))
+    if lam[k].imag > 1e-13:
+        out["amp_start_theory"] = float(2 * abs(V[0, k] * c[k]) / math.hypot(x0, v0 / omega))
+    return out
+
+
+@dataclass
+class Sweep:
+    """A finished sweep: ``table`` (one row per run, the ``convergence.csv`` columns), ``orders``
+    (fitted orders per solver and quantity), ``reference`` (how the reference was made and checked)
+    and ``meta`` (the inputs).  :meth:`write` writes them to a folder."""
+
+    case: str
+    params: dict
+    table: Any
+    orders: Any
+    reference: dict
+    meta: dict
+
+    def order(self, solver: str, quantity: str = "err_ref") -> float:
+        """The fitted order of ``quantity`` for ``solver`` (NaN if it could not be fitted)."""
+        o = self.orders
+        sel = o[(o["solver"] == solver) & (o["quantity"] == quantity)]
+        return float(sel["order"].iloc[0]) if len(sel) else math.nan
+
+    def rows(self, solver: str):
+        return self.table[self.table["solver"] == solver]
+
+    @property
+    def work_precision(self):
+        """``delta_E`` and ``err_ref`` against ``n_rhs`` and wall time, per solver."""
+        cols = ["case", "solver", "h", "tol", "n_rhs", "n_jac", "n_steps", "wall_s", "delta_E",
+                "delta_K", "err_ref", "status"]
+        return self.table[[c for c in cols if c in self.table.columns]].copy()
+
+    def write(self, out_dir) -> list:
+        """``convergence.csv``, ``orders.csv``, ``work_precision.csv``, ``reference.json`` and
+        ``sweep.json`` into ``out_dir``, atomically (all files or none replaced)."""
+        from .io import summary_json
+
+        out = Path(out_dir)
+        files = {
+            "convergence.csv": self.table.to_csv(index=False, float_format="%.12g"),
+            "orders.csv": self.orders.to_csv(index=False, float_format="%.12g"),
+            "work_precision.csv": self.work_precision.to_csv(index=False, float_format="%.12g"),
+            "reference.json": summary_json(self.reference),
+            "sweep.json": summary_json(self.meta),
+        }
+        out.mkdir(parents=True, exist_ok=True)
+        tmps = []
+        try:
+            for name, text in files.items():
+                tmp = out / f".{name}.{os.getpid()}.tmp"
+                tmp.write_text(text)
+                tmps.append((tmp, out / name))
+            for tmp, dest in tmps:
+                os.replace(tmp, dest)
+        finally:
+            for tmp, _ in tmps:
+                if tmp.exists():
+                    tmp.unlink()
+        return [out / n for n in files]
+
+
+def _validate(case, solvers, hs, tols, params, jobs, executor):
+    from solvers import make_solver
+    from solvers.base import SettingsError
+
+    if isinstance(solvers, str):
+        solvers = [s for s in solvers.split(",")]
+    solvers = [str(s).strip() for s in solvers]
+    if not solvers or any(not s for s in solvers):
+        raise InputError(f"--solvers {','.join(solvers)!r}: give a comma list of solver names "
+                         f"(see `python -m harness solvers`)")
+    objs = []
+    for s in solvers:
+        try:
+            objs.append(make_solver(s))
+        except SettingsError as exc:
+            raise InputError(str(exc)) from None
+    if len(set(o.spec for o in objs)) != len(objs):
+        raise InputError(f"--solvers {','.join(solvers)}: a solver appears twice")
+    if jobs is not None and (not isinstance(jobs, int) or jobs < 1):
+        raise InputError(f"--jobs {jobs!r} must be an integer >= 1")
+    if executor not in ("local", "dask"):
+        raise InputError(f"--executor {executor!r}: valid are local, dask")
+    return objs
+
+
+def sweep(case, solvers=None, hs=None, params: dict | None = None, tols=None, jobs: int | None = None,
+          out=None, progress=None, executor: str = "local", scheduler=None, cache=True,
+          check: bool = True, breakpoint_aware: bool = False) -> Sweep:
+    """Run the convergence sweep of ``case`` and return a :class:`Sweep` (written to ``out`` if given).
+
+    Parameters
+    ----------
+    case : case name or :class:`harness.case.Case`.
+    solvers : solver specs ``NAME[:KEY=VALUE]...`` (list or comma string); default: the case's
+        entry of :data:`DEFAULT_SWEEPS`.
+    hs : step sizes [s] of the fixed-step solvers (default: the case's).
+    params : case parameters (``--set``).
+    tols : tolerances of the adaptive solvers (``rtol = tol``, ``atol = atol_ratio * tol``); an
+        adaptive spec that sets ``rtol`` itself is run once.
+    jobs : parallel worker processes (default: the number of cores); results do not depend on it.
+    out : folder to write the files into (see :meth:`Sweep.write`).
+    progress : True/False for the stderr progress bar (default: only if stderr is a terminal).
+    executor : ``"local"`` (process pool) or ``"dask"`` (an existing dask.distributed cluster at
+        ``scheduler``, an address or a ``distributed.Client``).
+    cache : reference cache: True (``.harness-cache`` or ``$HARNESS_CACHE``), False, or a folder.
+    check : also run the reference's independent check solver.
+    breakpoint_aware : fixed-step runs split their steps at law breakpoints.
+    """
+    import pandas as pd
+
+    from solvers import make_solver
+
+    from . import versions
+
+    case_obj = get_case(case) if isinstance(case, str) else case
+    dflt = defaults_for(case_obj)
+    solvers = list(dflt.solvers) if solvers is None else solvers
+    objs = _validate(case_obj, solvers, hs, tols, params, jobs, executor)
+    params = {k: v for k, v in (params or {}).items()}
+    p = case_obj.resolve(params)
+    setup = case_obj.setup(params)  # compiles the model once, before any worker is forked
+    t_end = setup.t_end
+    fixed = [o for o in objs if not o.adaptive]
+    adaptive = [o for o in objs if o.adaptive]
+    hs = parse_list(dflt.hs if hs is None else hs, "--h") if fixed else []
+    tols = parse_list(dflt.tols if tols is None else tols, "--tols") if adaptive else []
+    for h in hs:
+        if h > t_end:
+            raise InputError(f"--h {h:g} is larger than t_end = {t_end:g} s")
+    jobs = jobs or os.cpu_count() or 1
+    if progress is None:
+        progress = sys.stderr.isatty()
+    damp = dflt.damping_for(p)
+    if damp is not None and damp.coordinate not in setup.problem.names:
+        damp = None
+    omega = dflt.linear_omega(p) if dflt.linear_omega else None
+
+    # the reference grid(s): one grid containing every swept grid where possible
+    dt = common_grid(hs) if hs else None
+    groups = {dt: list(hs)} if (dt is not None or not hs) else {h: [h] for h in hs}
+    if not hs:
+        groups = {float(case_obj.h): []}
+    t_last = {h: round(t_end / h) * h for h in hs}
+    t_ref_end = max([t_end] + list(t_last.values()))
+    bar = _Progress(0, case_obj.name, bool(progress))
+    refs = {}
+    for g in groups:
+        refs[g] = get_reference(case_obj, params, t_ref_end, g, cache=cache, check=check, log=bar.log)
+    ref_of_h = {h: refs[g] for g, members in groups.items() for h in members}
+    adaptive_grid = next(iter(groups))
+
+    tasks = []
+    for o in objs:
+        if o.adaptive:
+            own_tol = "rtol=" in str(next(s for s, ob in zip(solvers, objs) if ob is o))
+            for tol in ([o.settings["rtol"]] if own_tol else tols):
+                spec = o.spec if own_tol else make_solver(o.spec, rtol=tol, atol=dflt.atol_ratio * tol).spec
+                base = o.spec if not own_tol else o.spec
+                tasks.append(dict(case=case_obj.name, params=params, spec=spec, solver=base, h=None,
+                                  tol=tol, output_dt=adaptive_grid, breakpoint_aware=False,
+                                  label=f"{base} tol={tol:g}"))
+        else:
+            for h in sorted(hs, reverse=True):
+                tasks.append(dict(case=case_obj.name, params=params, spec=o.spec, solver=o.spec, h=h,
+                                  tol=None, output_dt=None, breakpoint_aware=breakpoint_aware,
+                                  label=f"{o.spec} h={h:g}"))
+    for i, t in enumerate(tasks):
+        t["index"] = i
+    bar.total = len(tasks)
+    if executor == "dask":
+        results = _map_dask(tasks, scheduler, bar)
+    else:
+        results = _map_local(tasks, jobs, bar)
+
+    rows = []
+    for t in tasks:
+        res = results[t["index"]]
+        ref = ref_of_h.get(t["h"], refs[adaptive_grid])
+        rows.append(_row(case_obj, p, t, res, ref, damp, omega, setup, dflt))
+    table = pd.DataFrame(rows)
+    orders = _orders(table, objs, refs, setup)
+    table = _column_order(table)
+    ref_info = {"grids": {repr(g): r.info for g, r in refs.items()},
+                "kind": next(iter(refs.values())).kind}
+    first = next(iter(refs.values())).info
+    ref_info.update({k: first.get(k) for k in ("source", "solver", "status", "delta_E", "agreement")
+                     if k in first})
+    meta = {"case": case_obj.name, "params": p, "solvers": [o.spec for o in objs], "hs": hs,
+            "tols": tols, "atol_ratio": dflt.atol_ratio, "t_end": t_end, "jobs": jobs,
+            "executor": executor, "breakpoint_aware": breakpoint_aware,
+            "damping": None if damp is None else damp.__dict__, "linear_omega": omega,
+            "reference_solver": REFERENCE_SOLVER, "check_solver": CHECK_SOLVER if check else None,
+            "versions": versions()}
+    sw = Sweep(case_obj.name, p, table, orders, ref_info, meta)
+    if out is not None:
+        sw.write(out)
+    return sw
+
+
+def _row(case, p, task, res, ref, damp, omega, setup, dflt) -> dict:
+    nan = math.nan
+    row = {"case": case.name, "solver": task["solver"], "h": task["h"] if task["h"] is not None else nan,
+           "tol": task["tol"] if task["tol"] is not None else nan, "status": res.get("status", "error")}
+    for k in ("delta_E", "delta_K", "delta_P", "max_abs_C"):
+        row[k] = res.get(k, nan)
+    row.update(err_ref=nan, amp_ratio=nan, amp_decay=nan, period_err=nan)
+    for k in ("n_rhs", "n_jac", "n_steps", "n_rejected", "n_events"):
+        row[k] = res.get(k, 0)
+    row["wall_s"] = res.get("wall_s", nan)
+    row["t_last"] = res.get("t_stop", nan)
+    row["h_min"], row["h_max"] = res.get("h_min", nan), res.get("h_max", nan)
+    row["h_mean"] = (row["t_last"] / row["n_steps"]) if row["n_steps"] else nan
+    if task["tol"] is not None:
+        from solvers import make_solver
+
+        s = make_solver(task["spec"]).settings
+        row["rtol"], row["atol"] = s.get("rtol", nan), s.get("atol", nan)
+    row["message"] = res.get("message", "")
+    t, q = res.get("t"), res.get("q")
+    ok_ref = ref.status in FINISHED
+    if t is not None and len(t) and ok_ref and row["status"] in FINISHED + ("diverged", "failed"):
+        t_common = min(float(t[-1]), ref.t_stop)
+        m = t <= t_common + 1e-9
+        tc, qc = t[m], q[m]
+        qr = ref.at(tc)
+        with np.errstate(invalid="ignore"):
+            err = np.abs(qc - qr)
+        row["err_ref"] = float(np.max(err)) if np.all(np.isfinite(err)) else math.inf
+        if row["status"] not in FINISHED:
+            row["err_ref"] = math.inf
+        if damp is not None and row["status"] in FINISHED:
+            i = setup.problem.names.index(damp.coordinate)
+            row.update(measure(damp, tc, qc[:, i], qr[:, i], float(tc[-1])))
+            if damp.method == "fit" and row["rho_meas"] == row["rho_meas"]:
+                pass
+        row["t_common"] = float(t_common)
+    if omega is not None and task["h"] is not None:
+        from solvers import make_solver
+
+        n_steps = int(round(row.get("t_common", row["t_last"]) / task["h"])) if row["t_last"] == row["t_last"] else 0
+        row.update(_theory(make_solver(task["spec"]), omega, task["h"], n_steps,
+                           float(setup.q0[0]), float(setup.qd0[0])))
+    return row
+
+
+def _floors(table, refs, setup):
+    """Round-off floors of ``err_ref`` and ``delta_E`` per row: the reference's own uncertainty plus
+    ``10 eps sqrt(n_steps)`` times the coordinate scale (``err_ref``) or 1 (``delta_E``)."""
+    ref = next(iter(refs.values()))
+    scale = float(np.max(np.abs(ref.q))) if ref.q.size else 1.0
+    agree = ref.info.get("agreement", 0.0) if ref.kind == "solver" else 0.0
+    agree = agree if (agree == agree and agree is not None) else 0.0
+    n = np.maximum(np.asarray(table["n_steps"], float), 1.0)
+    roff = 10 * _EPS * np.sqrt(n)
+    return agree + roff * scale, roff
+
+
+def _orders(table, objs, refs, setup):
+    import pandas as pd
+
+    f_err, f_dE = _floors(table, refs, setup)
+    table["order"] = math.nan
+    table["order_note"] = ""
+    table["order_dE"] = math.nan
+    recs = []
+    for o in objs:
+        sel = np.where(table["solver"].values == o.spec)[0]
+        if not len(sel):
+            continue
+        var = "tol" if o.adaptive else "h"
+        x = table[var].values[sel].astype(float)
+        for qty, fl, col in (("err_ref", f_err, "order"), ("delta_E", f_dE, "order_dE")):
+            e = table[qty].values[sel].astype(float)
+            fin = np.array([s in FINISHED for s in table["status"].values[sel]])
+            e = np.where(fin, e, math.nan)
+            ords, notes = observed_orders(x, e, fl[sel])
+            table.loc[table.index[sel], col] = ords
+            if qty == "err_ref":
+                table.loc[table.index[sel], "order_note"] = notes
+            fit = fit_order(x, e, fl[sel])
+            recs.append({"solver": o.spec, "quantity": qty, "versus": var, "order": fit.order,
+                         "declared_order": float(o.order) if not o.adaptive else 1.0,
+                         "n_points": fit.n, "x_min": fit.x_min, "x_max": fit.x_max,
+                         "constant": fit.constant,
+                         "n_round_off": int(sum(1 for nt in notes if nt == "round-off"))})
+    return pd.DataFrame(recs)
+
+
+_FIRST = ["case", "solver", "h", "tol", "status", "delta_E", "delta_K", "max_abs_C", "err_ref", "order",
+          "order_note", "order_dE", "amp_ratio", "amp_decay", "period_err", "Omega", "rho", "xi_bar",
+          "period_err_theory", "amp_ratio_theory", "amp_start_theory", "rho_meas", "n_rhs", "n_jac",
+          "n_steps", "wall_s"]
+
+
+def _column_order(table):
+    first = [c for c in _FIRST if c in table.columns]
+    return table[first + [c for c in table.columns if c not in first]]
+
+
+# ---------------------------------------------------------------------------------------------
+def add_arguments(p):
+    """The ``sweep`` subcommand's options (argparse subparser)."""
+    p.add_argument("case")
+    p.add_argument("--solvers", help="comma list of NAME[:KEY=VALUE]... (default: the case's)")
+    p.add_argument("--h", help="comma list of step sizes [s] for the fixed-step solvers")
+    p.add_argument("--tols", help="comma list of tolerances for the adaptive solvers")
+    p.add_argument("--jobs", type=int, help="parallel runs (default: the number of cores)")
+    p.add_argument("--out", help="output folder (default sweeps/CASE)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="case parameter")
+    p.add_argument("--executor", default="local", help="local (process pool) or dask")
+    p.add_argument("--scheduler", help="dask scheduler address, e.g. tcp://10.0.0.1:8786")
+    p.add_argument("--breakpoint-aware", action="store_true",
+                   help="fixed step: split steps at law breakpoints")
+    p.add_argument("--cache", help="reference cache folder (default .harness-cache or $HARNESS_CACHE)")
+    p.add_argument("--no-cache", action="store_true", help="recompute the reference, store nothing")
+    p.add_argument("--no-check", action="store_true", help="skip the reference's second tight solver")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _fmt(v, spec=".3e"):
+    return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
+
+
+def format_table(sw: Sweep) -> str:
+    """A compact text view of the table and the fitted orders."""
+    lines = [f"{'solver':16s} {'h/tol':>9s} {'status':8s} {'delta_E':>10s} {'delta_K':>10s} "
+             f"{'err_ref':>10s} {'order':>6s} {'amp':>7s} {'T_err':>10s} {'n_rhs':>8s} {'wall_s':>7s}"]
+    for _, r in sw.table.iterrows():
+        x = r["h"] if r["h"] == r["h"] else r["tol"]
+        o = r["order"]
+        ord_txt = r["order_note"] if r["order_note"] in ("round-off", "failed") else _fmt(o, ".2f")
+        lines.append(f"{r['solver']:16s} {x:9.3g} {r['status']:8s} {_fmt(r['delta_E']):>10s} "
+                     f"{_fmt(r['delta_K']):>10s} {_fmt(r['err_ref']):>10s} {ord_txt:>6s} "
+                     f"{_fmt(r['amp_ratio'], '.4f'):>7s} {_fmt(r['period_err']):>10s} "
+                     f"{int(r['n_rhs']):8d} {_fmt(r['wall_s'], '.3f'):>7s}")
+    lines.append("fitted orders (least squares over the asymptotic range):")
+    for _, o in sw.orders.iterrows():
+        lines.append(f"  {o['solver']:16s} {o['quantity']:8s} vs {o['versus']:3s}: "
+                     f"{_fmt(o['order'], '.2f')} (declared {o['declared_order']:g}; {o['n_points']} points "
+                     f"{_fmt(o['x_min'], '.3g')}..{_fmt(o['x_max'], '.3g')})")
+    r = sw.reference
+    if r.get("kind") == "exact":
+        lines.append(f"reference: exact solution; tight-solver agreement {_fmt(r.get('agreement'))}")
+    else:
+        lines.append(f"reference: {r.get('solver')} status {r.get('status')} delta_E {_fmt(r.get('delta_E'))}; "
+                     f"agreement with {CHECK_SOLVER}: {_fmt(r.get('agreement'))}")
+    return "\n".join(lines)
+
+
+def main(args) -> int:
+    from .cli import parse_sets
+
+    params = parse_sets(args.set)
+    cache = False if args.no_cache else (args.cache or True)
+    out = args.out or f"sweeps/{args.case}"
+    sw = sweep(args.case, solvers=args.solvers, hs=args.h, params=params, tols=args.tols,
+               jobs=args.jobs, out=None, progress=not args.quiet, executor=args.executor,
+               scheduler=args.scheduler, cache=cache, check=not args.no_check,
+               breakpoint_aware=args.breakpoint_aware)
+    sw.write(out)
+    print(format_table(sw))
+    print(f"wrote {out}/convergence.csv, orders.csv, work_precision.csv, reference.json, sweep.json")
+    return 0 if sw.reference.get("kind") == "exact" or sw.reference.get("status") in FINISHED else 1
