@@ -164,11 +164,19 @@ class Excavator(Case):
 
 
 def _static_functions(problem):
-    """``(grad V, Hess V)(q, lv, J)`` of the problem's ``V``, compiled once per problem."""
+    """``(grad V, Hess V)(q, lv, J)`` of the static potential, compiled once per problem.
+
+    The static potential is ``V`` plus ``1/2 k u^2`` of every (gated) force element: at rest the
+    shear springs of ``shear=f`` load the pads exactly as they do in ``V`` with ``shear=V``.
+    """
     fns = getattr(problem, "_excavator_static", None)
     if fns is None:
         S = problem.eq.S
-        V = problem.eq.en.V
+        # the static load of the force elements' springs (shear=f) acts as a potential at rest
+        Jof = {c.name: J for c, J in zip(problem.model.contacts, S.J)}
+        V = problem.eq.en.V + sum((sp.Rational(1, 2) * e.stiffness * e.deformation**2
+                                   * (Jof[e.gate] if e.gate else 1)
+                                   for e in problem.model.force_elements), sp.S.Zero)
         grad = [sp.diff(V, qi) for qi in S.q]
         hess = [[sp.diff(gi, qj) for qj in S.q] for gi in grad]
         args = (S.q, S.laws_all, S.J)
@@ -218,3 +226,37 @@ def linearized_modes(problem, q_s, t0: float = 0.0):
     Mm, _ = problem.mass_matrix_and_rhs(t0, q_s, np.zeros(3), lv, J)
     w2, modes = eigh(K, Mm)
     return np.sqrt(w2) / (2 * math.pi), modes
+
+
+#: the spec's windows of the y-amplitude ratio [s]
+AMPLITUDE_WINDOWS = {"A": (0.5, 1.5), "B": (5.0, 6.0)}
+
+
+def ripple_amplitude(t, y, window):
+    """``max |y - quadratic least-squares fit|`` of the samples with ``t`` in ``window`` (closed) [m].
+
+    The quadratic removes the slow quasi-static drift of the base; what is left is the vibration
+    ripple whose algorithmic damping the spec's amplitude ratio measures.
+    """
+    t = np.asarray(t, float)
+    y = np.asarray(y, float)
+    sel = (t >= window[0] - 1e-9) & (t <= window[1] + 1e-9)
+    ts, ys = t[sel], y[sel]
+    coef = np.polyfit(ts - ts.mean(), ys, 2)
+    return float(np.max(np.abs(ys - np.polyval(coef, ts - ts.mean()))))
+
+
+def amplitude_ratio(run, reference, window):
+    """Ripple amplitude of ``run``'s ``y`` over that of ``reference`` on ``run``'s grid points.
+
+    ``reference`` is a ``Run`` whose output grid contains ``run``'s grid (a tight adaptive run with a
+    fine ``output_dt``); its samples are taken at the nearest times.
+    """
+    t = np.asarray(run.t)
+    sel = (t >= window[0] - 1e-9) & (t <= window[1] + 1e-9)
+    idx = np.searchsorted(reference.t, t[sel] - 1e-9)
+    if np.max(np.abs(reference.t[idx] - t[sel])) > 1e-9:
+        raise ValueError("the reference grid does not contain the run's grid")
+    a_run = ripple_amplitude(t[sel], run.q[sel, 0], window)
+    a_ref = ripple_amplitude(reference.t[idx], reference.q[idx, 0], window)
+    return a_run / a_ref
