@@ -117,6 +117,15 @@ def _norm(x):
     return float(np.max(np.abs(x))) if len(x) else 0.0
 
 
+def _solve(A, b):
+    """``A^-1 b``; a division for one degree of freedom (numpy's solve dominates small steps)."""
+    if A.shape == (1, 1):
+        if A[0, 0] == 0.0 or not np.isfinite(A[0, 0]):
+            raise np.linalg.LinAlgError("singular matrix")
+        return b / A[0, 0]
+    return np.linalg.solve(A, b)
+
+
 class GeneralizedAlpha(FixedStepSolver):
     """One implementation of the generalized-alpha step; the presets only choose coefficients."""
 
@@ -133,7 +142,7 @@ class GeneralizedAlpha(FixedStepSolver):
     def _true_accel(ev, t, q, v):
         M, r = ev.mass_matrix_and_rhs(t, q, v)
         try:
-            return np.linalg.solve(M, r)
+            return _solve(M, np.asarray(r, dtype=float))
         except np.linalg.LinAlgError as exc:
             raise SingularMassMatrix(f"singular mass matrix at t = {t:.6g} s") from exc
 
@@ -191,7 +200,7 @@ class GeneralizedAlpha(FixedStepSolver):
             _, dr_dq, dr_dv, dMa_dq = ev.second_order_jacobians(ta, qa, va, aa)
             K = (1.0 - am) * M + (1.0 - af) * (beta * h * h * (dMa_dq - dr_dq) - gamma * h * dr_dv)
             try:
-                da = np.linalg.solve(K, -R)
+                da = _solve(K, -R)
             except np.linalg.LinAlgError:
                 break
             a1 = a1 + da
