@@ -7,8 +7,10 @@ Pure functions on arrays; nothing here knows a solver or a model (method.md):
 * ``delta_E = sup|C| / sup max(|E|, |Z_T|, |Z|)`` (the paper's measure; depends on the datum of V),
 * ``delta_P = sup|C| / integral |dE/dt| + |dZ_T/dt| + |dZ/dt| dt`` over the run, a datum-free variant
   (the accumulated absolute power: what the balance has moved, independent of where V is zero),
-* ``delta_K = sup|C| / (sup T_rel + sup range V_s)``: the error against the *dynamic* energy of the
-  run, which the static gravity energy cannot hide (see docs/error_measure.md for the study behind it).
+* ``delta_K = sup|C| / sup T_rel``: the error against the peak kinetic energy of the generalized
+  velocities (``T_rel = 1/2 q'^T M q'``, the motion the integrator has to resolve), which neither the
+  static gravity energy nor the drive work nor a quasi-static change of the elastic energy can hide
+  (docs/error_measure.md has the study behind the choice).
 
 Units: energies in J, times in s; the measures are dimensionless.
 """
@@ -60,21 +62,30 @@ def delta_P(t, C, E, Z_T, Z) -> float:
     return float(np.max(np.abs(C)) / max(absolute_power_integral(t, E, Z_T, Z), _TINY))
 
 
-def dynamic_energy_scale(T_rel, V_s) -> float:
-    """``sup T_rel + (max V_s - min V_s)`` [J]: kinetic energy of the generalized velocities plus the
-    range of the elastic energy over the run."""
+def dynamic_energy_scale(T_rel, V_s=None) -> float:
+    """``sup_t T_rel`` [J]: the peak kinetic energy of the generalized velocities,
+    ``T_rel = 1/2 q'^T M(q, t) q'`` (the part of ``T`` of degree 2 in ``q'``).
+
+    ``V_s`` is accepted for backward compatibility and not used: the range of the elastic energy
+    was measured as a candidate and rejected, because a quasi-static redistribution of spring
+    loads (the excavator's pads as the boom rises: 167 J against 0.08 J of vibration) hides the
+    error as the gravity energy does (docs/error_measure.md).
+    """
     T_rel = np.asarray(T_rel, float)
-    V_s = np.asarray(V_s, float)
-    rng = float(np.max(V_s) - np.min(V_s)) if V_s.size else 0.0
-    return float(np.max(np.abs(T_rel))) + rng
+    return float(np.max(np.abs(T_rel))) if T_rel.size else 0.0
 
 
-def delta_K(C, T_rel, V_s) -> float:
-    """Error against the dynamic energy of the run: ``sup|C| / (sup T_rel + range V_s)``."""
+def delta_K(C, T_rel, V_s=None) -> float:
+    """Error against the dynamic energy of the run: ``sup|C| / sup T_rel`` (dimensionless).
+
+    Datum-free and blind to gravity energy and drive work: on the excavator it reads 5e-4 at
+    ``h = 0.005`` and 6e-2 at ``h = 0.03`` (algorithmically damped base), where ``delta_E`` reads
+    1e-10 and 1e-8.  ``V_s`` is ignored (kept for the call signature).  Non-finite ``C`` gives ``inf``.
+    """
     C = np.asarray(C, float)
     if not np.all(np.isfinite(C)):
         return float("inf")
-    return float(np.max(np.abs(C)) / max(dynamic_energy_scale(T_rel, V_s), _TINY))
+    return float(np.max(np.abs(C)) / max(dynamic_energy_scale(T_rel), _TINY))
 
 
 def peak_time(t, C) -> float:
