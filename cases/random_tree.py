@@ -408,9 +408,10 @@ class RandomTree(Case):
         return [st[nm][0] for nm in problem.names], [st[nm][1] for nm in problem.names]
 
 
-def tree_specs(bodies=None, base: str = "random", masses: str = "random"):
-    """A hypothesis strategy of :class:`TreeSpec` (drawn from a seed, so a failing example prints
-    the seed and the command that rebuilds it).  ``bodies``: None (1..6 drawn) or a fixed count."""
+def tree_specs(max_bodies: int = 6, base: str = "random", masses: str = "random"):
+    """A hypothesis strategy of :class:`TreeSpec`: a body count in ``1..max_bodies`` and a seed, so
+    that a failing example prints the seed and the command that rebuilds the tree."""
     from hypothesis import strategies as st
 
-    return st.integers(0, 2**31 - 1).map(lambda s: random_spec(s, bodies or 0, base, masses))
+    return st.builds(lambda n, s: random_spec(s, n, base, masses),
+                     st.integers(1, max_bodies), st.integers(0, 2**31 - 1))

@@ -133,7 +133,9 @@ def mutate_equations(eq: nielsen.Equations, model: Model, name: str, *, skew=Non
         M, r = eom_eq.M, list(eom_eq.r)
     else:
         raise ValueError(f"unknown mutation {name!r} (valid: {', '.join(CATALOGUE)})")
-    return dataclasses.replace(eq, M=M, r=r)
+    # a plain Equations (``eq`` may be the lazy equations of a cached problem)
+    fields = {f.name: getattr(eq, f.name) for f in dataclasses.fields(nielsen.Equations)}
+    return nielsen.Equations(**{**fields, "M": M, "r": r})
 
 
 def compile_equations(model: Model, eq: nielsen.Equations, share: Problem | None = None) -> Problem:
