@@ -12,7 +12,8 @@ Two estimators, chosen per case in :data:`harness.sweep.DEFAULT_SWEEPS`:
   period ``2 pi h / theta`` [s].
 * ``peak`` (the machine cases, excavator spec): ``max |s - polynomial least-squares trend|`` over the
   window on the run's own grid.  The period comes from a least-squares sinusoid fit of the detrended
-  window (started at the largest periodogram peak of the reference).
+  window (searched around the largest periodogram peak of the reference); where several modes share
+  the window it is the period of the one that dominates it.
 
 Amplitudes are in the signal's unit (m or rad), periods in s.
 """
@@ -115,28 +116,31 @@ def dominant_frequency(t, x) -> float:
     return float(f[int(np.argmax(spec))])
 
 
-def sinusoid_period(t, x, f_start: float) -> float:
-    """Period [s] of the least-squares sinusoid ``a cos(2 pi f t) + b sin(2 pi f t)`` fitted to ``x``,
-    the frequency started at ``f_start`` [Hz] (Gauss-Newton via scipy's ``least_squares``)."""
-    from scipy.optimize import least_squares
+def sinusoid_period(t, x, f_start: float, span: float = 0.2) -> float:
+    """Period [s] of the least-squares sinusoid ``a cos(2 pi f t) + b sin(2 pi f t) + d`` fitted to
+    ``x``: variable projection (``a, b, d`` linear), ``f`` [Hz] searched within ``f_start (1 +- span)``
+    (a grid, then a bounded scalar minimisation to 1e-12 relative)."""
+    from scipy.optimize import minimize_scalar
 
     t = np.asarray(t, float)
     x = np.asarray(x, float)
-    if not (math.isfinite(f_start) and f_start > 0) or len(x) < 4:
+    if not (math.isfinite(f_start) and f_start > 0) or len(x) < 5:
         return math.nan
     tc = t - t[0]
 
-    def lin(f):
-        B = np.column_stack([np.cos(2 * math.pi * f * tc), np.sin(2 * math.pi * f * tc)])
+    def cost(f):
+        B = np.column_stack([np.cos(2 * math.pi * f * tc), np.sin(2 * math.pi * f * tc),
+                             np.ones_like(tc)])
         coef, *_ = np.linalg.lstsq(B, x, rcond=None)
-        return B, coef
+        return float(np.sum((B @ coef - x) ** 2))
 
-    def resid(par):
-        B, coef = lin(par[0])
-        return B @ coef - x
-
-    sol = least_squares(resid, [f_start], x_scale=[f_start], xtol=1e-12, ftol=1e-12, gtol=1e-12)
-    f = float(sol.x[0])
+    lo, hi = f_start * (1 - span), f_start * (1 + span)
+    grid = np.linspace(lo, hi, 81)
+    k = int(np.argmin([cost(f) for f in grid]))
+    a, b = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
+    res = minimize_scalar(cost, bounds=(a, b), method="bounded",
+                          options={"xatol": 1e-12 * f_start, "maxiter": 500})
+    f = float(res.x)
     return 1.0 / f if f > 0 else math.nan
 
 

@@ -60,7 +60,8 @@ class SweepDefaults:
     ``damping``: a :class:`DampingSpec` or a function of the resolved parameters returning one;
     ``linear_omega``: function of the parameters returning the natural circular frequency
     ``w`` [rad/s] where the case is the linear constant-coefficient oscillator (theory columns),
-    else None; ``atol_ratio``: ``atol = atol_ratio * tol`` for the adaptive solvers.
+    else None; ``atol_ratio``: ``atol = atol_ratio * tol`` for the adaptive solvers; ``params``: case
+    parameters of the default sweep (under the user's ``--set``).
     """
 
     solvers: tuple
@@ -69,6 +70,7 @@ class SweepDefaults:
     damping: Any = None
     linear_omega: Callable | None = None
     atol_ratio: float = 1e-3
+    params: dict = field(default_factory=dict)
 
     def damping_for(self, p: dict) -> DampingSpec | None:
         return self.damping(p) if callable(self.damping) else self.damping
@@ -89,7 +91,11 @@ DEFAULT_SWEEPS: dict[str, SweepDefaults] = {
         hs=(0.08, 0.04, 0.02, 0.01, 0.005),
         tols=(1e-5, 1e-6, 1e-7, 1e-8, 1e-9),
         damping=DampingSpec("x", window=("last", 0.3), method="fit"),
-        linear_omega=_oscillator_omega),
+        linear_omega=_oscillator_omega,
+        # 2 s, not the case's 10 s: a damped scheme's error saturates once the amplitude is gone,
+        # so its asymptotic range needs (gamma - 1/2) w^2 h t_end << 1 (newmark-damped: h << 0.02 s
+        # at 10 s)
+        params={"t_end": 2.0}),
     "pendulum": SweepDefaults(
         solvers=("rk4", "newmark-avg", "hht", "DOP853"),
         hs=(0.04, 0.02, 0.01, 0.005),
@@ -104,7 +110,7 @@ DEFAULT_SWEEPS: dict[str, SweepDefaults] = {
         solvers=("rk4", "newmark-avg", "hht", "DOP853"),
         hs=(0.03, 0.02, 0.01, 0.005, 0.0025),
         tols=(1e-6, 1e-8, 1e-10),
-        damping=DampingSpec("y", window=(0.5, 1.5), detrend=2, method="peak")),
+        damping=DampingSpec("y", window=(0.0, 0.5), detrend=2, method="peak")),
 }
 
 
@@ -164,7 +170,8 @@ def run_task(task: dict) -> dict:
     out = {"index": task["index"]}
     try:
         r = run(task["case"], task["spec"], h=task["h"], params=task["params"],
-                output_dt=task["output_dt"], breakpoint_aware=task["breakpoint_aware"])
+                output_dt=task["output_dt"], breakpoint_aware=task["breakpoint_aware"],
+                land_on_events=task.get("land_on_events", False))
     except Exception as exc:  # noqa: BLE001  (a failed run is a row, not the end of the sweep)
         msg = f"{type(exc).__name__}: {exc}".splitlines()[0]
         out.update(status="error", message=msg, t=np.empty(0), q=np.empty((0, 0)))
@@ -548,7 +555,7 @@ def _validate(case, solvers, hs, tols, params, jobs, executor):
 
 def sweep(case, solvers=None, hs=None, params: dict | None = None, tols=None, jobs: int | None = None,
           out=None, progress=None, executor: str = "local", scheduler=None, cache=True,
-          check: bool = True, breakpoint_aware: bool = False) -> Sweep:
+          check: bool = True, breakpoint_aware: bool = False, land_on_events: bool = False) -> Sweep:
     """Run the convergence sweep of ``case`` and return a :class:`Sweep` (written to ``out`` if given).
 
     Parameters
@@ -568,6 +575,8 @@ def sweep(case, solvers=None, hs=None, params: dict | None = None, tols=None, jo
     cache : reference cache: True (``.harness-cache`` or ``$HARNESS_CACHE``), False, or a folder.
     check : also run the reference's independent check solver.
     breakpoint_aware : fixed-step runs split their steps at law breakpoints.
+    land_on_events : fixed-step runs also cut their steps at located contact switches (``err_ref``
+        and the damping are then measured on the points ``t_n = n h`` of the run).
     """
     import pandas as pd
 
@@ -579,7 +588,7 @@ def sweep(case, solvers=None, hs=None, params: dict | None = None, tols=None, jo
     dflt = defaults_for(case_obj)
     solvers = list(dflt.solvers) if solvers is None else solvers
     objs = _validate(case_obj, solvers, hs, tols, params, jobs, executor)
-    params = {k: v for k, v in (params or {}).items()}
+    params = {**dflt.params, **(params or {})}
     p = case_obj.resolve(params)
     setup = case_obj.setup(params)  # compiles the model once, before any worker is forked
     t_end = setup.t_end
@@ -615,18 +624,18 @@ def sweep(case, solvers=None, hs=None, params: dict | None = None, tols=None, jo
     tasks = []
     for o in objs:
         if o.adaptive:
-            own_tol = "rtol=" in str(next(s for s, ob in zip(solvers, objs) if ob is o))
+            # a spec that sets its own rtol is one run; otherwise the tolerances are swept
+            own_tol = o.settings["rtol"] != o.params["rtol"].default
             for tol in ([o.settings["rtol"]] if own_tol else tols):
                 spec = o.spec if own_tol else make_solver(o.spec, rtol=tol, atol=dflt.atol_ratio * tol).spec
-                base = o.spec if not own_tol else o.spec
-                tasks.append(dict(case=case_obj.name, params=params, spec=spec, solver=base, h=None,
+                tasks.append(dict(case=case_obj.name, params=params, spec=spec, solver=o.spec, h=None,
                                   tol=tol, output_dt=adaptive_grid, breakpoint_aware=False,
-                                  label=f"{base} tol={tol:g}"))
+                                  land_on_events=False, label=f"{o.spec} tol={tol:g}"))
         else:
             for h in sorted(hs, reverse=True):
                 tasks.append(dict(case=case_obj.name, params=params, spec=o.spec, solver=o.spec, h=h,
                                   tol=None, output_dt=None, breakpoint_aware=breakpoint_aware,
-                                  label=f"{o.spec} h={h:g}"))
+                                  land_on_events=land_on_events, label=f"{o.spec} h={h:g}"))
     for i, t in enumerate(tasks):
         t["index"] = i
     bar.total = len(tasks)
@@ -651,6 +660,7 @@ def sweep(case, solvers=None, hs=None, params: dict | None = None, tols=None, jo
     meta = {"case": case_obj.name, "params": p, "solvers": [o.spec for o in objs], "hs": hs,
             "tols": tols, "atol_ratio": dflt.atol_ratio, "t_end": t_end, "jobs": jobs,
             "executor": executor, "breakpoint_aware": breakpoint_aware,
+            "land_on_events": land_on_events,
             "damping": None if damp is None else damp.__dict__, "linear_omega": omega,
             "reference_solver": REFERENCE_SOLVER, "check_solver": CHECK_SOLVER if check else None,
             "versions": versions()}
@@ -774,6 +784,8 @@ def add_arguments(p):
     p.add_argument("--scheduler", help="dask scheduler address, e.g. tcp://10.0.0.1:8786")
     p.add_argument("--breakpoint-aware", action="store_true",
                    help="fixed step: split steps at law breakpoints")
+    p.add_argument("--land-on-events", action="store_true",
+                   help="fixed step: also cut steps at located contact switches")
     p.add_argument("--cache", help="reference cache folder (default .harness-cache or $HARNESS_CACHE)")
     p.add_argument("--no-cache", action="store_true", help="recompute the reference, store nothing")
     p.add_argument("--no-check", action="store_true", help="skip the reference's second tight solver")
@@ -819,7 +831,7 @@ def main(args) -> int:
     sw = sweep(args.case, solvers=args.solvers, hs=args.h, params=params, tols=args.tols,
                jobs=args.jobs, out=None, progress=not args.quiet, executor=args.executor,
                scheduler=args.scheduler, cache=cache, check=not args.no_check,
-               breakpoint_aware=args.breakpoint_aware)
+               breakpoint_aware=args.breakpoint_aware, land_on_events=args.land_on_events)
     sw.write(out)
     print(format_table(sw))
     print(f"wrote {out}/convergence.csv, orders.csv, work_precision.csv, reference.json, sweep.json")
