@@ -212,8 +212,10 @@ class GeneralizedAlpha(FixedStepSolver):
                 q1 = q + h * v + h * h * ((0.5 - beta) * a + beta * a1)
                 v1 = v + h * ((1.0 - gamma) * a + gamma * a1)
                 break
-        self.last_stats["newton_iterations"] += iters
-        self.last_stats["newton_steps"] += 1
+        st = self.last_stats
+        st["newton_iterations"] += iters
+        st["newton_steps"] += 1
+        st["newton_per_step"] = st["newton_iterations"] / st["newton_steps"]
         if not converged:
             raise ConvergenceError(t, f"{self.name}: Newton did not converge in {max_iter} iterations "
                                       f"on the step [{t:.6g}, {t + h:.6g}] s (h = {h:.3g} s)")

@@ -229,3 +229,63 @@ def test_pendulum_second_order_against_reference():
     order = np.polyfit(np.log(hs), np.log(errs), 1)[0]
     assert abs(order - 2) < 0.15, order
     assert math.isfinite(r.delta_E) and r.delta_E < 1e-4
+
+
+# -- an independent hand-written scheme for the linear oscillator, and the time-varying-mass pitfall --
+def hand_alpha(p, h, t_end, c, inertia):
+    """Generalized alpha on ``m(t) x'' = -k x - m' x'`` (m = m0 - mu t), solved in closed form.
+
+    ``inertia='intermediate'``: the whole balance at ``t_{n+1-alpha_f}`` (the stepper's form);
+    ``'separate'``: ``(1-am) m_{n+1} a_{n+1} + am m_n a_n = (1-af) r_{n+1} + af r_n`` (the pitfall).
+    """
+    m0, mu, k = p["m0"], p["mu"], p["k"]
+    md = -mu
+    am, af, b, g = c.alpha_m, c.alpha_f, c.beta, c.gamma
+    x, v = p["x0"], p["v0"]
+    a = (-k * x - md * v) / m0
+    N = int(round(t_end / h))
+    for n in range(N):
+        t = n * h
+        X0 = x + h * v + h * h * (0.5 - b) * a
+        V0 = v + h * (1 - g) * a
+        if inertia == "intermediate":
+            mt = m0 - mu * (t + (1 - af) * h)
+            coef = mt * (1 - am) + (1 - af) * (k * h * h * b + md * h * g)
+            rhs = -mt * am * a - k * ((1 - af) * X0 + af * x) - md * ((1 - af) * V0 + af * v)
+        else:
+            coef = (1 - am) * (m0 - mu * (t + h)) + (1 - af) * (k * h * h * b + md * h * g)
+            rhs = (-am * (m0 - mu * t) * a + (1 - af) * (-k * X0 - md * V0)
+                   + af * (-k * x - md * v))
+        a1 = rhs / coef
+        x, v, a = X0 + h * h * b * a1, V0 + h * g * a1, a1
+    return N * h, x, v
+
+
+def test_stepper_equals_hand_written_scheme():
+    case = get_case("oscillator")
+    p = case.resolve({"mu": 0.08})
+    for spec in ("genalpha:rho_inf=0", "hht:alpha=-0.3", "newmark-linear"):
+        s = make_solver(spec)
+        r = run(case, s, h=0.01, t_end=1.0, params={"mu": 0.08})
+        t, x, v = hand_alpha(p, 0.01, 1.0, s.coef, "intermediate")
+        assert r.t[-1] == pytest.approx(t)
+        assert abs(r.q[-1, 0] - x) < 1e-10 and abs(r.qd[-1, 0] - v) < 1e-9, spec
+
+
+def test_separately_weighted_inertia_is_first_order():
+    # the twin: weighting m(t_{n+1}) a_{n+1} and m(t_n) a_n separately loses an order with mass flow
+    # (its O(h) term goes as m'/m: a slow oscillator with a fast mass loss makes it dominate)
+    case = get_case("oscillator")
+    p = case.resolve({"mu": 0.3, "k": 4.0})
+    exact = case.exact(p)
+    c = make_solver("genalpha:rho_inf=0").coef
+    hs = [0.004, 0.002, 0.001, 0.0005]
+    orders = {}
+    for form in ("intermediate", "separate"):
+        errs = []
+        for h in hs:
+            t, x, v = hand_alpha(p, h, 2.0, c, form)
+            xe, ve = exact(t)
+            errs.append(max(abs(x - xe), abs(v - ve) / 2.0))
+        orders[form] = np.polyfit(np.log(hs), np.log(errs), 1)[0]
+    assert abs(orders["intermediate"] - 2) < 0.1 and orders["separate"] < 1.3, orders
