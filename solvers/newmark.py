@@ -134,7 +134,9 @@ class GeneralizedAlpha(FixedStepSolver):
     params = dict(_NEWTON)
 
     def _validate(self):
-        self.coef = PRESETS[self.name][0](self.settings)
+        self.coef = c = PRESETS[self.name][0](self.settings)
+        # second order iff gamma = 1/2 - alpha_m + alpha_f (e.g. newmark:gamma=0.6 is first order)
+        self.order = 2 if abs(c.gamma - 0.5 + c.alpha_m - c.alpha_f) < 1e-12 else 1
         self.last_stats = {"newton_iterations": 0, "newton_steps": 0}
 
     # -- helpers -------------------------------------------------------------------------------

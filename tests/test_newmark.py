@@ -122,6 +122,13 @@ def test_observed_order(spec, expected):
     assert make_solver(spec).order == expected
 
 
+def test_declared_order_follows_gamma():
+    assert make_solver("newmark:gamma=0.6").order == 1
+    assert make_solver("newmark:beta=0.3:gamma=0.5").order == 2
+    order, _ = observed_order("newmark:gamma=0.6:beta=0.3025", hs=[h / 2 for h in HS])
+    assert abs(order - 1) < 0.1, order
+
+
 class RederivedAcceleration(GenAlpha):
     """Seeded pitfall: the acceleration re-derived from the equations of motion at every step."""
 
