@@ -245,13 +245,19 @@ def tree_trial(seed: int, case: str = "random-tree", mutations=None, n_states: i
     return rows
 
 
-def trials(n_trees: int, seed: int = 0, mutations=None, progress=None) -> "pandas.DataFrame":
-    """:func:`tree_trial` on the trees ``seed, seed + 1, ..., seed + n_trees - 1`` (long format)."""
+def trials(n_trees: int, seed: int = 0, mutations=None, progress=None, rows_path=None) -> "pandas.DataFrame":
+    """:func:`tree_trial` on the trees ``seed, seed + 1, ..., seed + n_trees - 1`` (long format).
+
+    ``rows_path``: append each tree's rows to this CSV as they come (a long run can be summarized
+    while it goes on: ``summarize(pandas.read_csv(rows_path))``)."""
     import pandas as pd
 
     rows = []
     for k in range(n_trees):
-        rows += tree_trial(seed + k, mutations=mutations)
+        new = tree_trial(seed + k, mutations=mutations)
+        rows += new
+        if rows_path is not None:
+            pd.DataFrame(new).to_csv(rows_path, mode="a", index=False, header=(k == 0))
         if progress:
             progress(k + 1, n_trees)
     return pd.DataFrame(rows)
@@ -300,9 +306,11 @@ def detection_matrix(n_trees: int, seed: int = 0) -> "pandas.DataFrame":
 def write_detection_matrix(path, n_trees: int, seed: int = 0, trials_path=None) -> "pandas.DataFrame":
     """Compute the detection matrix and write it as CSV to ``path`` (and the per-tree rows to
     ``trials_path`` if given); returns the matrix."""
-    df = trials(n_trees, seed)
-    if trials_path is not None:
-        df.to_csv(trials_path, index=False)
+    import os
+
+    if trials_path is not None and os.path.exists(trials_path):
+        os.remove(trials_path)
+    df = trials(n_trees, seed, rows_path=trials_path)
     mat = summarize(df)
     mat.to_csv(path, index=False)
     return mat

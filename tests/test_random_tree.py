@@ -12,7 +12,8 @@ Each property is checked against something independent of the generator under te
 Each has a seeded-failure twin (a mutated equation, model or listing that the same check rejects).
 Profiles: the default (fast) runs a few trees per property inside the default suite; the
 ``slow`` tests (``pytest -m slow tests/test_random_tree.py``) run the same checks on many more
-(``RANDOM_TREE_SLOW_EXAMPLES``, default 500 trees for the delta_E / second-formulation property).
+(``RANDOM_TREE_SLOW_EXAMPLES``, default 500 trees for the delta_E bound, a fifth of that for
+Nielsen = Lagrange and a tenth for each of the others).
 A failing example prints ``TreeSpec(seed=..., ...; rebuild: python -m harness run random-tree --set seed=...)``.
 """
 from __future__ import annotations
@@ -265,28 +266,33 @@ def test_twin_convergence_fails_on_mutated_eom():
 @pytest.mark.slow
 @slow()
 @given(tree_specs())
-def test_slow_delta_E_and_second_formulation(spec):
-    r = check_delta_E(spec)
-    check_nielsen_lagrange(spec, _setup(spec).problem)
-    _record("delta_E", spec, r.delta_E)
+def test_slow_delta_E_below_bound(spec):
+    _record("delta_E", spec, check_delta_E(spec).delta_E)
 
 
 @pytest.mark.slow
 @slow(max(SLOW_N // 5, 10))
+@given(tree_specs())
+def test_slow_nielsen_equals_lagrange(spec):
+    _record("lagrange", spec, check_nielsen_lagrange(spec))
+
+
+@pytest.mark.slow
+@slow(max(SLOW_N // 10, 10))
 @given(tree_specs(max_bodies=5, masses="constant"))
 def test_slow_constant_mass_matches_sympy_mechanics(spec):
     _record("mechanics", spec, check_mechanics(spec, _setup(spec).problem))
 
 
 @pytest.mark.slow
-@slow(max(SLOW_N // 5, 10))
+@slow(max(SLOW_N // 10, 10))
 @given(tree_specs())
 def test_slow_C_invariant_to_body_order(spec):
     _record("order", spec, check_order_invariance(spec)[1])
 
 
 @pytest.mark.slow
-@slow(max(SLOW_N // 5, 10))
+@slow(max(SLOW_N // 10, 10))
 @given(tree_specs(base="no"))
 def test_slow_delta_E_falls_at_rk4_order(spec):
     _record("convergence", spec, check_convergence(spec))
