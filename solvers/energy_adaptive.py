@@ -6,8 +6,9 @@ as :func:`harness.simulate._postprocess` does (``E = T + V`` from ``problem.post
 integrated with the run; contact states and law pieces of the segment), and
 
 * **halves** the step and retakes it while the run's measure after the step exceeds ``eps``
-  (``delta_E = sup|C| / sup max(|E|, |Z_T|, |Z|)``, or ``delta_K = sup|C| / (sup T_rel + range V_s)``
-  with ``measure=delta_K``), or while the growth of ``|C|`` over the step exceeds its share of the
+  (``delta_E = sup|C| / sup max(|E|, |Z_T|, |Z|)``, or with ``measure=delta_K`` the oracle's
+  ``delta_K``, whose scale :func:`harness.checking.dynamic_energy_scale` is applied to the running
+  ``sup T_rel`` and ``V_s`` range), or while the growth of ``|C|`` over the step exceeds its share of the
   budget, ``|C_{n+1} - C_n| > safety * eps * S * h / t_ref`` (``S`` the running scale of the measure,
   ``t_ref`` the setting or, by default, the end of the current segment measured from ``t = 0``);
   the share keeps the run from spending its whole budget early and then stalling;
@@ -36,6 +37,7 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
+from harness import checking
 from harness.problem import SingularMassMatrix
 
 from .base import AdaptiveSolver, Param, SegmentResult, positive, register
@@ -130,7 +132,7 @@ class RK4Energy(AdaptiveSolver):
         if self.settings["measure"] == "delta_E":
             scale = max(r["scaleE"], abs(E), abs(ZT), abs(Z))
         else:
-            scale = max(r["supT"], abs(Trel)) + (max(r["Vmax"], Vs) - min(r["Vmin"], Vs))
+            scale = checking.dynamic_energy_scale([r["supT"], Trel], [r["Vmin"], r["Vmax"], Vs])
         return C, supC, scale
 
     def _commit(self, sample, C, supC):
@@ -145,7 +147,7 @@ class RK4Energy(AdaptiveSolver):
         r = self._run
         if self.settings["measure"] == "delta_E":
             return r["scaleE"]
-        return r["supT"] + (r["Vmax"] - r["Vmin"])
+        return checking.dynamic_energy_scale([r["supT"]], [r["Vmin"], r["Vmax"]])
 
     # -- the contract --------------------------------------------------------------------------
     def integrate(self, ev, t0, y0, t1, events):
