@@ -224,8 +224,13 @@ def _parse_check(key: str, e) -> Check:
                 t_end=t_end, breakpoint_aware=e.get("breakpoint_aware", False),
                 land_on_events=e.get("land_on_events", False), status=status,
                 name=str(e.get("name", "")), bounds=bounds)
-    if chk.needs_sweep and _sweep_module() is None:
-        raise InputError(f"{key}: err_ref_max/order_min need harness.sweep, which is not in this build")
+    if chk.needs_sweep:
+        if _sweep_module() is None:
+            raise InputError(f"{key}: err_ref_max/order_min need harness.sweep, which is not in this build")
+        if t_end is not None and "t_end" not in case.params:
+            raise InputError(f"{key}.t_end: case {case.name!r} has no t_end parameter for the sweep")
+        if chk.land_on_events:
+            raise InputError(f"{key}.land_on_events: not available with err_ref_max/order_min (sweep)")
     return chk
 
 
@@ -257,8 +262,12 @@ def evaluate(checks: list[Check], progress=None) -> list[Result]:
             progress(f"gate {i + 1}/{len(checks)}: {c.label}")
         rows = []          # (h, status, {quantity: value})
         if c.needs_sweep:
+            params = dict(c.params)
+            if c.t_end is not None:
+                params["t_end"] = c.t_end
             sw = _sweep_module().sweep(c.case, [c.solver], [h for h in c.hs if h is not None] or None,
-                                       params=c.params or None)
+                                       params=params or None, jobs=1, progress=False,
+                                       breakpoint_aware=c.breakpoint_aware)
             for _, r in sw.table.iterrows():
                 rows.append((float(r["h"]) if r["h"] == r["h"] else None, str(r["status"]),
                              {q: float(r[q]) for q in ("delta_E", "delta_K", "err_ref", "order")

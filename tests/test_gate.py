@@ -91,3 +91,21 @@ def test_bad_config_exits_2_with_one_line(tmp_path, capsys, text, key):
 def test_missing_file_exits_2(tmp_path, capsys):
     assert cli_main(["gate", "--config", str(tmp_path / "nope.toml")]) == 2
     assert "no such file" in capsys.readouterr().err
+
+
+def test_order_and_err_ref_from_the_sweep(tmp_path, capsys):
+    """Observed order of RK4 on the exact oscillator (theory: 4); a bound above it fails."""
+    base = """
+[[tool.harness.gate.check]]
+case = "oscillator"
+solver = "rk4"
+h = [0.04, 0.02]
+t_end = 2.0
+err_ref_max = 1e-3
+order_min = {order}
+"""
+    res = gate.evaluate(gate.load_config(_write(tmp_path, base.format(order=3.5))))
+    orders = [r for r in res if r.quantity == "order"]
+    assert len(orders) == 1 and 3.5 < orders[0].measured < 4.5 and all(r.passed for r in res)
+    assert cli_main(["gate", "--config", _write(tmp_path, base.format(order=4.8), "g2.toml")]) == 1
+    assert "order" in capsys.readouterr().out.split("gate FAILED")[1]

@@ -1,0 +1,195 @@
+"""``python -m harness report [--out reports/] [--quick]``: one self-contained HTML page plus CSVs.
+
+The page (``index.html``) embeds every figure as base64 PNG, needs no network and no JavaScript; the
+data behind each table and figure is written as CSV in ``data/`` beside it.  The whole folder is
+written to a temporary sibling and renamed at the end, so an interrupted report leaves the previous
+one intact.  Progress goes to stderr.
+
+Sections: a header (gate verdict per threshold, versions, machine, date), then one section per case
+(model, checking function, discontinuity instants, responses, the crane's forces and trajectories,
+runs, convergence/damping/work-precision from ``harness.sweep``) and the mutation detection matrix
+(``harness.mutation``).  A section whose source module is not in this build says so.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import os
+import platform
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pandas as pd
+
+from ..case import InputError, case_names
+from .blocks import Context, Figure, Section, Table, slug
+
+#: report order: the exact test systems first, then the machines
+ORDER = ("oscillator", "pendulum", "crane", "excavator")
+
+
+def add_arguments(parser):
+    parser.add_argument("--out", default="reports", help="output folder (default reports/)")
+    parser.add_argument("--quick", action="store_true",
+                        help="fewer step sizes in the sweeps (a fast look; same page)")
+    parser.add_argument("--cases", help="comma list of sections (case names, 'mutation'); default all")
+    parser.add_argument("--jobs", type=int, default=None, help="worker processes of the sweeps")
+    parser.add_argument("--no-gate", action="store_true", help="leave the gate out of the header")
+
+
+def main(args) -> int:
+    t0 = time.perf_counter()
+    cases = args.cases.split(",") if args.cases else None
+    path = build_report(args.out, quick=args.quick, cases=cases, jobs=args.jobs,
+                        gate=not args.no_gate)
+    print(f"wrote {path} ({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
+def available_sections() -> list[str]:
+    have = case_names()
+    return [c for c in ORDER if c in have] + ["mutation"]
+
+
+def build_report(out="reports", quick=False, cases=None, jobs=None, gate=True, progress=True,
+                 gate_config=None) -> Path:
+    """Build the report into ``out`` (atomically); return the path of ``index.html``.
+
+    ``cases``: sections to include (case names and ``"mutation"``; default all); ``jobs``: worker
+    processes of the sweeps and of the mutation trees (default: the number of CPUs); ``gate``:
+    evaluate the gate thresholds for the header (``gate_config``: a TOML file instead of the
+    project's ``[tool.harness.gate]``).
+    """
+    from . import sections as S
+    from .html import page
+
+    valid = available_sections()
+    if cases is None:
+        cases = valid
+    for c in cases:
+        if c not in valid:
+            raise InputError(f"--cases: unknown section {c!r} (valid: {', '.join(valid)})")
+    if jobs is not None and jobs < 1:
+        raise InputError(f"--jobs {jobs} must be >= 1")
+    if jobs is None:
+        jobs = os.cpu_count() or 1
+    ctx = Context(quick=quick, jobs=jobs, progress=progress)
+    t0 = time.perf_counter()
+    secs: list[Section] = []
+    for c in cases:
+        tc = time.perf_counter()
+        secs.append(S.mutation_section(ctx) if c == "mutation" else S.case_section(ctx, c))
+        ctx.timings[c] = time.perf_counter() - tc
+    gate_html, gate_table = _gate(ctx, gate, gate_config)
+    header = _header(ctx, quick, cases, gate_html, time.perf_counter() - t0)
+    if gate_table is not None:
+        secs.insert(0, Section("Gate", blocks=[gate_table]))
+    csvs = _collect(secs)
+    names = {k: f"data/{slug(k)}.csv" for k in csvs}
+    text = page("Verification report: machines with time-varying mass", header, secs, names)
+    ctx.progress("writing")
+    path = _write_atomic(Path(out), text, {names[k]: df for k, df in csvs.items()})
+    ctx.progress(f"done: {path}")
+    return path
+
+
+def _collect(secs) -> dict:
+    out = {}
+
+    def walk(s):
+        for b in s.blocks:
+            if isinstance(b, (Figure, Table)) and b.data is not None:
+                out[b.key] = b.data
+        for sub in s.subsections:
+            walk(sub)
+    for s in secs:
+        walk(s)
+    return out
+
+
+def _gate(ctx, enabled, config=None):
+    """The gate's verdict per threshold (``harness.gate``) as header HTML and a table."""
+    from .html import esc
+
+    if not enabled:
+        return "<p>Gate: not run (<code>--no-gate</code>).</p>", None
+    try:
+        from .. import gate
+    except ModuleNotFoundError:
+        return '<p class="note missing">Source module <code>harness.gate</code> is not in this build.</p>', None
+    ctx.progress("gate")
+    try:
+        checks = gate.load_config(config)
+    except InputError as exc:
+        return f'<p class="note missing">Gate configuration not usable: {esc(exc)}</p>', None
+    res = gate.evaluate(checks)
+    df = gate.results_frame(res)
+    from .sections import shown_frame
+
+    shown = shown_frame(df.drop(columns=["case", "solver"]))
+    shown["passed"] = ["pass" if v else "FAIL" for v in df["passed"]]
+    classes = pd.DataFrame("", index=shown.index, columns=shown.columns)
+    classes["passed"] = ["pass" if v else "fail" for v in df["passed"]]
+    n_fail = int((~df["passed"]).sum())
+    t = Table(key="gate", title="Gate thresholds", data=df, shown=shown, classes=classes,
+              caption="Each threshold of <code>[tool.harness.gate]</code> in pyproject.toml: "
+                      "measured <= bound for *_max, >= for *_min; by = measured / bound.",
+              commands=["python -m harness gate"])
+    verdict = (f'<span class="verdict pass">gate: all {len(df)} thresholds pass</span>' if n_fail == 0
+               else f'<span class="verdict fail">gate: {n_fail} of {len(df)} thresholds FAIL</span>')
+    rows = "".join(f'<li><span class="{"pass" if p else "fail"}">{"pass" if p else "FAIL"}</span> '
+                   f"{esc(c)} {esc(s)}: {esc(q)} = {m:.3e} (bound {b:.3g})</li>"
+                   for c, s, q, m, b, p in zip(df["check"], df["setting"], df["quantity"],
+                                               df["measured"], df["bound"], df["passed"]))
+    return f'<p>{verdict} (<a href="#gate">table</a>)</p><ul>{rows}</ul>', t
+
+
+def _header(ctx, quick, cases, gate_html, wall) -> str:
+    from .. import versions
+    from .html import esc
+
+    v = versions()
+    for mod in ("pandas", "matplotlib"):
+        try:
+            v.setdefault(mod, __import__(mod).__version__)
+        except ImportError:
+            pass
+    vers = ", ".join(f"{k} {x}" for k, x in v.items())
+    now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    cmd = "python -m harness report" + (" --quick" if quick else "")
+    if cases != available_sections():
+        cmd += " --cases " + ",".join(cases)
+    times = ", ".join(f"{k} {t:.1f} s" for k, t in ctx.timings.items())
+    rows = [("command", f"<code>{esc(cmd)}</code>" + (" (quick: fewer step sizes)" if quick else "")),
+            ("date", esc(now)), ("versions", esc(vers)),
+            ("machine", esc(f"{platform.platform()}, {platform.machine()}, "
+                            f"{os.cpu_count()} CPUs, Python {platform.python_version()}")),
+            ("build time", esc(f"{wall:.1f} s ({times}); sweeps with {ctx.jobs} jobs")),
+            ("datum", "potential-energy datum z = 0 at ground level in every delta_E")]
+    meta = "".join(f"<tr><th>{k}</th><td>{v}</td></tr>" for k, v in rows)
+    return f'{gate_html}<table class="meta">{meta}</table>'
+
+
+def _write_atomic(out: Path, text: str, csvs: dict) -> Path:
+    """Write ``index.html`` and the CSVs to a temporary sibling folder, then swap it in for ``out``."""
+    out = out.resolve()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
+    try:
+        (tmp / "data").mkdir()
+        for name, df in csvs.items():
+            df.to_csv(tmp / name, index=False, float_format="%.10g")
+        (tmp / "index.html").write_text(text, encoding="utf-8")
+        old = None
+        if out.exists():
+            old = out.parent / f".{out.name}.old-{os.getpid()}"
+            os.rename(out, old)
+        os.rename(tmp, out)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out / "index.html"

@@ -1,0 +1,180 @@
+"""Figures of the report, drawn with matplotlib (Agg) and embedded as base64 PNG.
+
+Each function takes plain arrays (or runs) and returns a matplotlib figure; :func:`png_b64` turns it
+into the embedded image.  Units: s, m, rad, J, N, as in the harness.
+"""
+from __future__ import annotations
+
+import base64
+import io
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+#: figure width [in] at DPI: 1000 px, the page's content width
+WIDTH_IN, DPI = 10.0, 100
+COLORS = {"ref": "0.35", "good": "tab:blue", "bad": "tab:red", "aware": "tab:green"}
+plt.rcParams.update({"font.size": 9, "axes.grid": True, "grid.alpha": 0.3, "legend.fontsize": 8,
+                     "axes.titlesize": 9, "figure.dpi": DPI, "savefig.dpi": DPI})
+
+
+def png_b64(fig) -> tuple[str, int]:
+    """``(base64 PNG, width in px)`` of ``fig``; the figure is closed."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    w = int(round(fig.get_figwidth() * DPI))
+    plt.close(fig)
+    return base64.b64encode(buf.getvalue()).decode("ascii"), w
+
+
+def _fig(nrows=1, ncols=1, height=3.2, **kw):
+    return plt.subplots(nrows, ncols, figsize=(WIDTH_IN, height), constrained_layout=True,
+                        squeeze=False, **kw)
+
+
+def schematic(bodies, points, chain, title=""):
+    """The model at ``t = 0``: body mass centres (filled, size ~ mass), the lines between them,
+    named points (hollow) and pads (triangles), the ground ``z = 0``.
+
+    ``bodies``: list of ``(name, y, z, mass)``; ``points``: dict name -> (y, z); ``chain``: list of
+    point names (bodies or points) joined in that order by a line.
+    """
+    fig, ax = _fig(height=3.6)
+    ax = ax[0, 0]
+    allpts = {b[0]: (b[1], b[2]) for b in bodies} | dict(points)
+    if len(chain) > 1:
+        xy = np.array([allpts[c] for c in chain if c in allpts])
+        ax.plot(xy[:, 0], xy[:, 1], "-", color="0.5", lw=1.2, zorder=1)
+    ms = np.array([max(b[3], 1e-12) for b in bodies])
+    size = 30 + 170 * (ms / ms.max())
+    for (name, y, z, m), s in zip(bodies, size):
+        ax.scatter([y], [z], s=s, color="tab:blue", zorder=3)
+        ax.annotate(f"{name}\n{m:.4g} kg", (y, z), textcoords="offset points", xytext=(6, 6),
+                    fontsize=8)
+    for name, (y, z) in points.items():
+        pad = name.startswith("P")
+        ax.scatter([y], [z], marker="^" if pad else "o", s=60 if pad else 25,
+                   facecolor="tab:orange" if pad else "white", edgecolor="tab:orange", zorder=2)
+        ax.annotate(name, (y, z), textcoords="offset points", xytext=(4, -11), fontsize=8,
+                    color="tab:orange")
+    zs = [p[1] for p in allpts.values()]
+    ax.axhline(0.0, color="k", lw=1.5)
+    ax.plot([], [])
+    ax.update_datalim([(next(iter(allpts.values()))[0], min(min(zs), 0.0))])
+    ax.margins(0.12)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("y [m] (horizontal)")
+    ax.set_ylabel("z [m] (up; ground z = 0)")
+    ax.set_title(title)
+    return fig
+
+
+def checking_panels(runs):
+    """The paper's Fig. 3: ``E, Z_T, Z`` (top) and ``C`` (bottom) [J] for each ``(label, run)``."""
+    fig, axs = _fig(2, len(runs), height=4.6, sharex="col")
+    for j, (label, r) in enumerate(runs):
+        top, bot = axs[0, j], axs[1, j]
+        for nm, c in (("E", "tab:blue"), ("Z_T", "tab:green"), ("Z", "tab:purple")):
+            top.plot(r.t, r.columns[nm], color=c, lw=1.0, label=nm)
+        top.set_title(f"{label}: delta_E = {r.delta_E:.2e}")
+        top.set_ylabel("E, Z_T, Z [J]")
+        top.legend(loc="best")
+        bot.plot(r.step_t, r.step_C, color="tab:red", lw=1.0)
+        bot.set_ylabel("C [J]")
+        bot.set_xlabel("t [s]")
+        bot.ticklabel_format(axis="y", style="sci", scilimits=(-3, 3))
+    return fig
+
+
+def zoom_C(runs, window, marks, marks_label="discontinuity instants"):
+    """The paper's Fig. 5b: ``C`` [J] on the solver's steps in ``window`` with ``marks`` (times [s])
+    as dashed vertical lines; ``runs`` a list of ``(label, run, colour)``."""
+    fig, axs = _fig(1, 1, height=3.2)
+    ax = axs[0, 0]
+    t0, t1 = window
+    for label, r, color in runs:
+        sel = (r.step_t >= t0) & (r.step_t <= t1)
+        ax.plot(r.step_t[sel], r.step_C[sel], ".-", ms=2.5, lw=0.8, color=color, label=label)
+    for k, tm in enumerate(marks):
+        ax.axvline(tm, color="k", ls="--", lw=0.8, alpha=0.7,
+                   label=marks_label if k == 0 else None)
+    ax.set_xlim(t0, t1)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("C [J]")
+    ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 3))
+    ax.legend(loc="best")
+    return fig
+
+
+def response(names, units, curves, ncols=2):
+    """The paper's Fig. 4: each coordinate over time; ``curves`` a list of ``(label, t, Q, style)``,
+    ``Q`` of shape (n_t, len(names))."""
+    n = len(names)
+    ncols = min(ncols, n)
+    nrows = -(-n // ncols)
+    fig, axs = _fig(nrows, ncols, height=2.6 * nrows, sharex=True)
+    for i, (nm, un) in enumerate(zip(names, units)):
+        ax = axs[i // ncols, i % ncols]
+        for label, t, Q, style in curves:
+            ax.plot(t, Q[:, i], label=label, **style)
+        ax.set_ylabel(f"{nm} [{un}]")
+        ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 4), useOffset=False)
+        if i // ncols == nrows - 1:
+            ax.set_xlabel("t [s]")
+    for k in range(n, nrows * ncols):
+        axs[k // ncols, k % ncols].axis("off")
+    axs[0, 0].legend(loc="best")
+    return fig
+
+
+def series(panels, shade=None, height_per=2.4):
+    """Stacked time series; ``panels``: list of ``(ylabel, [(label, t, x, style), ...])``;
+    ``shade``: list of ``(t_a, t_b)`` intervals [s] shaded in every panel (e.g. pad lift-off)."""
+    fig, axs = _fig(len(panels), 1, height=height_per * len(panels), sharex=True)
+    for k, (ylabel, lines) in enumerate(panels):
+        ax = axs[k, 0]
+        for label, t, x, style in lines:
+            ax.plot(t, x, label=label, **style)
+        for j, (a, b) in enumerate(shade or []):
+            ax.axvspan(a, b, color="tab:orange", alpha=0.25, lw=0,
+                       label="pad L lifted off" if j == 0 else None)
+        ax.set_ylabel(ylabel)
+        ax.legend(loc="best")
+    axs[-1, 0].set_xlabel("t [s]")
+    return fig
+
+
+def trajectories(panels):
+    """Paths in the vertical plane; ``panels``: list of ``(title, [(label, y, z, style), ...])``."""
+    fig, axs = _fig(1, len(panels), height=3.4)
+    for k, (title, lines) in enumerate(panels):
+        ax = axs[0, k]
+        for label, y, z, style in lines:
+            ax.plot(y, z, label=label, **style)
+            ax.plot(y[:1], z[:1], "o", color=style.get("color", "k"), ms=4)
+        ax.set_title(title)
+        ax.set_xlabel("y [m]")
+        ax.set_ylabel("z [m]")
+        ax.ticklabel_format(style="sci", scilimits=(-3, 4), useOffset=False)
+        ax.legend(loc="best")
+    return fig
+
+
+def work_precision(table, x="n_rhs", y="err_ref"):
+    """Error against work, one line per solver, log-log (from a sweep table)."""
+    fig, axs = _fig(1, 2, height=3.4)
+    for k, yy in enumerate((y, "delta_E")):
+        ax = axs[0, k]
+        for solver, g in table.groupby("solver", sort=False):
+            g = g[(g[yy] > 0) & np.isfinite(g[yy]) & (g[x] > 0)].sort_values(x)
+            if len(g):
+                ax.loglog(g[x], g[yy], "o-", ms=3, lw=1, label=solver)
+        ax.set_xlabel("RHS evaluations" if x == "n_rhs" else x)
+        ax.set_ylabel({"err_ref": "max error vs reference [m, rad]",
+                       "delta_E": "delta_E [-]"}.get(yy, yy))
+        if ax.lines:
+            ax.legend(loc="best", fontsize=7)
+    return fig

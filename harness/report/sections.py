@@ -1,0 +1,550 @@
+"""The sections of the report, one per case, built from whatever modules exist in this build.
+
+Every number comes from the harness's own APIs (:func:`harness.simulate.run`, ``harness.sweep``,
+``harness.mutation``); nothing is recomputed here but the plotting.  A section whose source module
+is missing says so.
+"""
+from __future__ import annotations
+
+import importlib
+import math
+import re
+
+import numpy as np
+import pandas as pd
+import sympy as sp
+
+from ..case import get_case
+from . import figures as F
+from .blocks import Figure, Note, Section, Table, run_command
+from .plans import MUTATION_SEED, MUTATION_TREES, PLANS, QUICK_HS, REFERENCE
+
+ANGLES = {"phi", "theta", "gamma", "beta", "eta", "psi", "alpha"}
+
+
+def optional_module(name: str):
+    """The module ``name`` or None when it is not in this build."""
+    try:
+        return importlib.import_module(name)
+    except ModuleNotFoundError as exc:
+        if exc.name != name:
+            raise
+        return None
+
+
+def missing(module: str, what: str) -> Note:
+    return Note(f"Source module <code>{module}</code> is not in this build: {what} is missing "
+                f"from this page.", kind="missing")
+
+
+def _fig(ctx, key, title, fig, caption, data=None, commands=()):
+    b64, w = F.png_b64(fig)
+    cmds = [f"python -m harness report --cases {ctx.case}"] + list(commands)
+    return Figure(key=f"{ctx.case}-{key}", title=title, png_b64=b64, caption=caption, data=data,
+                  commands=cmds, width_px=w)
+
+
+def _table(ctx, key, title, df, caption="", commands=(), shown=None, classes=None):
+    cmds = [f"python -m harness report --cases {ctx.case}"] + list(commands)
+    return Table(key=f"{ctx.case}-{key}", title=title, data=df, caption=caption, commands=cmds,
+                 shown=shown, classes=classes)
+
+
+def fmt(v, digits=4):
+    """A number for a table cell: 4 significant digits, scientific outside [1e-3, 1e5)."""
+    if isinstance(v, (bool, np.bool_)):
+        return "yes" if v else "no"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        if not math.isfinite(v):
+            return "" if math.isnan(v) else str(v)
+        if v == 0:
+            return "0"
+        if 1e-3 <= abs(v) < 1e5:
+            return f"{v:.{digits}g}"
+        return f"{v:.{digits - 1}e}"
+    return str(v)
+
+
+def shown_frame(df: pd.DataFrame) -> pd.DataFrame:
+    return df.apply(lambda col: col.map(fmt)) if len(df) else df.astype(str)
+
+
+def _unit(name, units):
+    return units.get(name, "rad" if name in ANGLES else "m")
+
+
+# ---------------------------------------------------------------------------------------------
+class CaseContext:
+    """A case being reported: the plan, the case object, the report context."""
+
+    def __init__(self, ctx, name):
+        self.ctx = ctx
+        self.case = name
+        self.obj = get_case(name)
+        self.plan = PLANS.get(name, dict(title=name, params={}, h_good=self.obj.h,
+                                         h_bad=6 * self.obj.h, units={}))
+
+    def run(self, solver="rk4", h=None, params=None, **kw):
+        return self.ctx.run(self.case, solver, h=h, params=params, **kw)
+
+    def cmd(self, solver="rk4", h=None, params=None, **kw):
+        return run_command(self.case, solver, h=h, params=params, **kw)
+
+
+def model_blocks(cc: CaseContext) -> list:
+    """Parameters, laws (``describe()``), bodies and a schematic at ``t = 0``."""
+    case, p = cc.obj, cc.plan["params"]
+    setup = case.setup(p)
+    model, problem = setup.problem.model, setup.problem
+    blocks = []
+    par = pd.DataFrame({"parameter": list(setup.params), "value": list(setup.params.values())})
+    half = -(-len(par) // 2)
+    left, right = par.iloc[:half].reset_index(drop=True), par.iloc[half:].reset_index(drop=True)
+    shown = pd.concat([shown_frame(left), shown_frame(right)], axis=1).fillna("")
+    shown.columns = ["parameter", "value", "parameter ", "value "]
+    blocks.append(_table(cc, "params", "Parameters", par.astype({"value": str}),
+                         caption=f"{case.description}. Defaults of <code>python -m harness cases</code>"
+                                 f"; this section uses {_pstr(p) or 'the defaults'}. SI units.",
+                         shown=shown))
+    t_end = setup.t_end
+    laws = pd.DataFrame([{"law": ls.name, "kind": ls.kind, "describe()": ls.law.describe(),
+                          "value at t=0": ls.law.value(0.0),
+                          "breakpoints in (0, t_end) [s]": ", ".join(f"{b:g}" for b in
+                                                                     ls.law.breakpoints(0.0, t_end))}
+                         for ls in model.laws])
+    blocks.append(_table(cc, "laws", "Mass and excitation laws", laws,
+                         caption="Each time law as it describes itself; at a breakpoint the new piece "
+                                 "applies (m' or p'' jumps there: a discontinuity instant of C).",
+                         shown=shown_frame(laws) if len(laws) else None))
+    subs = {ls.symbol: ls.law.value(0.0) for ls in model.laws}
+    subs.update(dict(zip(model.q, setup.q0)))
+    subs[sp.Symbol("t", real=True)] = 0.0
+
+    def num(e):
+        return float(sp.sympify(e).subs(subs))
+
+    bodies = [(b.name, num(b.position[0]), num(b.position[1]), num(b.mass), num(b.inertia),
+               b.mass_flow or model.mass_flow) for b in model.bodies]
+    btab = pd.DataFrame(bodies, columns=["body", "y(0) [m]", "z(0) [m]", "m(0) [kg]",
+                                         "j(0) [kg m^2]", "mass flow"])
+    blocks.append(_table(cc, "bodies", "Bodies at t = 0", btab,
+                         caption="Mass centres evaluated from the model's expressions at the initial "
+                                 "state q(0) (static equilibrium where the case defines one).",
+                         shown=shown_frame(btab)))
+    points = {}
+    qd_names = {str(s) for s in model.qd}
+    for name, expr in model.outputs.items():
+        if not name.endswith("_y") or name[:-2] + "_z" not in model.outputs:
+            continue
+        base = name[:-2]
+        if re.fullmatch(r"r\d+", base):
+            continue                                   # a body's mass centre, drawn as a body
+        ez = model.outputs[base + "_z"]
+        syms = {str(s) for s in sp.sympify(expr).free_symbols | sp.sympify(ez).free_symbols}
+        if syms & qd_names or any(s.endswith(("_dot", "_ddot")) for s in syms):
+            continue                                   # a velocity or a momentum, not a point
+        try:
+            points[base] = (num(expr), num(ez))
+        except (TypeError, ValueError):
+            continue
+    chains = cc.plan.get("chains") or [[b[0] for b in bodies]]
+    fig = F.schematic([b[:4] for b in bodies], points, chains[0],
+                      title=f"{cc.case} at t = 0 ({_pstr(p) or 'defaults'})")
+    ax = fig.axes[0]
+    allpts = {b[0]: (b[1], b[2]) for b in bodies} | points
+    for ch in chains[1:]:
+        xy = np.array([allpts[c] for c in ch if c in allpts])
+        if len(xy) > 1:
+            ax.plot(xy[:, 0], xy[:, 1], "-", color="0.5", lw=1.2, zorder=1)
+    data = pd.DataFrame([{"name": k, "kind": "body", "y": v[0], "z": v[1]}
+                         for k, v in ((b[0], b[1:3]) for b in bodies)]
+                        + [{"name": k, "kind": "point", "y": v[0], "z": v[1]} for k, v in points.items()])
+    pads = [k for k in points if k.startswith("P")]
+    blocks.append(_fig(cc, "schematic", "Schematic at t = 0", fig,
+                       "Filled dots: body mass centres (size ~ mass), joined in the kinematic chain; "
+                       "hollow dots: named points of the model's outputs"
+                       + (f"; triangles: pads {', '.join(pads)}" if pads else
+                          " (the case exposes no pad points)")
+                       + "; black line: the ground z = 0, also the potential-energy datum "
+                         f"(datum z = {model.datum:g} m). Lengths in m, aspect 1:1.", data))
+    return blocks
+
+
+def _pstr(p):
+    return " ".join(f"{k}={v}" for k, v in (p or {}).items())
+
+
+def _run_frame(r, cols):
+    df = r.to_dataframe()
+    return df[[c for c in ["t"] + cols if c in df.columns]]
+
+
+def checking_blocks(cc: CaseContext) -> list:
+    """The paper's Fig. 3 (C, E, Z_T, Z for a correct and a too-large step) and Fig. 4 (responses)."""
+    pl, p = cc.plan, cc.plan["params"]
+    good, bad = cc.run("rk4", pl["h_good"], p), cc.run("rk4", pl["h_bad"], p)
+    runs = [(f"RK4 h = {pl['h_good']:g} s", good), (f"RK4 h = {pl['h_bad']:g} s", bad)]
+    parts = []
+    for label, r in runs:
+        d = _run_frame(r, ["E", "Z_T", "Z", "C"])
+        d.insert(0, "run", label)
+        parts.append(d)
+    fig = F.checking_panels(runs)
+    blocks = [_fig(cc, "checking", "Checking function (paper Fig. 3)", fig,
+                   f"Energy E = T + V, the kinetic-energy term Z_T and the work term Z [J] (top) and "
+                   f"the checking function C = E - E(0) + Z_T + Z [J] (bottom), on RK4's steps. "
+                   f"What to see: with h = {pl['h_good']:g} s C stays small against the energy scale "
+                   f"(delta_E = {good.delta_E:.2e}); with h = {pl['h_bad']:g} s it grows "
+                   f"(delta_E = {bad.delta_E:.2e}, {bad.delta_E / max(good.delta_E, 1e-300):.3g}x). "
+                   f"Datum z = {good.datum:g} m.",
+                   pd.concat(parts, ignore_index=True),
+                   [cc.cmd("rk4", pl["h_good"], p), cc.cmd("rk4", pl["h_bad"], p)])]
+    # responses: reference (exact or tight) against both steps
+    names = list(good.names)
+    units = [_unit(n, pl.get("units", {})) for n in names]
+    curves, data = [], []
+    if pl.get("exact"):
+        sol = cc.obj.exact(cc.obj.resolve(p))
+        tt = np.linspace(0, good.t[-1], 2001)
+        qx, _ = sol(tt)
+        curves.append(("exact", tt, np.atleast_2d(qx).T, dict(color=F.COLORS["ref"], lw=2.2, alpha=0.5)))
+        ref_label = "the exact solution"
+        data.append(pd.DataFrame({"run": "exact", "t": tt, names[0]: qx}))
+    else:
+        ref = cc.run(REFERENCE, None, p, output_dt=pl["h_good"])
+        curves.append((f"tight ({REFERENCE.split(':')[0]})", ref.t, ref.q,
+                       dict(color=F.COLORS["ref"], lw=2.2, alpha=0.5)))
+        ref_label = f"the tight reference ({REFERENCE})"
+        d = _run_frame(ref, names)
+        d.insert(0, "run", "reference")
+        data.append(d)
+    for (label, r), col in zip(runs, ("good", "bad")):
+        curves.append((label, r.t, r.q, dict(color=F.COLORS[col], lw=0.9)))
+        d = _run_frame(r, names)
+        d.insert(0, "run", label)
+        data.append(d)
+    fig = F.response(names, units, curves)
+    blocks.append(_fig(cc, "response", "Response: correct against damped run (paper Fig. 4)", fig,
+                       f"Generalized coordinates over time: {ref_label} (grey, wide), RK4 with the "
+                       f"correct step (blue) and the too-large step (red). What to see: the blue "
+                       f"curve lies on the reference; the red one loses amplitude or phase "
+                       f"(algorithmic damping and period error of the large step), which C above "
+                       f"flagged.", pd.concat(data, ignore_index=True),
+                       [cc.cmd(REFERENCE, None, p, output_dt=pl["h_good"]) if not pl.get("exact")
+                        else "exact: case.exact(params)"]))
+    return blocks
+
+
+def zoom_blocks(cc: CaseContext) -> list:
+    """The paper's Fig. 5b: the zoom of C with the discontinuity instants marked."""
+    z = cc.plan.get("zoom")
+    if not z:
+        return []
+    p, h = z["params"], z["h"]
+    plain = cc.run("rk4", h, p)
+    runs = [(f"RK4 h = {h:g} s, plain", plain, F.COLORS["bad"])]
+    cmds = [cc.cmd("rk4", h, p)]
+    if z.get("aware"):
+        aw = cc.run("rk4", h, p, breakpoint_aware=True)
+        runs.append((f"RK4 h = {h:g} s, breakpoint-aware", aw, F.COLORS["aware"]))
+        cmds.append(cc.cmd("rk4", h, p, breakpoint_aware=True))
+    setup = cc.obj.setup(p)
+    bps = setup.problem.breakpoints(0.0, plain.t_end)
+    marks, label = bps, "law breakpoints (jumps of m', p'')"
+    if z.get("events"):
+        marks = [e["t"] for e in plain.events]
+        label = "contact switches (RK4, between step points)"
+    t0, t1 = z["window"]
+    marks_in = [m for m in marks if t0 <= m <= t1]
+    fig = F.zoom_C(runs, z["window"], marks_in, label)
+    data = []
+    for lab, r, _ in runs:
+        sel = (r.step_t >= t0) & (r.step_t <= t1)
+        data.append(pd.DataFrame({"run": lab, "t": r.step_t[sel], "C": r.step_C[sel]}))
+    data.append(pd.DataFrame({"run": "marks", "t": marks_in, "C": np.nan}))
+    if z.get("aware"):
+        what = (f"plain RK4 (red) takes a step in C at each breakpoint (order 1 in h: they set "
+                f"delta_E = {plain.delta_E:.2e}); splitting the steps there (green) removes them "
+                f"(delta_E = {runs[1][1].delta_E:.2e}).")
+    elif marks_in:
+        what = (f"C changes its slope or takes a small step at the marked instants "
+                f"(delta_E = {plain.delta_E:.2e}).")
+    else:
+        what = (f"no discontinuity instant in the window: C varies smoothly from step to step "
+                f"(delta_E = {plain.delta_E:.2e}).")
+    return [_fig(cc, "zoom", "Zoom of C at the discontinuity instants (paper Fig. 5b)", fig,
+                 f"C [J] on RK4's steps for {t0:g} <= t <= {t1:g} s ({_pstr(p) or 'defaults'}), "
+                 f"dashed: {z['what']}. What to see: {what}",
+                 pd.concat(data, ignore_index=True), cmds)]
+
+
+def _intervals(t, u):
+    """Maximal intervals [s] where ``u <= 0`` (linear interpolation of the crossings)."""
+    t, u = np.asarray(t), np.asarray(u)
+    off = u <= 0
+    out, start = [], None
+    for k in range(len(t)):
+        if off[k] and start is None:
+            start = t[k] if k == 0 else t[k - 1] + (t[k] - t[k - 1]) * u[k - 1] / (u[k - 1] - u[k])
+        if not off[k] and start is not None:
+            end = t[k - 1] + (t[k] - t[k - 1]) * u[k - 1] / (u[k - 1] - u[k])
+            out.append((float(start), float(end)))
+            start = None
+    if start is not None:
+        out.append((float(start), float(t[-1])))
+    return out
+
+
+def crane_blocks(cc: CaseContext) -> list:
+    """Paper Figs. 6-11: rope force, pad reactions with lift-off, trajectories; mass contrast."""
+    p = cc.plan["params"]
+    dt = cc.plan["h_good"]
+    ref = cc.run(REFERENCE, None, p, output_dt=dt)
+    cmd = cc.cmd(REFERENCE, None, p, output_dt=dt)
+    c = ref.columns
+    blocks = []
+    st = lambda col, **k: dict(color=col, lw=1.0, **k)  # noqa: E731
+    fig = F.series([("cord force [N]", [("S (from the load's radial equation)", ref.t, c["S"], st("tab:blue")),
+                                        ("S_g = m4 g cos(gamma)", ref.t, c["S_g"], st("tab:orange", ls="--"))]),
+                    ("load mass m4 [kg]", [("m4", ref.t, c["m4"], st("0.3"))])], height_per=2.4)
+    blocks.append(_fig(cc, "rope", "Rope force S against its gravitational part S_g", fig,
+                       "Cord force S [N] of the tight run against S_g = m4 g cos(gamma); below, the "
+                       "load mass [kg]. What to see: S oscillates about S_g with the swing "
+                       "(centripetal part m4 h gamma'^2 and the boom-tip acceleration) while both "
+                       "fall with m4.", _run_frame(ref, ["S", "S_g", "m4"]), [cmd]))
+    lift = _intervals(ref.t, c["u_L"])
+    fig = F.series([("vertical pad forces [N]", [("R_L (pad L, away from the load)", ref.t, c["R_L"], st("tab:blue")),
+                                                 ("R_R (pad R, load side)", ref.t, c["R_R"], st("tab:red"))]),
+                    ("horizontal force Q [N]", [("Q = H_L + H_R", ref.t, c["Q"], st("tab:green"))])],
+                   shade=lift, height_per=2.4)
+    tot = sum(b - a for a, b in lift)
+    lt = pd.DataFrame(lift, columns=["t_start [s]", "t_end [s]"])
+    blocks.append(_fig(cc, "pads", "Pad reactions R_L, R_R, Q with the lift-off intervals", fig,
+                       f"Vertical pad reactions R_L, R_R and the total horizontal reaction Q [N] of "
+                       f"the tight run; shaded: pad L lifted off (u_L <= 0), {len(lift)} intervals, "
+                       f"{tot:.3f} s in total"
+                       + (f", first at t = {lift[0][0]:.3f} s" if lift else "")
+                       + ". What to see: R_L falls towards zero as the load swings out and the pad "
+                         "lifts off in short intervals; R_R carries the rest.",
+                       _run_frame(ref, ["R_L", "R_R", "Q", "u_L", "u_R"]), [cmd]))
+    blocks.append(_table(cc, "liftoff", "Lift-off intervals of pad L", lt,
+                         caption="Maximal intervals with u_L <= 0 on the tight run's output grid "
+                                 f"(dt = {dt:g} s, crossings interpolated linearly).",
+                         shown=shown_frame(lt), commands=[cmd]))
+    traj = [("base C1 (r1)", [("r1", c["r1_y"], c["r1_z"], st("tab:blue"))]),
+            ("boom end B (rB)", [("rB", c["rB_y"], c["rB_z"], st("tab:green"))]),
+            ("load (r4)", [("r4", c["r4_y"], c["r4_z"], st("tab:red"))])]
+    fig = F.trajectories(traj)
+    blocks.append(_fig(cc, "trajectories", "Trajectories of base, boom end and load", fig,
+                       "Paths in the vertical plane [m] of the chassis mass centre, the jib tip and "
+                       "the load (dot: t = 0). What to see: the base moves by millimetres, the boom "
+                       "end follows it magnified by the jib, the load swings on a widening arc.",
+                       _run_frame(ref, ["r1_y", "r1_z", "rB_y", "rB_z", "r4_y", "r4_z"]), [cmd]))
+    # stable (variable mass) against constant mass; the mass-flow law as a third line
+    variants = [("variable m4, paper (d(m v)/dt = F)", {"load": "variable"}, "tab:blue"),
+                ("variable m4, comoving (m dv/dt = F)", {"load": "variable", "mass_flow": "comoving"},
+                 "tab:purple"),
+                ("constant m4 = 3500 kg", {"load": "constant"}, "tab:red")]
+    runs, data, cmds = [], [], []
+    for lab, vp, col in variants:
+        r = cc.run(REFERENCE, None, vp, output_dt=dt)
+        runs.append((lab, r, col))
+        d = _run_frame(r, ["phi", "gamma", "R_L"])
+        d.insert(0, "variant", lab)
+        data.append(d)
+        cmds.append(cc.cmd(REFERENCE, None, vp, output_dt=dt))
+    panels = [("phi [rad]", [(f"{lab} ({r.status})", r.t, r.q[:, 2], st(col)) for lab, r, col in runs]),
+              ("gamma [rad]", [(lab, r.t, r.q[:, 3], st(col)) for lab, r, col in runs]),
+              ("R_L [N]", [(lab, r.t, r.columns["R_L"], st(col)) for lab, r, col in runs])]
+    fig = F.series(panels, height_per=2.2)
+    const = runs[2][1]
+    tip = f"stops with status {const.status} at t = {const.t_stop:.3f} s" if const.status != "ok" \
+        else "does not tip"
+    blocks.append(_fig(cc, "contrast", "Stable (decreasing load) against constant load", fig,
+                       "Chassis rotation phi, cord angle gamma [rad] and the pad-L reaction R_L [N] "
+                       "of the tight runs of the three variants. What to see: with the decreasing "
+                       f"load the crane stays on its pads (max |phi| = "
+                       f"{np.max(np.abs(runs[0][1].q[:, 2])):.2e} rad); with the constant load pad L "
+                       f"lifts off for good and the crane {tip}.",
+                       pd.concat(data, ignore_index=True), cmds))
+    return blocks
+
+
+def runs_table(cc: CaseContext, keys_before: set) -> list:
+    """The runs made for this section (their summaries)."""
+    rows = []
+    for key, r in cc.ctx.runs.items():
+        if key in keys_before or key[0] != cc.case:
+            continue
+        h = r.stats.get("h")
+        opts = " ".join(k.replace("_", "-") for k, v in key[4] if v is True)
+        rows.append({"params": _pstr(dict(key[3])), "solver": r.solver + (f" ({opts})" if opts else ""),
+                     "h [s]": h if isinstance(h, float) else math.nan, "status": r.status,
+                     "delta_E": r.delta_E, "delta_K": r.delta_K, "max|C| [J]": r.max_abs_C,
+                     "t_peak_C [s]": r.t_peak_C, "n_rhs": r.stats["n_rhs"], "events": len(r.events),
+                     "wall [s]": r.stats["wall_s"]})
+    if not rows:
+        return []
+    df = pd.DataFrame(rows)
+    return [_table(cc, "runs", "Runs behind the figures", df,
+                   caption="Every run of this section, from <code>harness.simulate.run</code>; delta_E "
+                           "and delta_K are measured on the solver's own steps (ground datum).",
+                   shown=shown_frame(df))]
+
+
+# ---------------------------------------------------------------------------------------------
+CONV_COLS = ["solver", "h", "tol", "status", "delta_E", "delta_K", "err_ref", "order", "amp_ratio",
+             "period_err", "n_rhs", "wall_s"]
+THEORY = [("amp_ratio", "amp_ratio_theory"), ("period_err", "period_err_theory")]
+DAMP_COLS = ["solver", "h", "Omega", "rho", "xi_bar", "amp_ratio", "amp_ratio_theory", "period_err",
+             "period_err_theory"]
+
+
+def _thin(xs, n):
+    """``n`` values of ``xs`` spread over its range (the quick report's fewer step sizes)."""
+    xs = sorted(xs)
+    if len(xs) <= n:
+        return xs
+    idx = np.unique(np.round(np.linspace(0, len(xs) - 1, n)).astype(int))
+    return [xs[i] for i in idx]
+
+
+def sweep_blocks(cc: CaseContext) -> list:
+    """Convergence table, damping table beside theory, work-precision plot (harness.sweep).
+
+    The sweeps are the plan's ``sweeps`` (parameter sets; default: the section's parameters), each
+    with the sweep module's default solvers, step sizes and tolerances for the case.
+    """
+    mod = optional_module("harness.sweep")
+    if mod is None:
+        return [missing("harness.sweep", "the convergence table, the algorithmic-damping table and "
+                                         "the work-precision plot")]
+    blocks = []
+    for k, sp_ in enumerate(cc.plan.get("sweeps") or [dict(params=cc.plan["params"])]):
+        blocks += _one_sweep(cc, mod, sp_, f"-{k}" if k else "")
+    return blocks
+
+
+def _one_sweep(cc, mod, plan, suffix):
+    dflt = mod.defaults_for(cc.obj)
+    params = plan.get("params") or {}
+    solvers, hs, tols = list(dflt.solvers), list(dflt.hs), list(dflt.tols)
+    if cc.ctx.quick:
+        hs, tols = _thin(hs, QUICK_HS), _thin(tols, 2)
+    hs, tols = sorted(hs, reverse=True), sorted(tols, reverse=True)
+    cc.ctx.progress(f"{cc.case} {_pstr(params)} sweep: {len(solvers)} solvers, {len(hs)} h, "
+                    f"{len(tols)} tol")
+    sw = mod.sweep(cc.case, solvers, hs, params=params or None, tols=tols, jobs=cc.ctx.jobs,
+                   progress=False)
+    tab = sw.table
+    solvers = ",".join(solvers)
+    hstr = ",".join(f"{h:g}" for h in sorted(set(tab["h"].dropna())))
+    cmd = (f"python -m harness sweep {cc.case} --solvers {solvers}" + (f" --h {hstr}" if hstr else "")
+           + (f" --tols {','.join(f'{t:g}' for t in tols)}" if tols else "")
+           + "".join(f" --set {k}={v}" for k, v in params.items()))
+    show = plan.get("show", ("convergence", "damping", "work-precision"))
+    tag = f" ({_pstr(params)})" if params else ""
+    quick = " Quick report: fewer step sizes and tolerances." if cc.ctx.quick else ""
+    blocks = []
+    if "convergence" in show:
+        conv = tab[[c for c in CONV_COLS if c in tab.columns]].reset_index(drop=True)
+        classes = pd.DataFrame("", index=conv.index, columns=conv.columns)
+        if "status" in conv:
+            classes.loc[~conv["status"].isin(mod.FINISHED), "status"] = "fail"
+        blocks.append(_table(
+            cc, "convergence" + suffix, "Convergence table" + tag, tab,
+            caption="From <code>harness.sweep.sweep</code> (the case's default solvers and step "
+                    "sizes): delta_E, delta_K on the solver's own steps; err_ref = max error of q "
+                    "against the sweep's reference (exact solution or checked tight run) [m, rad]; "
+                    "order = observed order of err_ref between neighbouring h; amp_ratio, "
+                    "period_err = algorithmic damping and period error measured on the response; "
+                    "n_rhs = right-hand-side evaluations; wall_s [s]. The CSV has every column."
+                    + quick, commands=[cmd], shown=shown_frame(conv), classes=classes))
+        orders = getattr(sw, "orders", None)
+        if orders is not None and len(orders):
+            blocks.append(_table(cc, "orders" + suffix, "Fitted orders" + tag, orders,
+                                 caption="Least-squares slope of log(err_ref) and log(delta_E) on "
+                                         "log(h) over the asymptotic range, per solver (adaptive "
+                                         "solvers: against the tolerance).", commands=[cmd],
+                                 shown=shown_frame(orders)))
+    if "damping" in show and "amp_ratio_theory" in tab.columns and tab["amp_ratio_theory"].notna().any():
+        d = tab[[c for c in DAMP_COLS if c in tab.columns]]
+        d = d[d["amp_ratio_theory"].notna()].reset_index(drop=True)
+        blocks.append(_table(
+            cc, "damping" + suffix, "Algorithmic damping beside theory" + tag, d,
+            caption="Amplitude ratio per period and relative period error measured on the response, "
+                    "next to the linear theory of each scheme's amplification matrix (Omega = omega "
+                    "h, rho its spectral radius, xi_bar the algorithmic damping ratio). What to see: "
+                    "the measured columns follow the theory columns; RK4 and the average-"
+                    "acceleration Newmark hardly damp, HHT and generalized-alpha damp by design."
+                    + quick, commands=[cmd], shown=shown_frame(d)))
+    if "work-precision" in show and "n_rhs" in tab.columns:
+        yk = "err_ref" if "err_ref" in tab.columns and tab["err_ref"].notna().any() else "delta_E"
+        fig = F.work_precision(tab, "n_rhs", yk)
+        blocks.append(_fig(
+            cc, "work-precision" + suffix, "Work-precision" + tag, fig,
+            "Left: max error of q against the reference [m, rad]; right: delta_E [-]; both against "
+            "the work (right-hand-side evaluations), log-log, one line per solver. What to see: "
+            "the lowest curve is the cheapest solver for a given accuracy; the slope is -order.",
+            tab[[c for c in ("solver", "h", "tol", "n_rhs", "wall_s", "err_ref", "delta_E")
+                 if c in tab.columns]], [cmd]))
+    return blocks
+
+
+def case_section(ctx, name: str) -> Section:
+    cc = CaseContext(ctx, name)
+    ctx.case = name
+    before = set(ctx.runs)
+    sec = Section(f"{name}: {cc.plan['title']}", intro=cc.obj.description)
+    steps = [("Model", model_blocks), ("Checking function", checking_blocks),
+             ("Discontinuity instants", zoom_blocks)]
+    if cc.plan.get("crane"):
+        steps.append(("Crane: forces, lift-off, trajectories, mass contrast", crane_blocks))
+    for title, fn in steps:
+        ctx.progress(f"{name}: {title.lower()}")
+        sub = Section(title, blocks=fn(cc))
+        if sub.blocks:
+            sec.subsections.append(sub)
+    sec.subsections.append(Section("Runs", blocks=runs_table(cc, before)))
+    sec.subsections.append(Section("Convergence, damping, work-precision", blocks=sweep_blocks(cc)))
+    return sec
+
+
+def mutation_section(ctx) -> Section:
+    """The mutation detection matrix (harness.mutation)."""
+    ctx.case = "mutation"
+    sec = Section("Mutation detection matrix")
+    mod = optional_module("harness.mutation")
+    if mod is None:
+        sec.blocks.append(missing("harness.mutation", "the mutation detection matrix"))
+        return sec
+    n = MUTATION_TREES[1] if ctx.quick else MUTATION_TREES[0]
+    ctx.progress(f"mutation detection matrix: {n} random trees")
+    if hasattr(mod, "trials") and hasattr(mod, "summarize") and (ctx.jobs or 1) > 1:
+        # the trees are independent: harness.mutation.trials per tree in worker processes,
+        # summarized by the module itself (same result as detection_matrix(n, seed))
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=min(ctx.jobs, n)) as pool:
+            parts = list(pool.map(_mutation_trial, [MUTATION_SEED + k for k in range(n)]))
+        df = mod.summarize(pd.concat(parts, ignore_index=True))
+    else:
+        df = mod.detection_matrix(n, MUTATION_SEED)
+    df = df.reset_index() if not isinstance(df.index, pd.RangeIndex) else df
+    cmd = f"python -c \"from harness.mutation import detection_matrix; print(detection_matrix({n}, {MUTATION_SEED}))\""
+    sec.blocks.append(Table(key="mutation-matrix", title="Detection matrix", data=df,
+                            caption=f"Seeded errors (rows) injected into the equations of motion of "
+                                    f"{n} random body trees (seed {MUTATION_SEED}) and which check "
+                                    f"detects them. What to see: C catches every error that does "
+                                    f"work along q'; a power-free one needs the second formulation.",
+                            commands=["python -m harness report --cases mutation", cmd],
+                            shown=shown_frame(df[[c for c in df.columns if not c.startswith("max_clean")]])))
+    return sec
+
+
+def _mutation_trial(seed):
+    from harness.mutation import trials
+
+    return trials(1, seed)

@@ -1,0 +1,241 @@
+"""The report as a reader sees it: one self-contained page, every figure loads, nothing overflows.
+
+The default tests build a small internal configuration (the oscillator section with a thinned
+sweep, a one-run gate) and render it in headless Chromium (skipped with a message where Chromium is
+not installed: ``apt-get install -y chromium``).  The full report is ``-m slow``.
+"""
+from __future__ import annotations
+
+import base64
+import io
+import json
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from harness.cli import main as cli_main
+from harness.report import build_report
+from harness.report import plans, sections
+
+GATE = """
+[[tool.harness.gate.check]]
+case = "oscillator"
+solver = "rk4"
+h = 0.05
+t_end = 1.0
+delta_E_max = {bound}
+"""
+CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                  "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                  "--hide-scrollbars"]
+WIDTH = 1280
+
+#: run in the rendered page (a test copy): layout problems a reader would see
+LAYOUT_JS = """
+<script>
+window.addEventListener('load', function () {
+  var main = document.querySelector('main'), right = main.getBoundingClientRect().right + 1;
+  var out = {bad: [], imgs: [], docWidth: document.documentElement.scrollWidth,
+             winWidth: window.innerWidth};
+  document.querySelectorAll('img').forEach(function (im) {
+    out.imgs.push({ok: im.complete && im.naturalWidth > 0, w: im.naturalWidth,
+                   right: im.getBoundingClientRect().right});
+    if (im.getBoundingClientRect().right > right) out.bad.push('img ' + im.alt);
+  });
+  document.querySelectorAll('table, figcaption, .cmd, p, h1, h2, h3, h4').forEach(function (el) {
+    var box = el.tagName === 'TABLE' ? el.parentElement : el;
+    if (el.scrollWidth > box.clientWidth + 1 || el.getBoundingClientRect().right > right)
+      out.bad.push(el.tagName + ' ' + ((el.closest('section') || {}).id || '') + ' ' +
+                   el.scrollWidth + '>' + box.clientWidth);
+  });
+  var pre = document.createElement('pre');
+  pre.id = 'layout-check';
+  pre.textContent = JSON.stringify(out);
+  document.body.appendChild(pre);
+});
+</script>
+"""
+
+
+@pytest.fixture(scope="module")
+def small_report(tmp_path_factory):
+    """The oscillator section (one sweep of 2 step sizes, 2 tolerances) and a one-run gate."""
+    mp = pytest.MonkeyPatch()
+    mp.setitem(plans.PLANS, "oscillator",
+               dict(plans.PLANS["oscillator"], sweeps=[dict(params={"mu": 0.0})]))
+    mp.setattr(sections, "QUICK_HS", 2)
+    tmp = tmp_path_factory.mktemp("report")
+    cfg = tmp / "gate.toml"
+    cfg.write_text(GATE.format(bound=1.0))
+    t0 = time.perf_counter()
+    path = build_report(tmp / "out", quick=True, cases=["oscillator", "mutation"], jobs=2,
+                        progress=False, gate_config=cfg)
+    mp.undo()
+    return path, time.perf_counter() - t0
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _no_mutation_trees():
+    """The mutation matrix takes ~10 s a tree: the default test uses the missing-module path."""
+    mp = pytest.MonkeyPatch()
+    mp.setattr(sections, "optional_module",
+               lambda name, _orig=sections.optional_module: None if name == "harness.mutation" else _orig(name))
+    yield
+    mp.undo()
+
+
+def test_page_structure(small_report):
+    path, wall = small_report
+    text = path.read_text()
+    assert "<script" not in text                                   # readable without JavaScript
+    assert not re.search(r'(src|href)="(https?:)?//', text)        # no network
+    for heading in ("Gate thresholds", "Model", "Parameters", "Mass and excitation laws",
+                    "Schematic at t = 0", "Checking function (paper Fig. 3)",
+                    "Response: correct against damped run (paper Fig. 4)",
+                    "Zoom of C at the discontinuity instants (paper Fig. 5b)", "Runs behind the figures",
+                    "Convergence table", "Algorithmic damping beside theory", "Work-precision",
+                    "Mutation detection matrix"):
+        assert heading in text, heading
+    # the header: gate verdict, versions, machine, date
+    assert "gate: all 1 thresholds pass" in text
+    for k in ("versions", "harness 0.1", "numpy", "CPUs", "date", "UTC"):
+        assert k in text, k
+    # a missing source module is named in the page
+    assert "<code>harness.mutation</code> is not in this build" in text
+    # every figure has a caption, a regenerating command and its CSV
+    figs = re.findall(r"<figure.*?</figure>", text, flags=re.S)
+    assert len(figs) >= 5
+    for f in figs:
+        assert "What to see" in f or "Schematic" in f
+        assert "$ python -m harness" in f
+        assert 'href="data/' in f
+    for href in re.findall(r'href="(data/[^"]+)"', text):
+        assert (path.parent / href).is_file(), href
+
+
+def test_figures_decode(small_report):
+    from PIL import Image
+
+    path, _ = small_report
+    srcs = re.findall(r'<img [^>]*src="([^"]+)"', path.read_text())
+    assert srcs and all(s.startswith("data:image/png;base64,") for s in srcs)
+    for s in srcs:
+        im = Image.open(io.BytesIO(base64.b64decode(s.split(",", 1)[1])))
+        im.load()
+        assert im.size[0] >= 600 and im.size[1] >= 200
+
+
+def test_csv_matches_figure_data(small_report):
+    """The checking-function CSV holds the C of both runs (the data behind Fig. 3)."""
+    import pandas as pd
+
+    path, _ = small_report
+    d = pd.read_csv(path.parent / "data" / "oscillator-checking.csv")
+    assert set(d.columns) >= {"run", "t", "E", "Z_T", "Z", "C"}
+    assert d["run"].nunique() == 2
+
+
+def test_quick_report_is_fast(small_report):
+    _, wall = small_report
+    assert wall < 60, f"small quick report took {wall:.1f} s"
+
+
+def test_interrupted_report_keeps_previous(tmp_path, monkeypatch):
+    out = tmp_path / "reports"
+    out.mkdir()
+    (out / "index.html").write_text("previous")
+
+    def boom(ctx, name):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(sections, "case_section", boom)
+    with pytest.raises(KeyboardInterrupt):
+        build_report(out, quick=True, cases=["oscillator"], gate=False, progress=False)
+    assert (out / "index.html").read_text() == "previous"
+    assert [p.name for p in tmp_path.iterdir()] == ["reports"]     # no temporary folder left
+
+
+def test_bad_section_exits_2(capsys):
+    assert cli_main(["report", "--cases", "oscilator"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "oscilator" in err
+
+
+# ---------------------------------------------------------------------------------------------
+def _chromium():
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        exe = shutil.which(name)
+        if exe:
+            return exe
+    pytest.skip("headless Chromium not installed (Debian: apt-get install -y chromium); "
+                "the page was not rendered")
+
+
+def _render(page: Path, tmp: Path, height: int):
+    exe = _chromium()
+    check = tmp / "layout.html"
+    check.write_text(page.read_text().replace("</body>", LAYOUT_JS + "</body>"))
+    common = CHROMIUM_FLAGS + [f"--window-size={WIDTH},{height}"]
+    dom = subprocess.run([exe, *common, f"--user-data-dir={tmp / 'profile-dom'}",
+                          "--virtual-time-budget=10000", "--dump-dom", check.as_uri()],
+                         capture_output=True, text=True, timeout=120)
+    shot = tmp / "screenshot.png"
+    subprocess.run([exe, *common, f"--user-data-dir={tmp / 'profile-shot'}",
+                    f"--screenshot={shot}", page.as_uri()],
+                   capture_output=True, text=True, timeout=120, cwd=tmp)
+    return dom.stdout, shot
+
+
+def test_rendered_in_chromium(small_report, tmp_path):
+    from PIL import Image
+
+    path, _ = small_report
+    dom, shot = _render(path, tmp_path, height=3000)
+    m = re.search(r'<pre id="layout-check">(.*?)</pre>', dom, flags=re.S)
+    assert m, "the layout check did not run in Chromium:\n" + dom[-2000:]
+    res = json.loads(m.group(1).replace("&quot;", '"').replace("&gt;", ">").replace("&amp;", "&"))
+    n_img = len(re.findall(r"<img ", path.read_text()))
+    assert len(res["imgs"]) == n_img and all(i["ok"] for i in res["imgs"]), res["imgs"]
+    assert res["docWidth"] <= res["winWidth"], "the page scrolls horizontally"
+    assert res["bad"] == [], f"elements wider than the page: {res['bad']}"
+    im = Image.open(shot)
+    assert im.size == (WIDTH, 3000)
+    # not blank: the screenshot has dark (text) and coloured (figure) pixels
+    import numpy as np
+
+    a = np.asarray(im.convert("RGB")).astype(int)
+    assert (a.sum(axis=2) < 200).sum() > 5000                       # text
+    assert (np.abs(a[..., 0] - a[..., 2]) > 60).sum() > 2000        # coloured curves
+    keep = Path(__file__).resolve().parent.parent / "reports"
+    if keep.is_dir():                  # leave the screenshot beside a local report for a look
+        shutil.copy(shot, keep / "screenshot-test.png")
+
+
+# ---------------------------------------------------------------------------------------------
+@pytest.mark.slow
+def test_full_report(tmp_path):
+    """``python -m harness report`` end to end: every section, under 5 minutes, rendered cleanly."""
+    t0 = time.perf_counter()
+    root = Path(__file__).resolve().parent.parent
+    r = subprocess.run([sys.executable, "-m", "harness", "report", "--out", str(tmp_path / "rep")],
+                       capture_output=True, text=True, timeout=600, cwd=root)
+    wall = time.perf_counter() - t0
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "[report" in r.stderr                                    # progress on stderr
+    page = tmp_path / "rep" / "index.html"
+    text = page.read_text()
+    for sec in ("oscillator:", "pendulum:", "crane:", "excavator:", "Mutation detection matrix",
+                "Pad reactions R_L, R_R, Q", "Rope force S", "Trajectories of base",
+                "Stable (decreasing load) against constant load"):
+        assert sec in text, sec
+    assert "is not in this build" not in text
+    assert wall < 300, f"full report took {wall:.0f} s"
+    dom, _ = _render(page, tmp_path, height=3000)
+    m = re.search(r'<pre id="layout-check">(.*?)</pre>', dom, flags=re.S)
+    res = json.loads(m.group(1).replace("&quot;", '"').replace("&gt;", ">").replace("&amp;", "&"))
+    assert all(i["ok"] for i in res["imgs"]) and res["bad"] == [], res["bad"]
