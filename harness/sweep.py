@@ -408,13 +408,9 @@ def _map_local(tasks, jobs, progress):
 
 
 def _map_dask(tasks, scheduler, progress):
-    try:
-        from distributed import Client, as_completed
-    except ImportError:
-        raise InputError("--executor dask needs dask.distributed: pip install 'harness[dask]'") from None
+    from distributed import Client, as_completed
+
     own = not isinstance(scheduler, Client)
-    if own and not scheduler:
-        raise InputError("--executor dask needs --scheduler ADDRESS (e.g. tcp://127.0.0.1:8786)")
     client = Client(scheduler) if own else scheduler
     try:
         futs = client.map(run_task, tasks, pure=False)
@@ -528,7 +524,8 @@ class Sweep:
         return [out / n for n in files]
 
 
-def _validate(case, solvers, hs, tols, params, jobs, executor):
+def _validate(solvers, jobs, executor, scheduler):
+    """The solver objects of ``solvers``; bad names, settings, jobs or executor are bad input."""
     from solvers import make_solver
     from solvers.base import SettingsError
 
@@ -550,6 +547,13 @@ def _validate(case, solvers, hs, tols, params, jobs, executor):
         raise InputError(f"--jobs {jobs!r} must be an integer >= 1")
     if executor not in ("local", "dask"):
         raise InputError(f"--executor {executor!r}: valid are local, dask")
+    if executor == "dask":
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            raise InputError("--executor dask needs dask.distributed: pip install 'harness[dask]'") from None
+        if not scheduler:
+            raise InputError("--executor dask needs --scheduler ADDRESS (e.g. tcp://127.0.0.1:8786)")
     return objs
 
 
@@ -587,10 +591,11 @@ def sweep(case, solvers=None, hs=None, params: dict | None = None, tols=None, jo
     case_obj = get_case(case) if isinstance(case, str) else case
     dflt = defaults_for(case_obj)
     solvers = list(dflt.solvers) if solvers is None else solvers
-    objs = _validate(case_obj, solvers, hs, tols, params, jobs, executor)
+    objs = _validate(solvers, jobs, executor, scheduler)
     params = {**dflt.params, **(params or {})}
     p = case_obj.resolve(params)
     setup = case_obj.setup(params)  # compiles the model once, before any worker is forked
+    _warm(setup, objs)
     t_end = setup.t_end
     fixed = [o for o in objs if not o.adaptive]
     adaptive = [o for o in objs if o.adaptive]
@@ -670,6 +675,17 @@ def sweep(case, solvers=None, hs=None, params: dict | None = None, tols=None, jo
     return sw
 
 
+def _warm(setup, objs):
+    """Generate the lazily compiled Jacobians in this process when a solver needs them, so that the
+    forked workers inherit them (and no run's ``wall_s`` contains code generation)."""
+    if objs:  # the reference's check solver (Radau) uses them too
+        n = setup.problem.n
+        try:
+            setup.problem.second_order_jacobians(0.0, setup.q0, setup.qd0, np.zeros(n))
+        except Exception:  # noqa: BLE001  (a problem without them: the runs will say so)
+            pass
+
+
 def _row(case, p, task, res, ref, damp, omega, setup, dflt) -> dict:
     nan = math.nan
     row = {"case": case.name, "solver": task["solver"], "h": task["h"] if task["h"] is not None else nan,
@@ -704,13 +720,12 @@ def _row(case, p, task, res, ref, damp, omega, setup, dflt) -> dict:
         if damp is not None and row["status"] in FINISHED:
             i = setup.problem.names.index(damp.coordinate)
             row.update(measure(damp, tc, qc[:, i], qr[:, i], float(tc[-1])))
-            if damp.method == "fit" and row["rho_meas"] == row["rho_meas"]:
-                pass
         row["t_common"] = float(t_common)
     if omega is not None and task["h"] is not None:
         from solvers import make_solver
 
-        n_steps = int(round(row.get("t_common", row["t_last"]) / task["h"])) if row["t_last"] == row["t_last"] else 0
+        t_amp = row.get("t_common", row["t_last"])     # the amplitude is compared at this time
+        n_steps = int(round(t_amp / task["h"])) if t_amp == t_amp else 0
         row.update(_theory(make_solver(task["spec"]), omega, task["h"], n_steps,
                            float(setup.q0[0]), float(setup.qd0[0])))
     return row
@@ -817,8 +832,9 @@ def format_table(sw: Sweep) -> str:
     if r.get("kind") == "exact":
         lines.append(f"reference: exact solution; tight-solver agreement {_fmt(r.get('agreement'))}")
     else:
-        lines.append(f"reference: {r.get('solver')} status {r.get('status')} delta_E {_fmt(r.get('delta_E'))}; "
-                     f"agreement with {CHECK_SOLVER}: {_fmt(r.get('agreement'))}")
+        lines.append(f"reference: {r.get('solver')} status {r.get('status')} "
+                     f"delta_E {_fmt(r.get('delta_E'))}; agreement with {CHECK_SOLVER}: "
+                     f"{_fmt(r.get('agreement'))}")
     return "\n".join(lines)
 
 

@@ -231,6 +231,9 @@ def test_exception_in_a_run_is_recorded(cache, monkeypatch):
     ["--solvers", "rk4", "--h", "0.01", "--jobs", "0"],
     ["--solvers", "rk4", "--h", "0.01", "--set", "nokey=1"],
     ["--solvers", "DOP853", "--tols", "1e-6,0"],
+    ["--solvers", "rk4", "--h", "0.01", "--executor", "dask"],
+    ["--solvers", "rk4", "--h", "0.01", "--executor", "spark"],
+    ["--solvers", "rk4,rk4", "--h", "0.01"],
 ])
 def test_bad_input_exits_2_and_writes_nothing(tmp_path, monkeypatch, capsys, argv):
     monkeypatch.setenv("HARNESS_CACHE", str(tmp_path / "cache"))
