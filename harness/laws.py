@@ -194,6 +194,8 @@ class Smooth(TimeLaw):
 
         ts = t_symbol if t_symbol is not None else sp.Symbol("t")
         expr = sp.sympify(expr)
+        #: the law and its time symbol, kept for code generation (harness.fast)
+        self.expr, self.t_symbol = expr, ts
         self._fns: list[Callable] = [sp.lambdify(ts, e, "math")
                                      for e in (expr, sp.diff(expr, ts), sp.diff(expr, ts, 2))]
         self._label = label or f"smooth {expr}"

@@ -49,10 +49,18 @@ class Problem:
     stop_names: list = field(default_factory=list)
     stop_status: list = field(default_factory=list)
     generation_s: float = 0.0
+    #: namespace of the generated fused functions (:mod:`harness.fast.source`), None if unavailable
+    _fast: object = field(repr=False, default=None)
+    #: numba module source (:func:`harness.fast.source.numba_module`) and the disk-cache key text
+    _numba_src: object = field(repr=False, default=None)
+    _cache_text: object = field(repr=False, default=None)
+    cache_hit: bool = False
 
     # -- laws and contacts ---------------------------------------------------------------------
     def law_values(self, t: float, select: float | None = None) -> list:
         """``[L..., L'..., L''...]`` of every law at ``t`` (pieces chosen at ``select``)."""
+        if self._fast is not None:
+            return self._fast["laws"](t, t if select is None else select)
         vals = [ls.law.evaluate(t, select) for ls in self.model.laws]
         return [v[0] for v in vals] + [v[1] for v in vals] + [v[2] for v in vals]
 
@@ -60,6 +68,8 @@ class Problem:
         """Deformations ``u_i`` of the unilateral springs (compression positive), in contact order."""
         if not self.contact_names:
             return []
+        if lv is None and self._fast is not None:
+            return self._fast["gaps_at"](t, _floats(y), t)
         lv = self.law_values(t) if lv is None else lv
         return list(self._gaps(t, y, lv))
 
@@ -80,6 +90,12 @@ class Problem:
 
     def rhs(self, t: float, y, J=None, select=None) -> np.ndarray:
         """``F(t, y)`` for ``y = [q, q', Z_T, Z]``; ``J``/``select`` as in the module docstring."""
+        if self._fast is not None:
+            try:
+                return np.array(self._fast["rhs"](t, _floats(y), t if select is None else select,
+                                                  J, J is None))
+            except ValueError as exc:  # math domain error in the Cholesky pivot
+                raise SingularMassMatrix(f"mass matrix not positive definite at t = {t:.6g} s") from exc
         lv = self.law_values(t, select)
         if J is None:
             J = [1.0 if u > 0.0 else 0.0 for u in self._gaps(t, y, lv)] if self.contact_names else ()
@@ -133,7 +149,7 @@ class Problem:
     def second_order_jacobians(self, t, q, v, a, lv=None, J=None):
         """``(M, dr/dq, dr/dq', d(M a)/dq)`` at ``(q, q', a, t)``, each (n, n)."""
         if self._jac is None:
-            self._jac = _compile_jacobians(self.eq)
+            self._jac = _cached_jacobians(self)
         lv = self.law_values(t) if lv is None else lv
         y = list(q) + list(v)
         if J is None:
@@ -150,6 +166,8 @@ class Problem:
     def stop_values(self, t, y, lv=None) -> list:
         if not self.stop_names:
             return []
+        if lv is None and self._fast is not None:
+            return self._fast["stops_at"](t, _floats(y), t)
         lv = self.law_values(t) if lv is None else lv
         J = self.contact_state(t, y, lv)
         n = self.n
@@ -258,21 +276,111 @@ def _compile_jacobians(eq: Equations):
     return compile_source(src, "jac", "jac")
 
 
+def _floats(y):
+    """Python floats for the generated code (numpy scalars are several times slower in it)."""
+    return y.tolist() if isinstance(y, np.ndarray) else y
+
+
+class _LazyEquations(Equations):
+    """The :class:`Equations` of a model whose code came from the disk cache, derived on first use.
+
+    ``S`` (the symbols) and ``en`` (``T``, ``V``, ``f``) are cheap and made alone; any other field
+    runs :func:`harness.nielsen.derive` once.  It is an ``Equations`` (``dataclasses.replace`` works).
+    """
+
+    def __init__(self, model, form, mutate):  # noqa: D107 (fields come lazily)
+        self.__dict__["_lazy"] = (model, form, mutate)
+
+    def __getattr__(self, name):
+        if name.startswith("__") or "_lazy" not in self.__dict__:
+            raise AttributeError(name)
+        from .nielsen import energies, make_symbols
+
+        model, form, mutate = self.__dict__["_lazy"]
+        if name == "S":
+            self.__dict__["S"] = make_symbols(model)
+            return self.__dict__["S"]
+        if name == "en":
+            self.__dict__["en"] = energies(model, self.S)
+            return self.__dict__["en"]
+        if name in self.__dataclass_fields__:
+            eq = derive(model, form=form, mutate=mutate)
+            for f in self.__dataclass_fields__:
+                self.__dict__[f] = getattr(eq, f)
+            return self.__dict__[name]
+        raise AttributeError(name)
+
+
+def _cached_jacobians(p: Problem):
+    """The second-order Jacobians, from the disk cache when the problem's entry has them."""
+    from . import cache
+
+    entry = cache.load(p._cache_text) if p._cache_text else None
+    if entry and entry.get("jac"):
+        return compile_source(entry["jac"], "jac", "jac")
+    fn = _compile_jacobians(p.eq)
+    if p._cache_text and entry is not None:
+        cache.store(p._cache_text, {**{k: v for k, v in entry.items() if k != "key_text"},
+                                    "jac": fn.__source__})
+    return fn
+
+
 def compile_model(model: Model, form: str = "nielsen", mutate: dict | None = None) -> Problem:
-    """Derive (:func:`harness.nielsen.derive`) and compile ``model`` into a :class:`Problem`."""
+    """Derive (:func:`harness.nielsen.derive`) and compile ``model`` into a :class:`Problem`.
+
+    The generated source is cached on disk (:mod:`harness.cache`): a second process compiling the
+    same model skips derivation and code generation; its ``eq`` is then derived on first use.
+    """
     import time
 
+    from . import cache
+    from .fast import source
+
     t0 = time.perf_counter()
-    eq = derive(model, form=form, mutate=mutate)
-    n = len(eq.S.q)
+    try:
+        text = cache.model_key_text(model, form, mutate)
+    except Exception:  # an expression srepr cannot print: no caching, nothing else changes
+        text = None
+    entry = cache.load(text)
+    if entry is not None:
+        model.validate()
+        eq = _LazyEquations(model, form, mutate)
+    else:
+        eq = derive(model, form=form, mutate=mutate)
+    n = len(model.q)
     p = Problem(model=model, eq=eq, n=n, names=[s.name for s in model.q],
                 law_names=[ls.name for ls in model.laws],
                 contact_names=[c.name for c in model.contacts],
                 output_names=list(model.outputs), stop_names=[s.name for s in model.stops],
                 stop_status=[s.status for s in model.stops])
-    p._accel = _compile_accel(eq, n)
-    p._eom = _compile_eom(eq, n)
-    p._post = _compile_post(eq, model, n)
-    p._gaps = _compile_gaps(eq, model, n) if model.contacts else None
+    p._cache_text = text
+    if entry is None:
+        try:
+            blocks = source.Blocks(eq, model)
+            entry = {"python": source.python_module(blocks),
+                     "numba": source.numba_module(blocks, _loops_text())}
+            cache.store(text, entry)
+        except source.Unsupported:
+            entry = None
+    else:
+        p.cache_hit = True
+    if entry is not None:
+        ns = {}
+        exec(compile(entry["python"], f"<generated {model.name}>", "exec"), ns)
+        p._fast = ns
+        p._accel, p._eom, p._post = ns["accel"], ns["eom"], ns["post"]
+        p._gaps = ns.get("gaps")
+        p._numba_src = entry["numba"]
+    else:
+        p._accel = _compile_accel(eq, n)
+        p._eom = _compile_eom(eq, n)
+        p._post = _compile_post(eq, model, n)
+        p._gaps = _compile_gaps(eq, model, n) if model.contacts else None
     p.generation_s = time.perf_counter() - t0
     return p
+
+
+def _loops_text():
+    from .fast.loops import LOOPS
+
+    return LOOPS

@@ -382,7 +382,7 @@ def _adaptive_loop(setup: Setup, solver, ev: Evaluator, t_end: float, progress):
         if res.sol is not None:
             dense.append((t, res.t[-1] if res.event_t is None else res.event_t, res.sol))
         if res.status == "failed":
-            status, message = "diverged", f"{solver.name} failed at t = {res.t[-1]:.6g} s: {res.message}"
+            status, message = "failed", f"{solver.name} failed at t = {res.t[-1]:.6g} s: {res.message}"
             break
         if not np.all(np.isfinite(res.y[-1])):
             status, message = "diverged", f"non-finite state at t = {res.t[-1]:.6g} s"
@@ -457,7 +457,7 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
         params: dict | None = None, output_dt: float | None = None, rtol: float | None = None,
         atol: float | None = None, breakpoint_aware: bool = False, land_on_events: bool = False,
         progress=None, form: str = "nielsen", mutate: dict | None = None,
-        setup: Setup | None = None) -> Run:
+        setup: Setup | None = None, backend: str = "auto") -> Run:
     """Simulate ``case`` with ``solver`` and judge the run with the checking function.
 
     Parameters
@@ -473,6 +473,8 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
     land_on_events : fixed-step only: also cut steps at located contact switches.
     form, mutate : equation form and seeded errors (tests of the oracle).
     setup : a prepared :class:`Setup` (skips building the case).
+    backend : ``auto`` | ``python`` | ``numba``: the compiled fixed-step loop (:mod:`harness.fast`;
+        same steps, status and events as the interpreted one) or the interpreted driver.
 
     Returns
     -------
@@ -527,19 +529,33 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
         raise InputError(f"{case_obj.name}: the {what} reaches zero at t = {when:.6g} s, inside "
                          f"[0, {t_end:g}] s; choose t_end < {when:.6g} s or a law that stays positive")
 
+    from .fast import dispatch
+
+    if slv.adaptive and backend == "numba":
+        raise InputError(f"backend='numba' is for fixed-step solvers; {slv.name} is adaptive")
+    runner = None if slv.adaptive else dispatch.compiled_runner(
+        problem, slv, backend, land_on_events, h, t_end,
+        np.concatenate([setup.q0, setup.qd0, [0.0, 0.0]]))
     ev = Evaluator(problem)
     wall0 = time.perf_counter()
-    if slv.adaptive:
+    if runner is not None:
+        ts, ys, events, status, message, st, dense, ev.n_rhs = runner(setup, h, t_end, breakpoint_aware)
+    elif slv.adaptive:
         ts, ys, events, status, message, st, dense = _adaptive_loop(setup, slv, ev, t_end, progress)
     else:
         ts, ys, events, status, message, st, dense = _fixed_step_loop(
             setup, slv, ev, h, t_end, breakpoint_aware, land_on_events, progress)
     wall = time.perf_counter() - wall0
     stats = {**st, "n_rhs": ev.n_rhs, "n_jac": ev.n_jac, "wall_s": wall,
-             "h": h, "breakpoint_aware": bool(breakpoint_aware), "land_on_events": bool(land_on_events)}
-    stats.update(getattr(slv, "last_stats", {}) or {})
+             "h": h, "breakpoint_aware": bool(breakpoint_aware), "land_on_events": bool(land_on_events),
+             "backend": "python" if runner is None else "numba"}
+    if runner is not None:
+        stats.update(jit_s=runner.jit_s, load_s=runner.load_s)
+    else:
+        stats.update(getattr(slv, "last_stats", {}) or {})
+    postprocess = _postprocess if runner is None else runner.post
 
-    step_cols = _postprocess(problem, ts, ys)
+    step_cols = postprocess(problem, ts, ys)
     n = problem.n
     if output_dt is None:
         t_out, y_out, cols = ts, ys, step_cols
@@ -551,7 +567,7 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
             k = int(round(output_dt / h))
             y_out = ys[::k]
             t_out = ts[::k]
-        cols = _postprocess(problem, t_out, y_out)
+        cols = postprocess(problem, t_out, y_out)
     sc = step_cols
     dE = checking.delta_E(sc["C"], sc["E"], sc["Z_T"], sc["Z"])
     dP = checking.delta_P(ts, sc["C"], sc["E"], sc["Z_T"], sc["Z"])

@@ -1,0 +1,154 @@
+"""Disk cache of generated code, keyed by a hash of the model and of the generator.
+
+A second process that compiles the same model loads the generated source instead of deriving and
+printing it again.  The key text is a canonical description of everything the equations and the
+generated law code depend on: the model's expressions (``srepr``, assumptions included), its time
+laws' numbers, the form and the seeded mutation, the harness version and a hash of the generator's
+own source files.  An entry stores its full key text and is used only if that text equals the
+current one (a hash collision or a stale file can never be returned).
+
+Location: ``$HARNESS_CODE_CACHE`` if set (``off`` disables the cache), else
+``$XDG_CACHE_HOME/harness`` or ``~/.cache/harness``.  Entries are written atomically.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+
+import sympy as sp
+
+_GEN_HASH = None
+
+
+def cache_dir() -> Path | None:
+    """The cache folder, or None if caching is disabled."""
+    env = os.environ.get("HARNESS_CODE_CACHE")
+    if env is not None:
+        if env.strip().lower() in ("", "0", "off", "none", "false"):
+            return None
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "harness"
+
+
+def generator_fingerprint() -> str:
+    """Hash of the harness version and of the source files that shape the generated code."""
+    global _GEN_HASH
+    if _GEN_HASH is None:
+        from . import __version__
+        from .fast.source import GENERATOR_VERSION
+
+        here = Path(__file__).parent
+        h = hashlib.sha256(f"{__version__}|{GENERATOR_VERSION}|{sp.__version__}".encode())
+        for rel in ("nielsen.py", "codegen.py", "model.py", "laws.py", "fast/source.py", "fast/loops.py"):
+            try:
+                h.update((here / rel).read_bytes())
+            except OSError:
+                h.update(rel.encode())
+        _GEN_HASH = h.hexdigest()
+    return _GEN_HASH
+
+
+def _law_text(law) -> str | None:
+    from .laws import Constant, PiecewisePolynomial, Smooth
+
+    if isinstance(law, Constant):
+        return f"Constant({float(law.c)!r})"
+    if isinstance(law, PiecewisePolynomial):
+        return f"PP({list(law._breaks)!r},{law._coeffs!r},{[float(o) for o in law._origins]!r})"
+    if isinstance(law, Smooth) and getattr(law, "expr", None) is not None:
+        return f"Smooth({sp.srepr(law.expr)},{sp.srepr(law.t_symbol)})"
+    return None
+
+
+def model_key_text(model, form: str = "nielsen", mutate=None) -> str | None:
+    """Canonical text of everything the generated code of ``model`` depends on (None: uncacheable)."""
+    S = sp.srepr
+    parts = [f"gen={generator_fingerprint()}", f"form={form}", f"mutate={mutate!r}",
+             f"g={model.g!r} datum={model.datum!r} flow={model.mass_flow}",
+             "q=" + S(list(model.q)), "qd=" + S(list(model.qd))]
+    for ls in model.laws:
+        lt = _law_text(ls.law)
+        if lt is None:
+            return None
+        parts.append(f"law {ls.name} {ls.kind} {S(ls.symbol)} {lt}")
+    for b in model.bodies:
+        parts.append(f"body {b.name} {S(b.mass)} {S(tuple(b.position))} {S(b.inertia)} {S(b.angle)} "
+                     f"{b.mass_flow}")
+    for s in model.springs:
+        parts.append(f"spring {s.name} {S(s.deformation)} {s.stiffness!r} {s.unilateral} {s.gate}")
+    for e in model.force_elements:
+        parts.append(f"force {e.name} {S(e.deformation)} {e.stiffness!r} {e.damping!r} {e.gate}")
+    for pf in model.point_forces:
+        parts.append(f"point {pf.name} {S(tuple(pf.point))} {S(tuple(pf.force))} {pf.gate}")
+    for gf in model.generalized_forces:
+        parts.append("genforce " + S(list(gf)))
+    for pot in model.potentials:
+        parts.append("potential " + S(pot))
+    for st in model.stops:
+        parts.append(f"stop {st.name} {S(st.expr)} {st.status}")
+    for nm, ex in model.outputs.items():
+        parts.append(f"output {nm} {S(ex)}")
+    return "\n".join(parts)
+
+
+def key_of(text: str) -> str:
+    return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+def load(text: str | None, kind: str = "problem") -> dict | None:
+    """The stored entry for ``text``, verified against it, or None (missing, stale, unreadable)."""
+    d = cache_dir()
+    if d is None or text is None:
+        return None
+    path = d / f"{kind}_{key_of(text)}.json"
+    try:
+        with open(path, encoding="utf-8") as fh:
+            entry = json.load(fh)
+    except (OSError, ValueError):
+        return None
+    if entry.get("key_text") != text:
+        return None
+    return entry
+
+
+def store(text: str | None, payload: dict, kind: str = "problem") -> Path | None:
+    """Write an entry for ``text`` atomically; returns its path (None if caching is off or fails)."""
+    d = cache_dir()
+    if d is None or text is None:
+        return None
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+        path = d / f"{kind}_{key_of(text)}.json"
+        tmp = path.with_suffix(f".tmp{os.getpid()}")
+        with open(tmp, "w", encoding="utf-8") as fh:
+            json.dump({"key_text": text, **payload}, fh)
+        os.replace(tmp, path)
+        return path
+    except OSError:
+        return None
+
+
+def module_file(text: str, source: str, prefix: str = "nb") -> Path | None:
+    """A ``.py`` file holding ``source`` (written once, so that numba's own cache stays valid).
+
+    The file name carries the key of ``text`` and of ``source``; an existing file is reused only if
+    its content equals ``source``.
+    """
+    d = cache_dir()
+    if d is None or text is None:
+        return None
+    name = f"{prefix}_{key_of(text + source)}.py"
+    path = d / name
+    try:
+        if path.exists() and path.read_text(encoding="utf-8") == source:
+            return path
+        d.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".tmp{os.getpid()}")
+        tmp.write_text(source, encoding="utf-8")
+        os.replace(tmp, path)
+        return path
+    except OSError:
+        return None

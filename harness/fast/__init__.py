@@ -1,0 +1,14 @@
+"""Fast paths: generated fused right-hand sides and compiled (numba) fixed-step time loops.
+
+Backends of a run (``run(..., backend=...)``, ``--backend``):
+
+* ``python`` - the interpreted driver on the generated straight-line code (always available);
+* ``numba`` - the whole fixed-step time loop compiled (RK4), kernels and loop cached on disk
+  (``cache=True``); the same steps, status and events as the interpreted loop;
+* ``auto`` (default) - ``numba`` when it is importable, the run is one the compiled loop covers and
+  either its compiled module is already cached or the run is long enough to pay for the JIT;
+  ``python`` otherwise.
+"""
+from __future__ import annotations
+
+BACKENDS = ("auto", "python", "numba")

@@ -1,0 +1,245 @@
+"""Generated source of one model: time laws, gaps, equations of motion and solve in one module.
+
+Two texts come out of one set of ``cse`` blocks:
+
+* :func:`python_module` - plain Python on floats (``math``), executed by :mod:`harness.problem`:
+  the lv-taking functions of the :class:`~harness.problem.Problem` API (``accel, eom, post, gaps``)
+  and the *fused* functions that evaluate the laws themselves (``laws, rhs, eom_at, gaps_at,
+  stops_at``), so that one ``F(t, y)`` is one Python call without lists of law values;
+* :func:`numba_module` - the same statements as ``@njit(cache=True)`` functions writing into arrays,
+  plus the compiled fixed-step time loops of :mod:`harness.fast.loops`.
+
+Conventions of the fused functions (the same as :meth:`harness.problem.Problem.rhs`): ``sel`` is the
+time whose law pieces apply (the plain convention passes ``sel = t``), ``jfree`` true takes the
+contact states from the state (``J_i = 1`` iff ``u_i > 0``), false takes them from ``J``.
+
+Law pieces are if-chains on ``sel + BREAKPOINT_TOL`` with the same comparisons as
+:meth:`harness.laws.TimeLaw.piece_index` and the same arithmetic as the law's own ``_piece``, so the
+generated code reproduces the law objects to the last bit (PiecewisePolynomial) or to round-off
+(Smooth, printed from its sympy expression).
+"""
+from __future__ import annotations
+
+import sympy as sp
+
+from ..codegen import _printer, _pyname, emit_spd_solve
+from ..laws import BREAKPOINT_TOL, Constant, PiecewisePolynomial, Smooth
+
+#: bump when the generated text changes (part of the disk-cache key)
+GENERATOR_VERSION = 3
+
+
+class Unsupported(Exception):
+    """The model uses something the generator cannot write out (e.g. a user-defined TimeLaw)."""
+
+
+def _lit(x: float) -> str:
+    return repr(float(x))
+
+
+def law_lines(model, S, sel: str = "sel") -> list[str]:
+    """Statements assigning every law's value and rates from ``t`` and the selection time ``sel``."""
+    lines = []
+    for i, ls in enumerate(model.laws):
+        x, d1, d2 = _pyname(S.law[i]), _pyname(S.law_d[i]), _pyname(S.law_dd[i])
+        law = ls.law
+        if isinstance(law, Constant):
+            lines += [f"{x} = {_lit(law.c)}", f"{d1} = 0.0", f"{d2} = 0.0"]
+        elif isinstance(law, PiecewisePolynomial):
+            breaks = list(law._breaks)
+
+            def piece(k, ind):
+                cs = law._coeffs[k]
+                o = _lit(law._origins[k])
+                tx = [f"0.0"] + [f"{_lit(c)} * ps_**{j}" for j, c in enumerate(cs)]
+                t1 = ["0.0"] + [f"{j} * {_lit(c)} * ps_**{j - 1}" for j, c in enumerate(cs) if j >= 1]
+                t2 = ["0.0"] + [f"{j * (j - 1)} * {_lit(c)} * ps_**{j - 2}"
+                                for j, c in enumerate(cs) if j >= 2]
+                return [ind + f"ps_ = t - {o}", ind + f"{x} = {' + '.join(tx)}",
+                        ind + f"{d1} = {' + '.join(t1)}", ind + f"{d2} = {' + '.join(t2)}"]
+            if not breaks:
+                lines += piece(0, "")
+            else:
+                lines.append(f"ks_ = {sel} + {_lit(BREAKPOINT_TOL)}")
+                for k, b in enumerate(breaks):
+                    lines.append(("if" if k == 0 else "elif") + f" ks_ < {_lit(b)}:")
+                    lines += piece(k, "    ")
+                lines.append("else:")
+                lines += piece(len(breaks), "    ")
+        elif isinstance(law, Smooth) and getattr(law, "expr", None) is not None:
+            tsym = sp.Symbol("t")
+            e = law.expr.xreplace({law.t_symbol: tsym})
+            for name, ex in ((x, e), (d1, sp.diff(e, tsym)), (d2, sp.diff(e, tsym, 2))):
+                lines.append(f"{name} = float({_printer.doprint(ex)})" if ex.free_symbols
+                             else f"{name} = {_lit(float(ex))}")
+        else:
+            raise Unsupported(f"law {ls.name!r} of type {type(law).__name__} has no generated form")
+    return lines
+
+
+def _cse_lines(exprs, subs, prefix):
+    repl, reduced = sp.cse(list(exprs), symbols=sp.numbered_symbols(prefix), order="none")
+    lines = [f"{s.name} = {_printer.doprint(e.xreplace(subs))}" for s, e in repl]
+    names = []
+    for k, e in enumerate(reduced):
+        nm = f"{prefix}out{k}"
+        lines.append(f"{nm} = {_printer.doprint(sp.sympify(e).xreplace(subs))}")
+        names.append(nm)
+    return lines, names
+
+
+class Blocks:
+    """The cse blocks of one model (generated once, printed into both modules)."""
+
+    def __init__(self, eq, model):
+        S = eq.S
+        self.S, self.n, self.model = S, len(S.q), model
+        n = self.n
+        self.nc = len(model.contacts)
+        self.nl = len(model.laws)
+        self.no = len(model.outputs)
+        self.ns = len(model.stops)
+        syms = S.state + S.qdd + S.laws_all + S.J
+        self.subs = {s: sp.Symbol(_pyname(s)) for s in syms}
+        self.laws = law_lines(model, S)
+        self.laws_loop = law_lines(model, S, "sel_")
+        self.unpack_y = [f"{_pyname(s)} = y[{i}]" for i, s in enumerate(S.state)]
+        self.unpack_q = self.unpack_y[:n]
+        self.unpack_lv = [f"{_pyname(s)} = lv[{i}]" for i, s in enumerate(S.laws_all)]
+        self.unpack_J = [f"{_pyname(s)} = J[{i}]" for i, s in enumerate(S.J)]
+        self.unpack_qdd = [f"{_pyname(s)} = qdd[{i}]" for i, s in enumerate(S.qdd)]
+        self.J_names = [_pyname(s) for s in S.J]
+        self.lv_names = [_pyname(s) for s in S.laws_all]
+        # gaps (q and laws only)
+        self.gap_lines, self.gap_res = _cse_lines([c.deformation for c in model.contacts],
+                                                  self.subs, "g_") if self.nc else ([], [])
+        self.J_from_gaps = [f"{j} = 1.0 if {g} > 0.0 else 0.0" for j, g in zip(self.J_names, self.gap_res)]
+        # equations of motion and rates: M (row-major), r, Z_T0, Z_T coefficients, Z'
+        ex = list(eq.M) + list(eq.r) + [eq.ZT0] + list(eq.ZT_coef) + [eq.Z_rate]
+        self.eom_lines, res = _cse_lines(ex, self.subs, "c_")
+        self.eom_res = res
+        self.m_names, self.r_names = res[:n * n], res[n * n:n * n + n]
+        self.zt0, self.coef, self.z = res[n * n + n], res[n * n + n + 1:n * n + 2 * n + 1], res[-1]
+        self.solve = emit_spd_solve(n, self.m_names, self.r_names)
+        acc = [f"a_{i}" for i in range(n)]
+        self.acc = acc
+        self.zt = " + ".join([self.zt0] + [f"{c}*{a}" for c, a in zip(self.coef, acc)])
+        # post-processing: T, V, V_g, V_s, outputs, stops
+        en = eq.en
+        pex = [en.T, en.V, en.V_g, en.V_s] + list(model.outputs.values()) + [s.expr for s in model.stops]
+        self.post_lines, self.post_res = _cse_lines(pex, self.subs, "p_")
+        zero_qdd = {a: 0 for a in S.qdd}
+        sex = [sp.sympify(s.expr).xreplace(zero_qdd) for s in model.stops]
+        self.stop_lines, self.stop_res = _cse_lines(sex, self.subs, "z_") if sex else ([], [])
+
+    def unpack(self, arr: str, k: int | None = None) -> list[str]:
+        k = 2 * self.n if k is None else k
+        return [f"{_pyname(s)} = {arr}[{i}]" for i, s in enumerate(self.S.state[:k])]
+
+    def contacts(self, ind="    "):
+        """Contact-state statements of a fused function (``jfree`` / given ``J``)."""
+        if not self.nc:
+            return []
+        out = [ind + "if jfree:"]
+        out += [ind + "    " + ln for ln in self.gap_lines + self.J_from_gaps]
+        out += [ind + "else:"]
+        out += [ind + "    " + ln for ln in self.unpack_J]
+        return out
+
+
+def _body(lines):
+    return "\n".join("    " + ln for ln in lines) + "\n"
+
+
+def python_module(B: Blocks) -> str:
+    """Plain-Python source (floats and lists) of the model's functions."""
+    n = B.n
+    parts = ["import math\n"]
+    lvret = "[" + ", ".join(B.lv_names) + "]"
+    parts.append("def laws(t, sel):\n" + _body(B.laws + [f"return {lvret}"]))
+    parts.append("def accel(t, y, lv, J):\n" + _body(
+        B.unpack_y + B.unpack_lv + B.unpack_J + B.eom_lines + B.solve
+        + [f"return [{', '.join(B.acc)}], {B.zt}, {B.z}"]))
+    parts.append("def eom(t, y, lv, J):\n" + _body(
+        B.unpack_y + B.unpack_lv + B.unpack_J + B.eom_lines + [f"return ({', '.join(B.eom_res)},)"]))
+    parts.append("def post(t, y, qdd, lv, J):\n" + _body(
+        B.unpack_y + B.unpack_qdd + B.unpack_lv + B.unpack_J + B.post_lines
+        + [f"return ({', '.join(B.post_res)},)"]))
+    if B.nc:
+        parts.append("def gaps(t, y, lv):\n" + _body(
+            B.unpack_q + B.unpack_lv + B.gap_lines + [f"return ({', '.join(B.gap_res)},)"]))
+        parts.append("def gaps_at(t, y, sel):\n" + _body(
+            B.unpack_q + B.laws + B.gap_lines + [f"return [{', '.join(B.gap_res)}]"]))
+    vel = [f"y[{n + i}]" for i in range(n)]
+    ctc = [ln[4:] for ln in B.contacts()]
+    parts.append("def rhs(t, y, sel, J, jfree):\n" + _body(
+        B.unpack_y + B.laws + ctc + B.eom_lines + B.solve
+        + [f"return [{', '.join(vel + B.acc)}, {B.zt}, {B.z}]"]))
+    parts.append("def eom_at(t, y, sel, J, jfree):\n" + _body(
+        B.unpack_y + B.laws + ctc + B.eom_lines + [f"return ({', '.join(B.eom_res)},)"]))
+    if B.ns:
+        jl = (B.gap_lines + B.J_from_gaps) if B.nc else []
+        parts.append("def stops_at(t, y, sel):\n" + _body(
+            B.unpack_y + B.laws + jl + B.stop_lines + [f"return [{', '.join(B.stop_res)}]"]))
+    return "\n\n".join(parts)
+
+
+def _guarded_solve(B: Blocks, err="return 1"):
+    """The unrolled Cholesky with a non-positive pivot reported instead of raised."""
+    out = []
+    for ln in B.solve:
+        if "= math.sqrt(" in ln:
+            name, arg = ln.split(" = math.sqrt(", 1)
+            arg = arg[:-1]
+            out += [f"piv_ = {arg}", "if piv_ <= 0.0:", f"    {err}", f"{name} = math.sqrt(piv_)"]
+        else:
+            out.append(ln)
+    return out
+
+
+def numba_module(B: Blocks, loops_text: str) -> str:
+    """``@njit(cache=True)`` source: array-writing kernels plus the compiled time loops."""
+    n = B.n
+    nj = "@njit(cache=True, error_model='numpy')\n"
+    parts = ["import math\nimport numpy as np\nfrom numba import njit\n",
+             f"N_Q = {n}\nN_C = {B.nc}\nN_S = {B.ns}\nN_O = {B.no}\nN_L = {B.nl}\n"]
+    ctc = [ln[4:] for ln in B.contacts()]
+    outs = [f"out[{i}] = y[{n + i}]" for i in range(n)] + [f"out[{n + i}] = a_{i}" for i in range(n)]
+    outs += [f"out[{2 * n}] = {B.zt}", f"out[{2 * n + 1}] = {B.z}"]
+    parts.append(nj + "def rhs_nb(t, y, sel, J, jfree, out):\n" + _body(
+        B.unpack_y + B.laws + ctc + B.eom_lines + _guarded_solve(B) + outs + ["return 0"]))
+    eo = [f"out[{i}] = {v}" for i, v in enumerate(B.eom_res)]
+    parts.append(nj + "def eom_nb(t, y, sel, J, jfree, out):\n" + _body(
+        B.unpack_y + B.laws + ctc + B.eom_lines + eo + ["return 0"]))
+    if B.nc:
+        go = [f"out[{i}] = {g}" for i, g in enumerate(B.gap_res)]
+        parts.append(nj + "def gaps_nb(t, y, sel, out):\n" + _body(
+            B.unpack_q + B.laws + B.gap_lines + go + ["return 0"]))
+    else:
+        parts.append(nj + "def gaps_nb(t, y, sel, out):\n    return 0\n")
+    if B.ns:
+        jl = (B.gap_lines + B.J_from_gaps) if B.nc else []
+        so = [f"out[{i}] = {s}" for i, s in enumerate(B.stop_res)]
+        parts.append(nj + "def stops_nb(t, y, sel, out):\n" + _body(
+            B.unpack_y + B.laws + jl + B.stop_lines + so + ["return 0"]))
+    else:
+        parts.append(nj + "def stops_nb(t, y, sel, out):\n    return 0\n")
+    # the loops, with the right-hand side and the post-processing written out in place
+    jl = (B.gap_lines + B.J_from_gaps) if B.nc else []
+    kout = [f"K[st, {i}] = tmp[{n + i}]" for i in range(n)] + [f"K[st, {n + i}] = a_{i}" for i in range(n)]
+    kout += [f"K[st, {2 * n}] = {B.zt}", f"K[st, {2 * n + 1}] = {B.z}"]
+    rhs = B.unpack("tmp") + B.laws_loop + jl + B.eom_lines + _guarded_solve(B, "bad_ = True") + kout
+    po = [f"out[k, {i}] = {v}" for i, v in enumerate(B.post_res)]
+    body = B.unpack("yk") + B.laws_loop + jl + B.eom_lines + ["trel_ = 0.0"]
+    for i in range(n):
+        row = " + ".join(f"{B.m_names[i * n + j]} * yk[{n + j}]" for j in range(n))
+        body.append(f"trel_ += yk[{n + i}] * ({row})")
+    body += [f"out[k, {len(B.post_res)}] = 0.5 * trel_", "sing_ = False"]
+    body += _guarded_solve(B, "sing_ = True")
+    body += ["if sing_:"] + [f"    a_{i} = math.nan" for i in range(n)]
+    body += [f"{_pyname(a)} = a_{i}" for i, a in enumerate(B.S.qdd)]
+    body += B.post_lines + po
+    ind = lambda lines, k: "\n".join(" " * k + ln for ln in lines)  # noqa: E731
+    loops_text = loops_text.replace("@RHS@", ind(rhs, 20)).replace("@POST@", ind(body, 8))
+    parts.append(loops_text)
+    return "\n\n".join(parts)
