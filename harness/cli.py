@@ -85,7 +85,7 @@ def cmd_run(args):
     r = run(case, args.solver, h=args.h, t_end=args.t_end, params=parse_sets(args.set),
             output_dt=args.output_dt, rtol=args.rtol, atol=args.atol,
             breakpoint_aware=args.breakpoint_aware, land_on_events=args.land_on_events,
-            progress=_progress if sys.stderr.isatty() else None)
+            progress=_progress if sys.stderr.isatty() else None, backend=args.backend)
     if sys.stderr.isatty():
         print(file=sys.stderr)
     out = args.out or f"runs/{case.name}"
@@ -114,6 +114,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--land-on-events", action="store_true",
                    help="fixed step: cut steps at breakpoints and located contact switches")
     r.add_argument("--out", help="output folder (default runs/CASE)")
+    r.add_argument("--backend", choices=("auto", "python", "numba"), default="auto",
+                   help="fixed step: compiled (numba) time loop or the interpreted driver (default auto)")
     for name, (mod, hlp) in EXTERNAL.items():
         sp = sub.add_parser(name, help=hlp)
         try:
