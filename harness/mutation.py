@@ -41,6 +41,8 @@ THRESHOLD_FACTOR = 10.0
 SECOND_FORM_TOL = 1e-7
 #: an equation change below this (relative, in q'') counts as no change: the mutation is inert
 INERT_TOL = 1e-10
+#: a mutated run whose final state is within this of the clean run's never met the error [SI]
+EXERCISED_TOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -192,7 +194,9 @@ def tree_trial(seed: int, case: str = "random-tree", mutations=None, n_states: i
     """Clean and mutated runs of one random tree: one row per mutation (plus ``clean``).
 
     Row fields: ``seed, mutation, n_q, n_bodies, inert`` (the mutation does not change this tree's
-    equations), ``delta_E`` (of the run with the mutated EOM), ``status``, ``second_form_diff``
+    equations), ``delta_E`` (of the run with the mutated EOM), ``status``, ``traj_diff`` (largest
+    difference of the final ``q, q'`` to the clean run) and ``exercised`` (it exceeds
+    ``EXERCISED_TOL``: the changed equations acted on this trajectory), ``second_form_diff``
     (relative ``q''`` difference to Lagrange's form of the correct model), ``eq_change`` (to the
     clean Nielsen equations), ``gen_s``, ``run_s``.
     """
@@ -212,7 +216,8 @@ def tree_trial(seed: int, case: str = "random-tree", mutations=None, n_states: i
     rows = [dict(seed=seed, mutation="clean", n_q=clean.n, n_bodies=len(model.bodies), inert=False,
                  delta_E=r0.delta_E, status=r0.status,
                  second_form_diff=accel_difference(clean, lagrange, states), eq_change=0.0,
-                 gen_s=clean.generation_s, run_s=time.perf_counter() - t_run)]
+                 gen_s=clean.generation_s, run_s=time.perf_counter() - t_run, traj_diff=0.0,
+                 exercised=True)]
     M0, _ = clean.mass_matrix_and_rhs(0.0, setup.q0, setup.qd0)
     scale = float(np.mean(np.diag(M0)))
     for name in mutations:
@@ -232,14 +237,19 @@ def tree_trial(seed: int, case: str = "random-tree", mutations=None, n_states: i
                    second_form_diff=accel_difference(pm, lagrange, states), gen_s=gen_s)
         t_run = time.perf_counter()
         if row["inert"]:
-            row.update(delta_E=math.nan, status="inert")
+            row.update(delta_E=math.nan, status="inert", traj_diff=0.0, exercised=False)
         else:
             su = dataclasses.replace(setup, problem=pm)
             try:
                 rm = run(cs, solver, setup=su)
-                row.update(delta_E=rm.delta_E, status=rm.status)
+                same_end = rm.status == "ok" and abs(rm.t_stop - r0.t_stop) < 1e-12
+                dq = (float(np.max(np.abs(np.concatenate([rm.q[-1] - r0.q[-1], rm.qd[-1] - r0.qd[-1]]))))
+                      if same_end else math.inf)
+                row.update(delta_E=rm.delta_E, status=rm.status, traj_diff=dq,
+                           exercised=bool(dq > EXERCISED_TOL))
             except Exception as exc:  # noqa: BLE001  (a mutated EOM may break anything: flagged)
-                row.update(delta_E=math.inf, status=f"error: {type(exc).__name__}")
+                row.update(delta_E=math.inf, status=f"error: {type(exc).__name__}", traj_diff=math.inf,
+                           exercised=True)
         row["run_s"] = time.perf_counter() - t_run
         rows.append(row)
     return rows
@@ -267,7 +277,8 @@ def summarize(df) -> "pandas.DataFrame":
     """The detection matrix from :func:`trials` rows: one row per mutation.
 
     Columns: ``mutation, power_free, n_trees, n_applicable`` (trees whose equations it changes),
-    ``threshold`` (the delta_E threshold: THRESHOLD_FACTOR x the largest clean delta_E),
+    ``n_exercised`` (of those, trees whose run it changed: a damper outside contact is not exercised
+    on a run whose contacts never open), ``C_detect_exercised`` (C's rate over those), ``threshold`` (the delta_E threshold: THRESHOLD_FACTOR x the largest clean delta_E),
     ``C_detect`` and ``second_detect`` (fraction of applicable trees flagged), ``min_ratio`` and
     ``median_ratio`` (mutated / clean delta_E over the applicable trees), ``n_failed_runs``.
     """
@@ -276,7 +287,7 @@ def summarize(df) -> "pandas.DataFrame":
     clean = df[df.mutation == "clean"].set_index("seed")
     thr = THRESHOLD_FACTOR * float(clean.delta_E.max())
     out = [dict(mutation="clean", power_free=False, n_trees=len(clean), n_applicable=len(clean),
-                threshold=thr, C_detect=float(np.mean(clean.delta_E > thr)),
+                n_exercised=0, threshold=thr, C_detect_exercised=math.nan, C_detect=float(np.mean(clean.delta_E > thr)),
                 second_detect=float(np.mean(clean.second_form_diff > SECOND_FORM_TOL)),
                 min_ratio=1.0, median_ratio=1.0, n_failed_runs=int(np.sum(clean.status != "ok")),
                 max_clean_delta_E=float(clean.delta_E.max()),
@@ -287,8 +298,10 @@ def summarize(df) -> "pandas.DataFrame":
             continue
         a = d[~d.inert]
         ratio = a.delta_E.values / clean.loc[a.seed, "delta_E"].values if len(a) else np.array([])
+        ex = a[a.exercised.astype(bool)] if "exercised" in a else a
         out.append(dict(mutation=name, power_free=mut.power_free, n_trees=len(d), n_applicable=len(a),
-                        threshold=thr,
+                        n_exercised=len(ex), threshold=thr,
+                        C_detect_exercised=float(np.mean(ex.delta_E > thr)) if len(ex) else math.nan,
                         C_detect=float(np.mean(a.delta_E > thr)) if len(a) else math.nan,
                         second_detect=float(np.mean(a.second_form_diff > SECOND_FORM_TOL)) if len(a) else math.nan,
                         min_ratio=float(np.min(ratio)) if len(a) else math.nan,
