@@ -239,3 +239,11 @@ def test_full_report(tmp_path):
     m = re.search(r'<pre id="layout-check">(.*?)</pre>', dom, flags=re.S)
     res = json.loads(m.group(1).replace("&quot;", '"').replace("&gt;", ">").replace("&amp;", "&"))
     assert all(i["ok"] for i in res["imgs"]) and res["bad"] == [], res["bad"]
+
+
+def test_absent_case_says_so(tmp_path, monkeypatch):
+    import harness.report as R
+
+    monkeypatch.setattr(R, "case_names", lambda: ["oscillator", "pendulum"])
+    path = build_report(tmp_path / "out", quick=True, cases=["crane"], gate=False, progress=False)
+    assert "<code>cases.crane</code> is not in this build" in path.read_text()

@@ -49,8 +49,11 @@ def main(args) -> int:
 
 
 def available_sections() -> list[str]:
+    """The report's sections in reading order: the planned cases (registered or not), any other
+    registered case, the mutation matrix."""
     have = case_names()
-    return [c for c in ORDER if c in have] + ["mutation"]
+    extra = [c for c in have if c not in ORDER and c not in ("random-tree", "random_tree")]
+    return list(ORDER) + extra + ["mutation"]
 
 
 def build_report(out="reports", quick=False, cases=None, jobs=None, gate=True, progress=True,
@@ -66,6 +69,7 @@ def build_report(out="reports", quick=False, cases=None, jobs=None, gate=True, p
     from .html import page
 
     valid = available_sections()
+    have = case_names()
     if cases is None:
         cases = valid
     for c in cases:
@@ -78,10 +82,26 @@ def build_report(out="reports", quick=False, cases=None, jobs=None, gate=True, p
     ctx = Context(quick=quick, jobs=jobs, progress=progress)
     t0 = time.perf_counter()
     secs: list[Section] = []
-    for c in cases:
-        tc = time.perf_counter()
-        secs.append(S.mutation_section(ctx) if c == "mutation" else S.case_section(ctx, c))
-        ctx.timings[c] = time.perf_counter() - tc
+    pool = None
+    if "mutation" in cases and jobs > 1:
+        # the mutation trees run in the background (one worker) while the case sections are built
+        from concurrent.futures import ProcessPoolExecutor
+
+        pool = ProcessPoolExecutor(max_workers=max(1, jobs - 1))
+        S.start_mutation(ctx, pool)
+    try:
+        for c in cases:
+            tc = time.perf_counter()
+            if c == "mutation":
+                secs.append(S.mutation_section(ctx))
+            elif c not in have:
+                secs.append(S.absent_case_section(c))
+            else:
+                secs.append(S.case_section(ctx, c))
+            ctx.timings[c] = time.perf_counter() - tc
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=False, cancel_futures=True)
     gate_html, gate_table = _gate(ctx, gate, gate_config)
     header = _header(ctx, quick, cases, gate_html, time.perf_counter() - t0)
     if gate_table is not None:

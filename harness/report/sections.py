@@ -428,11 +428,21 @@ def sweep_blocks(cc: CaseContext) -> list:
 
 
 def _one_sweep(cc, mod, plan, suffix):
+    from solvers import load_all, registry
+
+    load_all()
     dflt = mod.defaults_for(cc.obj)
     params = plan.get("params") or {}
     solvers, hs, tols = list(dflt.solvers), list(dflt.hs), list(dflt.tols)
+    absent = [sv for sv in solvers if sv.split(":")[0] not in registry]
+    solvers = [sv for sv in solvers if sv not in absent]
+    notes = [missing("solvers.newmark" if any(a.startswith(("newmark", "hht", "genalpha"))
+                                              for a in absent) else "solvers",
+                     f"the solvers {', '.join(absent)} of the default sweep")] if absent else []
     if cc.ctx.quick:
-        hs, tols = _thin(hs, QUICK_HS), _thin(tols, 2)
+        # fewer step sizes, and not the finest (the costliest): a fast look at the same table
+        hs = _thin(sorted(hs)[1:] if len(hs) > QUICK_HS else hs, QUICK_HS)
+        tols = _thin(tols, 2)
     hs, tols = sorted(hs, reverse=True), sorted(tols, reverse=True)
     cc.ctx.progress(f"{cc.case} {_pstr(params)} sweep: {len(solvers)} solvers, {len(hs)} h, "
                     f"{len(tols)} tol")
@@ -447,7 +457,7 @@ def _one_sweep(cc, mod, plan, suffix):
     show = plan.get("show", ("convergence", "damping", "work-precision"))
     tag = f" ({_pstr(params)})" if params else ""
     quick = " Quick report: fewer step sizes and tolerances." if cc.ctx.quick else ""
-    blocks = []
+    blocks = list(notes)
     if "convergence" in show:
         conv = tab[[c for c in CONV_COLS if c in tab.columns]].reset_index(drop=True)
         classes = pd.DataFrame("", index=conv.index, columns=conv.columns)
@@ -493,6 +503,12 @@ def _one_sweep(cc, mod, plan, suffix):
     return blocks
 
 
+def absent_case_section(name: str) -> Section:
+    """A case of the report's plan whose module is not in this build."""
+    title = PLANS.get(name, {}).get("title", name)
+    return Section(f"{name}: {title}", blocks=[missing(f"cases.{name}", f"the {name} section")])
+
+
 def case_section(ctx, name: str) -> Section:
     cc = CaseContext(ctx, name)
     ctx.case = name
@@ -520,17 +536,13 @@ def mutation_section(ctx) -> Section:
     if mod is None:
         sec.blocks.append(missing("harness.mutation", "the mutation detection matrix"))
         return sec
-    n = MUTATION_TREES[1] if ctx.quick else MUTATION_TREES[0]
-    ctx.progress(f"mutation detection matrix: {n} random trees")
-    if hasattr(mod, "trials") and hasattr(mod, "summarize") and (ctx.jobs or 1) > 1:
-        # the trees are independent: harness.mutation.trials per tree in worker processes,
-        # summarized by the module itself (same result as detection_matrix(n, seed))
-        from concurrent.futures import ProcessPoolExecutor
-
-        with ProcessPoolExecutor(max_workers=min(ctx.jobs, n)) as pool:
-            parts = list(pool.map(_mutation_trial, [MUTATION_SEED + k for k in range(n)]))
-        df = mod.summarize(pd.concat(parts, ignore_index=True))
+    n = mutation_trees(ctx)
+    pending = getattr(ctx, "mutation_futures", None)
+    if pending:
+        ctx.progress(f"mutation detection matrix: waiting for {n} random trees")
+        df = mod.summarize(pd.concat([f.result() for f in pending], ignore_index=True))
     else:
+        ctx.progress(f"mutation detection matrix: {n} random trees")
         df = mod.detection_matrix(n, MUTATION_SEED)
     df = df.reset_index() if not isinstance(df.index, pd.RangeIndex) else df
     cmd = f"python -c \"from harness.mutation import detection_matrix; print(detection_matrix({n}, {MUTATION_SEED}))\""
@@ -542,6 +554,21 @@ def mutation_section(ctx) -> Section:
                             commands=["python -m harness report --cases mutation", cmd],
                             shown=shown_frame(df[[c for c in df.columns if not c.startswith("max_clean")]])))
     return sec
+
+
+def mutation_trees(ctx) -> int:
+    return MUTATION_TREES[1] if ctx.quick else MUTATION_TREES[0]
+
+
+def start_mutation(ctx, pool):
+    """Submit the mutation trees to ``pool`` (they run while the case sections are built); the
+    trees are independent: ``harness.mutation.trials`` per tree, summarized by the module itself
+    (the same matrix as ``detection_matrix(n, seed)``)."""
+    mod = optional_module("harness.mutation")
+    if mod is None or not hasattr(mod, "trials") or not hasattr(mod, "summarize"):
+        return
+    ctx.mutation_futures = [pool.submit(_mutation_trial, MUTATION_SEED + k)
+                            for k in range(mutation_trees(ctx))]
 
 
 def _mutation_trial(seed):
