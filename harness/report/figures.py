@@ -122,8 +122,9 @@ def response(names, units, curves, ncols=2):
             ax.plot(t, Q[:, i], label=label, **style)
         ax.set_ylabel(f"{nm} [{un}]")
         ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 4), useOffset=False)
-        if i // ncols == nrows - 1:
+        if i >= n - ncols:                         # the lowest panel of its column
             ax.set_xlabel("t [s]")
+            ax.tick_params(labelbottom=True)
     for k in range(n, nrows * ncols):
         axs[k // ncols, k % ncols].axis("off")
     axs[0, 0].legend(loc="best")

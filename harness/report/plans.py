@@ -30,6 +30,9 @@ PLANS = {
         title="Mobile crane on unilateral outrigger pads, load of decreasing mass",
         params={"load": "variable"}, h_good=0.005, h_bad=0.03,
         units={"y": "m", "z": "m", "phi": "rad", "gamma": "rad"},
+        response_window=(1.6, 3.0),
+        response_what="the base vibration excited by the lift-off cluster of pad L (base modes "
+                      "3.6-8.0 Hz)",
         chains=[["P_L", "chassis", "P_R"], ["chassis", "superstructure", "jib", "rB", "load"]],
         zoom=dict(params={"load": "variable"}, h=0.005, window=(1.6, 2.2), events=True,
                   what="the contact switches of pad L (lift-off cluster, spec: 1.70-2.09 s)"),
@@ -39,6 +42,9 @@ PLANS = {
         title="Hydraulic excavator on elastic track pads",
         params={"example": "A"}, h_good=0.005, h_bad=0.03,
         units={"y": "m", "z": "m", "phi": "rad"},
+        response_window=(0.5, 1.5),
+        response_what="the base ripple excited by the moving front (spec: its 8.9 Hz horizontal "
+                      "component decays by RK4's |R| = 0.89 per step at h = 0.03 s)",
         chains=[["undercarriage", "A", "boom", "B", "arm", "C", "bucket"],
                 ["undercarriage", "superstructure"]],
         zoom=dict(params={"example": "B"}, h=0.005, window=(1.5, 5.5), aware=True,

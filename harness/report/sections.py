@@ -234,6 +234,23 @@ def checking_blocks(cc: CaseContext) -> list:
                        f"flagged.", pd.concat(data, ignore_index=True),
                        [cc.cmd(REFERENCE, None, p, output_dt=pl["h_good"]) if not pl.get("exact")
                         else "exact: case.exact(params)"]))
+    win = pl.get("response_window")
+    if win:
+        a, b = win
+        zc = []
+        for label, t, Q, style in curves:
+            sel = (t >= a) & (t <= b)
+            zc.append((label, t[sel], Q[sel], style))
+        fig = F.response(names, units, zc)
+        d = pd.concat(data, ignore_index=True)
+        blocks.append(_fig(cc, "response-zoom", f"Response in {a:g} <= t <= {b:g} s", fig,
+                           f"The curves above in the window {a:g}-{b:g} s: "
+                           f"{pl.get('response_what', 'the fast base vibration')}. What to see: the "
+                           f"correct step (blue) lies on the reference; the large step (red) "
+                           f"loses amplitude (algorithmic damping) or phase (period error) of the "
+                           f"fast vibration.",
+                           d[(d["t"] >= a) & (d["t"] <= b)],
+                           [cc.cmd("rk4", pl["h_bad"], p)]))
     return blocks
 
 
