@@ -382,6 +382,14 @@ class _Progress:
             print(text, file=self.stream, flush=True)
 
 
+def _expected_cost(task) -> float:
+    """A rough relative cost of a run (steps ~ 1/h, or ~ tol^(-1/8) for an adaptive solver), so that
+    the longest runs start first and the pool's tail is short; results never depend on it."""
+    if task["h"] is not None:
+        return 1.0 / task["h"]
+    return 10.0 * task["tol"] ** (-1.0 / 8.0)
+
+
 def _map_local(tasks, jobs, progress):
     results = {}
     if jobs <= 1 or len(tasks) <= 1:
@@ -394,7 +402,7 @@ def _map_local(tasks, jobs, progress):
 
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
     with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
-        futs = {pool.submit(run_task, t): t for t in tasks}
+        futs = {pool.submit(run_task, t): t for t in sorted(tasks, key=_expected_cost, reverse=True)}
         for f in as_completed(futs):
             t = futs[f]
             try:
@@ -413,6 +421,7 @@ def _map_dask(tasks, scheduler, progress):
     own = not isinstance(scheduler, Client)
     client = Client(scheduler) if own else scheduler
     try:
+        tasks = sorted(tasks, key=_expected_cost, reverse=True)
         futs = client.map(run_task, tasks, pure=False)
         labels = {f.key: t["label"] for f, t in zip(futs, tasks)}
         results = {}
