@@ -802,7 +802,7 @@ def add_arguments(p):
     p.add_argument("--h", help="comma list of step sizes [s] for the fixed-step solvers")
     p.add_argument("--tols", help="comma list of tolerances for the adaptive solvers")
     p.add_argument("--jobs", type=int, help="parallel runs (default: the number of cores)")
-    p.add_argument("--out", help="output folder (default sweeps/CASE)")
+    p.add_argument("--out", help="output folder (default runs/sweep-CASE)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="case parameter")
     p.add_argument("--executor", default="local", help="local (process pool) or dask")
     p.add_argument("--scheduler", help="dask scheduler address, e.g. tcp://10.0.0.1:8786")
@@ -852,7 +852,7 @@ def main(args) -> int:
 
     params = parse_sets(args.set)
     cache = False if args.no_cache else (args.cache or True)
-    out = args.out or f"sweeps/{args.case}"
+    out = args.out or f"runs/sweep-{args.case}"
     sw = sweep(args.case, solvers=args.solvers, hs=args.h, params=params, tols=args.tols,
                jobs=args.jobs, out=None, progress=not args.quiet, executor=args.executor,
                scheduler=args.scheduler, cache=cache, check=not args.no_check,
