@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -87,6 +88,23 @@ class Evaluator:
 
     def gaps(self, t, y):
         return self.problem.gaps(t, y, self.problem.law_values(t, self.select))
+
+    def contact_state(self, t, q, v):
+        """Contact states in force at a state: the frozen ones, or ``u_i > 0`` from the state."""
+        if self.J is not None:
+            return list(self.J)
+        return self.problem.contact_state(t, list(q) + list(v), self.problem.law_values(t, self.select))
+
+    @contextmanager
+    def contacts_frozen(self, J):
+        """Freeze the contact states (e.g. across the Newton iterations of an implicit step, whose
+        iterates must not switch a contact back and forth); restores the previous mode after."""
+        prev = self.J
+        self.J = list(J) if J is not None else None
+        try:
+            yield
+        finally:
+            self.J = prev
 
     def stop_values(self, t, y):
         return self.problem.stop_values(t, y, self.problem.law_values(t, self.select))

@@ -162,24 +162,11 @@ class GeneralizedAlpha(FixedStepSolver):
         a0 = self._true_accel(ev, t0, y0[:n], y0[n:2 * n])
         return StepState(y0, {"a": a0, "qdd": a0.copy(), "h": None, "jerk": None})
 
-    def step(self, ev, t, state, h):
-        """One step ``t -> t + h`` (``state`` is not modified; the driver may re-step from it)."""
+    def _newton(self, ev, h, ta, q, v, a):
+        """Newton on the balance at ``ta``: returns ``(a1, q1, v1, iterations, converged)``."""
         c = self.coef
         am, af, beta, gamma = c.alpha_m, c.alpha_f, c.beta, c.gamma
         tol, max_iter = self.settings["tol"], self.settings["max_iter"]
-        n = ev.n
-        y = state.y
-        q, v = y[:n], y[n:2 * n]
-        ex = state.extra
-        a = np.array(ex["a"], dtype=float)
-        qdd0 = self._true_accel(ev, t, q, v)
-        if ex.get("qdd") is not None:
-            a += qdd0 - ex["qdd"]  # a jump of the true acceleration (new law piece or contact state)
-        if ex.get("h") is not None and ex.get("jerk") is not None and h != ex["h"] and am != af:
-            a += (am - af) * (h - ex["h"]) * ex["jerk"]
-        rate0 = self._rates(ev, t, q, v, qdd0)
-
-        ta = t + (1.0 - af) * h
         a1 = a.copy()
         converged = False
         iters = 0
@@ -214,6 +201,45 @@ class GeneralizedAlpha(FixedStepSolver):
                 q1 = q + h * v + h * h * ((0.5 - beta) * a + beta * a1)
                 v1 = v + h * ((1.0 - gamma) * a + gamma * a1)
                 break
+        return a1, q1, v1, iters, converged
+
+    def step(self, ev, t, state, h):
+        """One step ``t -> t + h`` (``state`` is not modified; the driver may re-step from it)."""
+        c = self.coef
+        am, af, beta, gamma = c.alpha_m, c.alpha_f, c.beta, c.gamma
+        tol, max_iter = self.settings["tol"], self.settings["max_iter"]
+        n = ev.n
+        y = state.y
+        q, v = y[:n], y[n:2 * n]
+        ex = state.extra
+        a = np.array(ex["a"], dtype=float)
+        qdd0 = self._true_accel(ev, t, q, v)
+        if ex.get("qdd") is not None:
+            a += qdd0 - ex["qdd"]  # a jump of the true acceleration (new law piece or contact state)
+        if ex.get("h") is not None and ex.get("jerk") is not None and h != ex["h"] and am != af:
+            a += (am - af) * (h - ex["h"]) * ex["jerk"]
+        rate0 = self._rates(ev, t, q, v, qdd0)
+
+        ta = t + (1.0 - af) * h
+        if ev.J is None and getattr(ev.problem, "contact_names", None):
+            # Contacts are frozen across the Newton iterations (a gated damper makes the residual
+            # jump, so iterates that switch a contact back and forth need not converge): first the
+            # state at the step's start, then, if the converged balance point lies on the other
+            # side, once more with the states found there.
+            J_try = ev.contact_state(t, q, v)
+            iters = 0
+            for _ in range(2):
+                with ev.contacts_frozen(J_try):
+                    a1, q1, v1, k, converged = self._newton(ev, h, ta, q, v, a)
+                iters += k
+                if not converged:
+                    break
+                J_end = ev.contact_state(ta, (1.0 - af) * q1 + af * q, (1.0 - af) * v1 + af * v)
+                if J_end == J_try:
+                    break
+                J_try = J_end
+        else:
+            a1, q1, v1, iters, converged = self._newton(ev, h, ta, q, v, a)
         st = self.last_stats
         st["newton_iterations"] += iters
         st["newton_steps"] += 1
