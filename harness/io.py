@@ -50,14 +50,10 @@ def summary_json(summary: dict) -> str:
     return json.dumps(_clean(summary), indent=2, default=_json_default) + "\n"
 
 
-def write_run(run, out_dir: str | Path):
-    """``trajectory.csv``, ``summary.json`` and ``events.csv`` of a :class:`harness.simulate.Run`."""
-    import pandas as pd
-
+def write_files_atomically(out_dir: str | Path, files: dict) -> list:
+    """Write ``{name: text}`` into ``out_dir``: every file to a temporary name first, then all renamed,
+    so an interrupted write replaces none of the previous files."""
     out = Path(out_dir)
-    traj = run.to_dataframe().to_csv(index=False, float_format="%.12g")
-    ev = pd.DataFrame(run.events, columns=["t", "contact", "kind", "located"]).to_csv(index=False)
-    files = {"trajectory.csv": traj, "events.csv": ev, "summary.json": summary_json(run.summary())}
     out.mkdir(parents=True, exist_ok=True)
     tmps = []
     try:
@@ -72,3 +68,14 @@ def write_run(run, out_dir: str | Path):
         for tmp, _ in tmps:
             if os.path.exists(tmp):
                 os.unlink(tmp)
+    return [out / name for name in files]
+
+
+def write_run(run, out_dir: str | Path):
+    """``trajectory.csv``, ``summary.json`` and ``events.csv`` of a :class:`harness.simulate.Run`."""
+    import pandas as pd
+
+    traj = run.to_dataframe().to_csv(index=False, float_format="%.12g")
+    ev = pd.DataFrame(run.events, columns=["t", "contact", "kind", "located"]).to_csv(index=False)
+    return write_files_atomically(out_dir, {"trajectory.csv": traj, "events.csv": ev,
+                                            "summary.json": summary_json(run.summary())})

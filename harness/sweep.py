@@ -507,7 +507,7 @@ class Sweep:
     def write(self, out_dir) -> list:
         """``convergence.csv``, ``orders.csv``, ``work_precision.csv``, ``reference.json`` and
         ``sweep.json`` into ``out_dir``, atomically (all files or none replaced)."""
-        from .io import summary_json
+        from .io import summary_json, write_files_atomically
 
         out = Path(out_dir)
         files = {
@@ -517,20 +517,7 @@ class Sweep:
             "reference.json": summary_json(self.reference),
             "sweep.json": summary_json(self.meta),
         }
-        out.mkdir(parents=True, exist_ok=True)
-        tmps = []
-        try:
-            for name, text in files.items():
-                tmp = out / f".{name}.{os.getpid()}.tmp"
-                tmp.write_text(text)
-                tmps.append((tmp, out / name))
-            for tmp, dest in tmps:
-                os.replace(tmp, dest)
-        finally:
-            for tmp, _ in tmps:
-                if tmp.exists():
-                    tmp.unlink()
-        return [out / n for n in files]
+        return write_files_atomically(out, files)
 
 
 def _validate(solvers, jobs, executor, scheduler):
