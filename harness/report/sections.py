@@ -7,6 +7,7 @@ is missing says so.
 from __future__ import annotations
 
 import importlib
+import inspect
 import math
 import re
 
@@ -463,8 +464,11 @@ def _one_sweep(cc, mod, plan, suffix):
     hs, tols = sorted(hs, reverse=True), sorted(tols, reverse=True)
     cc.ctx.progress(f"{cc.case} {_pstr(params)} sweep: {len(solvers)} solvers, {len(hs)} h, "
                     f"{len(tols)} tol")
+    kw = {}
+    if cc.ctx.quick and "check" in inspect.signature(mod.sweep).parameters:
+        kw["check"] = False            # quick: the reference is not cross-checked by a 2nd solver
     sw = mod.sweep(cc.case, solvers, hs, params=params or None, tols=tols, jobs=cc.ctx.jobs,
-                   progress=False)
+                   progress=False, **kw)
     tab = sw.table
     solvers = ",".join(solvers)
     hstr = ",".join(f"{h:g}" for h in sorted(set(tab["h"].dropna())))
@@ -473,7 +477,8 @@ def _one_sweep(cc, mod, plan, suffix):
            + "".join(f" --set {k}={v}" for k, v in params.items()))
     show = plan.get("show", ("convergence", "damping", "work-precision"))
     tag = f" ({_pstr(params)})" if params else ""
-    quick = " Quick report: fewer step sizes and tolerances." if cc.ctx.quick else ""
+    quick = (" Quick report: fewer step sizes and tolerances, the reference not cross-checked by "
+             "the sweep's second tight solver." if cc.ctx.quick else "")
     blocks = list(notes)
     if "convergence" in show:
         conv = tab[[c for c in CONV_COLS if c in tab.columns]].reset_index(drop=True)
