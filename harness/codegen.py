@@ -14,6 +14,10 @@ from sympy.printing.pycode import PythonCodePrinter
 
 
 class _Printer(PythonCodePrinter):
+    def _print_Float(self, expr):
+        # all 17 significant digits: sympy's default 15 would perturb constants by ~1e-16
+        return repr(float(expr))
+
     def _print_Pow(self, expr, rational=False):
         b, e = expr.as_base_exp()
         if e == 2:

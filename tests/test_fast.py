@@ -97,10 +97,11 @@ def _max_fused_error(problem, acc, seed=0, shift_select=False):
 
 
 def test_fused_rhs_equals_reference():
+    """Agreement to round-off, not bitwise: the fused code folds the laws' known zero rates."""
     problem = compile_model(bouncer_model())
     assert problem._fast is not None
     acc = _compile_accel(problem.eq, problem.n)
-    assert _max_fused_error(problem, acc) <= 1e-15
+    assert _max_fused_error(problem, acc) <= 1e-13
 
 
 def test_fused_rhs_check_catches_a_piece_selection_error():

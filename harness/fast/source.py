@@ -26,7 +26,7 @@ from ..codegen import _printer, _pyname, emit_spd_solve
 from ..laws import BREAKPOINT_TOL, Constant, PiecewisePolynomial, Smooth
 
 #: bump when the generated text changes (part of the disk-cache key)
-GENERATOR_VERSION = 3
+GENERATOR_VERSION = 4
 
 
 class Unsupported(Exception):
@@ -77,6 +77,25 @@ def law_lines(model, S, sel: str = "sel") -> list[str]:
     return lines
 
 
+def folded_laws(model, S) -> dict:
+    """Law symbols with a known value for every t: a Constant's value and its zero rates, the zero
+    second derivative of piecewise-linear laws (and the zero rates of piecewise-constant ones).
+    Substituted before ``cse``, they remove every term they multiply (the loaded bucket's ``mL'``
+    of example A, the constant arm and bucket angles' rates, ...)."""
+    fold = {}
+    for i, ls in enumerate(model.laws):
+        law = ls.law
+        if isinstance(law, Constant):
+            fold.update({S.law[i]: sp.Float(float(law.c)), S.law_d[i]: sp.S.Zero, S.law_dd[i]: sp.S.Zero})
+        elif isinstance(law, PiecewisePolynomial):
+            deg = max(len(cs) for cs in law._coeffs) - 1
+            if deg <= 1:
+                fold[S.law_dd[i]] = sp.S.Zero
+            if deg <= 0:
+                fold[S.law_d[i]] = sp.S.Zero
+    return fold
+
+
 def _cse_lines(exprs, subs, prefix):
     repl, reduced = sp.cse(list(exprs), symbols=sp.numbered_symbols(prefix), order="none")
     lines = [f"{s.name} = {_printer.doprint(e.xreplace(subs))}" for s, e in repl]
@@ -102,6 +121,7 @@ class Blocks:
         syms = S.state + S.qdd + S.laws_all + S.J
         self.subs = {s: sp.Symbol(_pyname(s)) for s in syms}
         self.laws = law_lines(model, S)
+        fold = folded_laws(model, S)
         self.laws_loop = law_lines(model, S, "sel_")
         self.unpack_y = [f"{_pyname(s)} = y[{i}]" for i, s in enumerate(S.state)]
         self.unpack_q = self.unpack_y[:n]
@@ -111,11 +131,13 @@ class Blocks:
         self.J_names = [_pyname(s) for s in S.J]
         self.lv_names = [_pyname(s) for s in S.laws_all]
         # gaps (q and laws only)
-        self.gap_lines, self.gap_res = _cse_lines([c.deformation for c in model.contacts],
+        self.gap_lines, self.gap_res = _cse_lines([sp.sympify(c.deformation).xreplace(fold)
+                                                   for c in model.contacts],
                                                   self.subs, "g_") if self.nc else ([], [])
         self.J_from_gaps = [f"{j} = 1.0 if {g} > 0.0 else 0.0" for j, g in zip(self.J_names, self.gap_res)]
         # equations of motion and rates: M (row-major), r, Z_T0, Z_T coefficients, Z'
         ex = list(eq.M) + list(eq.r) + [eq.ZT0] + list(eq.ZT_coef) + [eq.Z_rate]
+        ex = [sp.sympify(e).xreplace(fold) for e in ex]
         self.eom_lines, res = _cse_lines(ex, self.subs, "c_")
         self.eom_res = res
         self.m_names, self.r_names = res[:n * n], res[n * n:n * n + n]
@@ -127,9 +149,10 @@ class Blocks:
         # post-processing: T, V, V_g, V_s, outputs, stops
         en = eq.en
         pex = [en.T, en.V, en.V_g, en.V_s] + list(model.outputs.values()) + [s.expr for s in model.stops]
+        pex = [sp.sympify(e).xreplace(fold) for e in pex]
         self.post_lines, self.post_res = _cse_lines(pex, self.subs, "p_")
         zero_qdd = {a: 0 for a in S.qdd}
-        sex = [sp.sympify(s.expr).xreplace(zero_qdd) for s in model.stops]
+        sex = [sp.sympify(s.expr).xreplace(zero_qdd).xreplace(fold) for s in model.stops]
         self.stop_lines, self.stop_res = _cse_lines(sex, self.subs, "z_") if sex else ([], [])
 
     def unpack(self, arr: str, k: int | None = None) -> list[str]:
