@@ -549,12 +549,10 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
 
     from .fast import dispatch
 
-    if slv.adaptive and backend == "numba":
-        raise InputError(f"backend='numba' is for fixed-step solvers; {slv.name} is adaptive")
     runner = None if slv.adaptive else dispatch.compiled_runner(
         problem, slv, backend, land_on_events, h, t_end,
         np.concatenate([setup.q0, setup.qd0, [0.0, 0.0]]))
-    ev = Evaluator(problem)
+    ev = (dispatch.adaptive_evaluator(problem, backend) if slv.adaptive else None) or Evaluator(problem)
     wall0 = time.perf_counter()
     if runner is not None:
         ts, ys, events, status, message, st, dense, ev.n_rhs = runner(setup, h, t_end, breakpoint_aware)
@@ -566,9 +564,9 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
     wall = time.perf_counter() - wall0
     stats = {**st, "n_rhs": ev.n_rhs, "n_jac": ev.n_jac, "wall_s": wall,
              "h": h, "breakpoint_aware": bool(breakpoint_aware), "land_on_events": bool(land_on_events),
-             "backend": "python" if runner is None else "numba"}
-    if runner is not None:
-        stats.update(jit_s=runner.jit_s, load_s=runner.load_s)
+             "backend": "python" if runner is None and not hasattr(ev, "jit_s") else "numba"}
+    if runner is not None or hasattr(ev, "jit_s"):
+        stats.update(jit_s=(runner or ev).jit_s, load_s=(runner or ev).load_s)
     else:
         stats.update(getattr(slv, "last_stats", {}) or {})
     postprocess = _postprocess if runner is None else runner.post

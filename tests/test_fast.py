@@ -135,8 +135,6 @@ def test_cache_hit_is_verified(code_cache):
 def test_bad_backend_is_input_error():
     with pytest.raises(InputError, match="backend"):
         run(Bouncer(), "rk4", backend="fast")
-    with pytest.raises(InputError, match="adaptive"):
-        run("oscillator", "RK45", backend="numba", t_end=0.1)
     pytest.importorskip("numba")
     with pytest.raises(InputError, match="land_on_events"):
         run(Bouncer(), "rk4", backend="numba", land_on_events=True)
@@ -173,6 +171,16 @@ def test_compiled_comparison_can_fail():
     b = run(case, "rk4", breakpoint_aware=True, backend="numba")
     with pytest.raises(AssertionError):
         assert _same_run(a, b) <= 1e-12
+
+
+def test_compiled_kernel_in_solve_ivp_reproduces_interpreted():
+    """An adaptive run with the compiled F: the same accepted steps, events and status."""
+    pytest.importorskip("numba")
+    case = Bouncer()
+    a = run(case, "DOP853:rtol=1e-8:atol=1e-10", backend="python", t_end=0.5)
+    b = run(case, "DOP853:rtol=1e-8:atol=1e-10", backend="numba", t_end=0.5)
+    assert b.stats["backend"] == "numba" and len(a.events) >= 2
+    assert _same_run(a, b) <= 1e-12
 
 
 @pytest.mark.slow

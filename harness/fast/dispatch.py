@@ -81,3 +81,73 @@ def compiled_runner(problem, solver, backend: str, land_on_events: bool, h: floa
         if est < JIT_BASE_S + JIT_PER_LINE_S * n_lines:
             return None
     return CompiledRunner(problem, kind)
+
+
+def _kernel_compiled(problem) -> bool:
+    from .. import cache
+
+    if problem._numba_src is None or problem._cache_text is None or cache.cache_dir() is None:
+        return False
+    path = cache.cache_dir() / f"nb_{cache.key_of(problem._cache_text + problem._numba_src)}.py"
+    pyc = path.parent / "__pycache__"
+    return pyc.is_dir() and any(pyc.glob(f"{path.stem}.rhs_nb-*.nbi"))
+
+
+def adaptive_evaluator(problem, backend: str):
+    """For adaptive (solve_ivp) runs: an evaluator whose ``F`` is the compiled kernel, or None.
+
+    ``auto`` uses it only when the kernel is already in numba's disk cache (a solve_ivp run is
+    rarely long enough to pay for the JIT); ``numba`` compiles it if needed.
+    """
+    from ..case import InputError
+
+    if backend not in BACKENDS:
+        raise InputError(f"backend={backend!r} is not one of {', '.join(BACKENDS)}")
+    if backend == "python" or problem._numba_src is None or not compiled.numba_available():
+        if backend == "numba":
+            raise InputError("backend='numba' is not available here: numba is not importable or the "
+                             "model has no generated numba module (use backend='auto' or 'python')")
+        return None
+    if backend == "auto" and not _kernel_compiled(problem):
+        return None
+    return CompiledEvaluator(problem, compiled.load(problem))
+
+
+def _evaluator_class():
+    from ..simulate import Evaluator
+
+    return Evaluator
+
+
+class CompiledEvaluator(_evaluator_class()):
+    """:class:`harness.simulate.Evaluator` with ``F`` evaluated by the compiled kernel ``rhs_nb``
+    (the same statements as the interpreted fused ``rhs``; everything else interpreted)."""
+
+    def __init__(self, problem, mod):
+        super().__init__(problem)
+        self._kernel = mod.rhs_nb
+        self._J0 = np.zeros(max(len(problem.contact_names), 1))
+        self._J_list, self._J_arr = None, self._J0
+        t0 = time.perf_counter()
+        y = np.zeros(2 * problem.n + 2)
+        self._kernel(0.0, y, 0.0, self._J0, True, np.empty_like(y))
+        self.jit_s = time.perf_counter() - t0
+        self.load_s = mod.load_s
+
+    def F(self, t, y):
+        from ..problem import SingularMassMatrix
+
+        self.n_rhs += 1
+        y = np.ascontiguousarray(y, dtype=float)
+        out = np.empty(y.shape[0])
+        sel = t if self.select is None else self.select
+        J = self.J
+        if J is None:
+            err = self._kernel(t, y, sel, self._J0, True, out)
+        else:
+            if J is not self._J_list:
+                self._J_list, self._J_arr = J, np.array(J, float) if len(J) else self._J0
+            err = self._kernel(t, y, sel, self._J_arr, False, out)
+        if err:
+            raise SingularMassMatrix(f"mass matrix not positive definite at t = {t:.6g} s")
+        return out
