@@ -211,9 +211,6 @@ def test_rendered_in_chromium(small_report, tmp_path):
     a = np.asarray(im.convert("RGB")).astype(int)
     assert (a.sum(axis=2) < 200).sum() > 5000                       # text
     assert (np.abs(a[..., 0] - a[..., 2]) > 60).sum() > 2000        # coloured curves
-    keep = Path(__file__).resolve().parent.parent / "reports"
-    if keep.is_dir():                  # leave the screenshot beside a local report for a look
-        shutil.copy(shot, keep / "screenshot-test.png")
 
 
 # ---------------------------------------------------------------------------------------------

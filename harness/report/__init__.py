@@ -16,7 +16,6 @@ import datetime as _dt
 import os
 import platform
 import shutil
-import sys
 import tempfile
 import time
 from pathlib import Path
