@@ -413,5 +413,5 @@ def tree_specs(max_bodies: int = 6, base: str = "random", masses: str = "random"
     that a failing example prints the seed and the command that rebuilds the tree."""
     from hypothesis import strategies as st
 
-    return st.builds(lambda n, s: random_spec(s, n, base, masses),
-                     st.integers(1, max_bodies), st.integers(0, 2**31 - 1))
+    return st.builds(random_spec, seed=st.integers(0, 2**31 - 1), bodies=st.integers(1, max_bodies),
+                     base=st.just(base), masses=st.just(masses))
