@@ -562,13 +562,14 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
         ts, ys, events, status, message, st, dense = _fixed_step_loop(
             setup, slv, ev, h, t_end, breakpoint_aware, land_on_events, progress)
     wall = time.perf_counter() - wall0
+    if runner is not None:
+        ev.n_jac = runner.n_jac
     stats = {**st, "n_rhs": ev.n_rhs, "n_jac": ev.n_jac, "wall_s": wall,
              "h": h, "breakpoint_aware": bool(breakpoint_aware), "land_on_events": bool(land_on_events),
              "backend": "python" if runner is None and not hasattr(ev, "jit_s") else "numba"}
     if runner is not None or hasattr(ev, "jit_s"):
         stats.update(jit_s=(runner or ev).jit_s, load_s=(runner or ev).load_s)
-    else:
-        stats.update(getattr(slv, "last_stats", {}) or {})
+    stats.update((runner.last_stats if runner is not None else getattr(slv, "last_stats", {})) or {})
     postprocess = _postprocess if runner is None else runner.post
 
     step_cols = postprocess(problem, ts, ys)

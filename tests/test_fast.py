@@ -184,6 +184,21 @@ def test_compiled_kernel_in_solve_ivp_reproduces_interpreted():
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("solver", ["hht:alpha=-0.1", "genalpha:rho_inf=0.6", "newmark-avg"])
+@pytest.mark.parametrize("aware", [False, True])
+def test_compiled_newmark_reproduces_interpreted(solver, aware):
+    """Slow: the generalized-alpha module takes ~10-20 s to compile once."""
+    pytest.importorskip("numba")
+    case = Bouncer()
+    a = run(case, solver, breakpoint_aware=aware, backend="python")
+    b = run(case, solver, breakpoint_aware=aware, backend="numba")
+    assert b.stats["backend"] == "numba"
+    assert _same_run(a, b) <= 1e-12
+    assert a.stats["n_jac"] == b.stats["n_jac"]
+    assert a.stats["newton_iterations"] == b.stats["newton_iterations"]
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("params,aware", [({"example": "A"}, False), ({"example": "B"}, True),
                                           ({"example": "B", "boom_scale": 8, "shear": "f"}, False)])
 def test_compiled_excavator(params, aware):

@@ -23,22 +23,42 @@ def numba_available() -> bool:
     return importlib.util.find_spec("numba") is not None
 
 
-def _module_path(problem) -> Path:
+def module_source(problem, kind: str = "rk4") -> str:
+    """The numba module text: the kernels and the RK4 loop; for ``kind='ga'`` also the Jacobian
+    kernel and the generalized-alpha loop (generated on first use, kept in the code cache)."""
+    if kind == "rk4":
+        return problem._numba_src
+    from .. import cache
+    from .loops import GA_LOOP
+    from .source import jacobian_kernel
+
+    entry = cache.load(problem._cache_text) if problem._cache_text else None
+    jac = (entry or {}).get("numba_jac") or getattr(problem, "_numba_jac", None)
+    if jac is None:
+        jac = jacobian_kernel(problem.eq, problem.model)
+        problem._numba_jac = jac
+        if entry is not None:
+            cache.store(problem._cache_text, {**{k: v for k, v in entry.items() if k != "key_text"},
+                                              "numba_jac": jac})
+    return problem._numba_src + "\n\n" + jac + "\n\n" + GA_LOOP
+
+
+def _module_path(problem, src) -> Path:
     from .. import cache
 
     text = problem._cache_text or problem.model.name
-    path = cache.module_file(text, problem._numba_src) if problem._cache_text else None
+    path = cache.module_file(text, src) if problem._cache_text else None
     if path is None:
         global _TMP
         if _TMP is None:
             _TMP = Path(tempfile.mkdtemp(prefix="harness-nb-"))
-        path = _TMP / f"nb_{cache.key_of(text + problem._numba_src)}.py"
+        path = _TMP / f"nb_{cache.key_of(text + src)}.py"
         if not path.exists():
-            path.write_text(problem._numba_src, encoding="utf-8")
+            path.write_text(src, encoding="utf-8")
     return path
 
 
-def is_compiled(problem) -> bool:
+def is_compiled(problem, kind: str = "rk4") -> bool:
     """True if numba's on-disk cache already holds the loop of this problem's module."""
     if problem._numba_src is None:
         return False
@@ -46,17 +66,24 @@ def is_compiled(problem) -> bool:
 
     if cache.cache_dir() is None or problem._cache_text is None:
         return False
-    path = cache.cache_dir() / f"nb_{cache.key_of(problem._cache_text + problem._numba_src)}.py"
+    if kind == "rk4":
+        src = problem._numba_src
+    else:
+        entry = cache.load(problem._cache_text)
+        if not entry or not entry.get("numba_jac"):
+            return False
+        src = module_source(problem, kind)
+    path = cache.cache_dir() / f"nb_{cache.key_of(problem._cache_text + src)}.py"
     pyc = path.parent / "__pycache__"
-    return path.exists() and pyc.is_dir() and any(pyc.glob(f"{path.stem}.rk4_loop-*.nbi"))
+    return path.exists() and pyc.is_dir() and any(pyc.glob(f"{path.stem}.{kind}_loop-*.nbi"))
 
 
-def load(problem):
+def load(problem, kind: str = "rk4"):
     """The problem's compiled module (imported once per process).  ``module.load_s`` is the import
     time, ``module.jit_s`` the time of the first (compiling or cache-loading) call of its loop."""
     if problem._numba_src is None:
         raise RuntimeError("this problem has no generated numba module")
-    path = _module_path(problem)
+    path = _module_path(problem, module_source(problem, kind))
     key = str(path)
     if key in _loaded:
         return _loaded[key]
@@ -67,24 +94,29 @@ def load(problem):
     sys.modules[name] = mod
     spec.loader.exec_module(mod)
     mod.load_s = time.perf_counter() - t0
-    mod.jit_s = None
+    mod.jit_rk4 = mod.jit_ga = None
     _loaded[key] = mod
     return mod
 
 
-def warm(mod, problem):
-    """Compile (or load from numba's cache) the module's RK4 loop and post-processing; returns s."""
+def warm(mod, problem, kind: str = "rk4"):
+    """Compile (or load from numba's cache) the module's loop and post-processing; returns s."""
     import numpy as np
 
-    if mod.jit_s is not None:
+    if getattr(mod, "jit_" + kind, None) is not None:
         return 0.0
     t0 = time.perf_counter()
     n = problem.n
     y0 = np.zeros(2 * n + 2)
+    y0[:n] = 1.0  # any state: the loop runs no step (N = 0)
     nc = len(problem.contact_names)
-    mod.rk4_loop(y0, 1.0, 0, np.empty(0), False, np.empty(1), np.empty((1, 2 * n + 2)),
-                 np.empty((1, nc)), np.zeros(7))
+    if kind == "rk4":
+        mod.rk4_loop(y0, 1.0, 0, np.empty(0), False, np.empty(1), np.empty((1, 2 * n + 2)),
+                     np.empty((1, nc)), np.zeros(7))
+    else:
+        mod.ga_loop(y0, 1.0, 0, np.empty(0), False, 0.0, 0.0, 0.25, 0.5, 1e-10, 20, np.empty(1),
+                    np.empty((1, 2 * n + 2)), np.empty((1, nc)), np.zeros(11))
     mod.post_all(np.empty(0), np.empty((0, 2 * n + 2)),
                  np.empty((0, 5 + len(problem.output_names) + len(problem.stop_names))))
-    mod.jit_s = time.perf_counter() - t0
-    return mod.jit_s
+    setattr(mod, "jit_" + kind, time.perf_counter() - t0)
+    return getattr(mod, "jit_" + kind)

@@ -17,6 +17,12 @@ def _supported(solver) -> str | None:
 
     if type(solver) is RK4:
         return "rk4"
+    try:
+        from solvers.newmark import GeneralizedAlpha
+    except ImportError:  # pragma: no cover
+        return None
+    if isinstance(solver, GeneralizedAlpha) and type(solver).step is GeneralizedAlpha.step:
+        return "ga"
     return None
 
 
@@ -24,7 +30,7 @@ def _why_not(problem, solver, land_on_events) -> str | None:
     if problem._numba_src is None:
         return "this model has no generated numba module (a law type without generated form)"
     if _supported(solver) is None:
-        return f"the compiled loop covers rk4, not {solver.name}"
+        return f"the compiled loops cover rk4 and the Newmark family, not {solver.name}"
     if land_on_events:
         return "land_on_events runs on the interpreted driver"
     if not compiled.numba_available():
@@ -43,15 +49,21 @@ def _interpreted_estimate_s(problem, y0, n_steps) -> float:
 class CompiledRunner:
     """A fixed-step run on the compiled loop: ``__call__`` is the loop, ``post`` the post-processing."""
 
-    def __init__(self, problem, kind):
-        self.problem, self.kind = problem, kind
-        self.mod = compiled.load(problem)
+    def __init__(self, problem, kind, solver):
+        self.problem, self.kind, self.solver = problem, kind, solver
+        self.mod = compiled.load(problem, kind)
         self.load_s = self.mod.load_s
-        self.jit_s = compiled.warm(self.mod, problem)
+        self.jit_s = compiled.warm(self.mod, problem, kind)
+        self.n_jac = 0
+        self.last_stats = {}
 
     def __call__(self, setup, h, t_end, breakpoint_aware):
         y0 = np.concatenate([setup.q0, setup.qd0, [0.0, 0.0]])
-        return loops.rk4_compiled(self.mod, self.problem, y0, h, t_end, breakpoint_aware)
+        if self.kind == "rk4":
+            return loops.rk4_compiled(self.mod, self.problem, y0, h, t_end, breakpoint_aware)
+        *out, self.n_jac, self.last_stats = loops.ga_compiled(self.mod, self.problem, self.solver, y0,
+                                                              h, t_end, breakpoint_aware)
+        return tuple(out)
 
     def post(self, problem, ts, ys):
         return loops.postprocess_compiled(self.mod, problem, ts, ys)
@@ -73,14 +85,14 @@ def compiled_runner(problem, solver, backend: str, land_on_events: bool, h: floa
             raise InputError(f"backend='numba' is not available here: {why} (use backend='auto' or 'python')")
         return None
     kind = _supported(solver)
-    if backend == "auto" and not compiled.is_compiled(problem):
+    if backend == "auto" and not compiled.is_compiled(problem, kind):
         n_lines = problem._numba_src.count("\n")
         if y0 is None:
             return None
         est = _interpreted_estimate_s(problem, y0, int(round(t_end / h)))
         if est < JIT_BASE_S + JIT_PER_LINE_S * n_lines:
             return None
-    return CompiledRunner(problem, kind)
+    return CompiledRunner(problem, kind, solver)
 
 
 def _kernel_compiled(problem) -> bool:

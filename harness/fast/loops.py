@@ -204,3 +204,377 @@ def postprocess_compiled(mod, problem, ts, ys):
     for j, nm in enumerate(problem.output_names):
         cols[nm] = out[:, 4 + j].copy()
     return cols
+
+
+#: numba source of the generalized-alpha loop (solvers/newmark.py, step by step); appended to the
+#: model's numba module together with its ``jac_nb`` kernel (:func:`harness.fast.source.jacobian_kernel`)
+GA_LOOP = r'''
+@njit(cache=True, error_model='numpy')
+def ga_singular(A):
+    """True if Gaussian elimination with partial pivoting meets an exactly zero pivot (where
+    numpy.linalg.solve raises LinAlgError), or the matrix is not finite."""
+    n = A.shape[0]
+    M = A.copy()
+    for j in range(n):
+        p = j
+        big = abs(M[j, j])
+        for i in range(j + 1, n):
+            if abs(M[i, j]) > big:
+                big = abs(M[i, j])
+                p = i
+        if big == 0.0 or not np.isfinite(big):
+            return True
+        if p != j:
+            for k in range(n):
+                tmp = M[j, k]
+                M[j, k] = M[p, k]
+                M[p, k] = tmp
+        for i in range(j + 1, n):
+            l = M[i, j] / M[j, j]
+            for k in range(j + 1, n):
+                M[i, k] -= l * M[j, k]
+    return False
+
+
+@njit(cache=True, error_model='numpy')
+def ga_solve(A, b, x):
+    """x <- A^-1 b with LAPACK's gesv (numpy.linalg.solve, as solvers/newmark.py); False if singular."""
+    if A.shape[0] == 1:
+        if A[0, 0] == 0.0 or not np.isfinite(A[0, 0]):
+            return False
+        x[0] = b[0] / A[0, 0]
+        return True
+    if ga_singular(A):
+        return False
+    x[:] = np.linalg.solve(A, b)
+    return True
+
+
+@njit(cache=True, error_model='numpy')
+def ga_eom(t, q, v, sel, J, jfree, yb, E, M, r):
+    """M, r at (t, q, v); returns (Z_T0, Z') and leaves the Z_T coefficients in E."""
+    n = q.shape[0]
+    for i in range(n):
+        yb[i] = q[i]
+        yb[n + i] = v[i]
+    eom_nb(t, yb, sel, J, jfree, E)
+    for i in range(n):
+        for j in range(n):
+            M[i, j] = E[i * n + j]
+        r[i] = E[n * n + i]
+    return E[n * n + n], E[E.shape[0] - 1]
+
+
+@njit(cache=True, error_model='numpy')
+def ga_newton(h, ta, sq, q, v, a, a1, q1, v1, J, jfree, am, af, beta, gamma, tol, max_iter, cnt, yb, E,
+              Jo, M, r, K, aa, qa, va, Ma, R, mR, da):
+    """Newton on the balance at ``ta`` (solvers/newmark.py ``_newton``), operation by operation;
+    returns (converged, iterations); q1, v1, a1 are left as the iteration ends them."""
+    n = q.shape[0]
+    for i in range(n):
+        a1[i] = a[i]
+    conv = False
+    iters = 0
+    for it in range(max_iter + 1):
+        for i in range(n):
+            q1[i] = q[i] + h * v[i] + h * h * ((0.5 - beta) * a[i] + beta * a1[i])
+            v1[i] = v[i] + h * ((1.0 - gamma) * a[i] + gamma * a1[i])
+            qa[i] = (1.0 - af) * q1[i] + af * q[i]
+            va[i] = (1.0 - af) * v1[i] + af * v[i]
+            aa[i] = (1.0 - am) * a1[i] + am * a[i]
+        ga_eom(ta, qa, va, sq, J, jfree, yb, E, M, r)
+        cnt[0] += 1
+        fin = True
+        nR = 0.0
+        nMa = 0.0
+        nr = 0.0
+        Ma[:] = np.dot(M, aa)
+        for i in range(n):
+            s = Ma[i]
+            R[i] = s - r[i]
+            if not np.isfinite(R[i]):
+                fin = False
+            nR = max(nR, abs(R[i]))
+            nMa = max(nMa, abs(s))
+            nr = max(nr, abs(r[i]))
+        if not fin:
+            break
+        if it > 0 and nR <= tol * (nMa + nr):
+            conv = True
+            break
+        if it == max_iter:
+            break
+        for i in range(n):
+            yb[i] = qa[i]
+            yb[n + i] = va[i]
+        jac_nb(ta, yb, aa, sq, J, jfree, Jo)
+        cnt[1] += 1
+        nn = n * n
+        for i in range(n):
+            for j in range(n):
+                K[i, j] = ((1.0 - am) * Jo[i * n + j] + (1.0 - af) * (
+                    beta * h * h * (Jo[3 * nn + i * n + j] - Jo[nn + i * n + j])
+                    - gamma * h * Jo[2 * nn + i * n + j]))
+            mR[i] = -R[i]
+        if not ga_solve(K, mR, da):
+            break
+        fin = True
+        nda = 0.0
+        na1 = 0.0
+        for i in range(n):
+            a1[i] = a1[i] + da[i]
+            if not np.isfinite(a1[i]):
+                fin = False
+            nda = max(nda, abs(da[i]))
+            na1 = max(na1, abs(a1[i]))
+        iters += 1
+        if not fin:
+            break
+        if nda <= tol * (1.0 + na1):
+            conv = True
+            for i in range(n):
+                q1[i] = q[i] + h * v[i] + h * h * ((0.5 - beta) * a[i] + beta * a1[i])
+                v1[i] = v[i] + h * ((1.0 - gamma) * a[i] + gamma * a1[i])
+            break
+    return conv, iters
+
+
+@njit(cache=True, error_model='numpy')
+def ga_loop(y0, h, N, bps, split, am, af, beta, gamma, tol, max_iter, ts, ys, G, info):
+    """info <- [n_rec, n_steps, status (0 ok, 1 non-finite, 2 singular, 3 stop, 4 Newton failed),
+    t_bad, stop index, full steps done, n_rhs, n_jac, newton iterations, failed step size,
+    newton steps]."""
+    n = N_Q
+    m = 2 * n + 2
+    E = np.empty(n * n + 2 * n + 2)
+    Jo = np.empty(4 * n * n)
+    yb = np.empty(m)
+    M = np.empty((n, n))
+    r = np.empty(n)
+    K = np.empty((n, n))
+    a = np.empty(n)
+    a1 = np.empty(n)
+    aa = np.empty(n)
+    qdd0 = np.empty(n)
+    qdd1 = np.empty(n)
+    qdd_prev = np.empty(n)
+    jerk = np.zeros(n)
+    q1 = np.empty(n)
+    v1 = np.empty(n)
+    qa = np.empty(n)
+    va = np.empty(n)
+    Ma = np.empty(n)
+    R = np.empty(n)
+    mR = np.empty(n)
+    da = np.empty(n)
+    g = np.empty(max(N_C, 1))
+    sv = np.empty(max(N_S, 1))
+    edges = np.empty(bps.shape[0] + 2)
+    y = y0.copy()
+    ynew = np.empty(m)
+    cnt = np.zeros(2, np.int64)
+    Jt = np.zeros(max(N_C, 1))
+    n_it = 0
+    n_ns = 0
+    # start: a_0 = q''(t_0) (the driver's mode before the loop: laws at t, contacts from the state)
+    zt0, z0 = ga_eom(0.0, y[:n], y[n:2 * n], 0.0, Jt, True, yb, E, M, r)
+    cnt[0] += 1
+    status = 0
+    t_bad = 0.0
+    h_bad = 0.0
+    if not ga_solve(M, r, a):
+        status = 2
+    for i in range(n):
+        qdd_prev[i] = a[i]
+    h_prev = -1.0
+    has_prev = False
+    ts[0] = 0.0
+    ys[0, :] = y
+    nrec = 1
+    if N_C > 0:
+        gaps_nb(0.0, y, 0.0, g)
+        G[0, :] = g[:N_C]
+    nsteps = 0
+    stop_i = -1
+    kfull = 0
+    for k in range(N):
+        if status != 0:
+            break
+        ta = k * h
+        tb = (k + 1) * h
+        ne = 0
+        edges[ne] = ta
+        ne += 1
+        for j in range(bps.shape[0]):
+            bp = bps[j]
+            if ta + 1e-12 < bp and bp < tb - 1e-12:
+                edges[ne] = bp
+                ne += 1
+        edges[ne] = tb
+        ne += 1
+        for e in range(ne - 1):
+            ea = edges[e]
+            eb = edges[e + 1]
+            sub_t = ea
+            while sub_t < eb - 1e-13:
+                hh = eb - sub_t
+                sel_mid = sub_t + 0.5 * hh
+                q = y[:n]
+                v = y[n:2 * n]
+                # true acceleration at the step's start, under the step's mode
+                zt0, z0 = ga_eom(sub_t, q, v, sel_mid if split else sub_t, Jt, True, yb, E, M, r)
+                cnt[0] += 1
+                if not ga_solve(M, r, qdd0):
+                    status = 2
+                    t_bad = ta
+                    break
+                rz0 = zt0 + np.dot(E[n * n + n + 1:n * n + 2 * n + 1], qdd0)
+                for i in range(n):
+                    a[i] += qdd0[i] - qdd_prev[i]
+                if has_prev and hh != h_prev and am != af:
+                    for i in range(n):
+                        a[i] += (am - af) * (hh - h_prev) * jerk[i]
+                tq = sub_t + (1.0 - af) * hh
+                sq = sel_mid if split else tq
+                if N_C > 0:
+                    # contacts frozen across the Newton iterations (solvers/newmark.py): first the
+                    # states at the step's start, then once more with those at the balance point
+                    for i in range(m):
+                        yb[i] = y[i]
+                    gaps_nb(sub_t, yb, sel_mid if split else sub_t, g)
+                    for i in range(N_C):
+                        Jt[i] = 1.0 if g[i] > 0.0 else 0.0
+                    iters = 0
+                    conv = False
+                    for rep in range(2):
+                        conv, k_ = ga_newton(hh, tq, sq, q, v, a, a1, q1, v1, Jt, False, am, af, beta,
+                                             gamma, tol, max_iter, cnt, yb, E, Jo, M, r, K, aa, qa, va,
+                                             Ma, R, mR, da)
+                        iters += k_
+                        if not conv:
+                            break
+                        for i in range(n):
+                            yb[i] = (1.0 - af) * q1[i] + af * q[i]
+                        gaps_nb(tq, yb, sq, g)
+                        same = True
+                        for i in range(N_C):
+                            je = 1.0 if g[i] > 0.0 else 0.0
+                            if je != Jt[i]:
+                                same = False
+                            Jt[i] = je
+                        if same:
+                            break
+                else:
+                    conv, iters = ga_newton(hh, tq, sq, q, v, a, a1, q1, v1, Jt, True, am, af, beta,
+                                            gamma, tol, max_iter, cnt, yb, E, Jo, M, r, K, aa, qa, va,
+                                            Ma, R, mR, da)
+                n_it += iters
+                n_ns += 1
+                if not conv:
+                    status = 4
+                    t_bad = sub_t
+                    h_bad = hh
+                    break
+                t1 = sub_t + hh
+                zt1, z1 = ga_eom(t1, q1, v1, sel_mid if split else t1, Jt, True, yb, E, M, r)
+                cnt[0] += 1
+                if not ga_solve(M, r, qdd1):
+                    status = 2
+                    t_bad = ta
+                    break
+                rz1 = zt1 + np.dot(E[n * n + n + 1:n * n + 2 * n + 1], qdd1)
+                for i in range(n):
+                    ynew[i] = q1[i]
+                    ynew[n + i] = v1[i]
+                ynew[2 * n] = y[2 * n] + 0.5 * hh * (rz0 + rz1)
+                ynew[2 * n + 1] = y[2 * n + 1] + 0.5 * hh * (z0 + z1)
+                nsteps += 1
+                fin = True
+                for i in range(m):
+                    if not np.isfinite(ynew[i]):
+                        fin = False
+                if not fin:
+                    status = 1
+                    t_bad = sub_t + hh
+                    break
+                for i in range(n):
+                    a[i] = a1[i]
+                    qdd_prev[i] = qdd1[i]
+                    jerk[i] = (qdd1[i] - qdd0[i]) / hh
+                h_prev = hh
+                has_prev = True
+                y[:] = ynew
+                sub_t = sub_t + hh
+                ts[nrec] = sub_t
+                ys[nrec, :] = y
+                nrec += 1
+            if status != 0:
+                break
+        if status != 0:
+            break
+        ts[nrec - 1] = tb
+        kfull = k + 1
+        if N_C > 0:
+            gaps_nb(tb, y, tb, g)
+            G[k + 1, :] = g[:N_C]
+        if N_S > 0:
+            stops_nb(tb, y, tb, sv)
+            hit = -1
+            for i in range(N_S):
+                if sv[i] >= 0 and hit < 0:
+                    hit = i
+            if hit >= 0:
+                status = 3
+                stop_i = hit
+                break
+    info[0] = nrec
+    info[1] = nsteps
+    info[2] = status
+    info[3] = t_bad
+    info[4] = stop_i
+    info[5] = kfull
+    info[6] = cnt[0]
+    info[7] = cnt[1]
+    info[8] = n_it
+    info[9] = h_bad
+    info[10] = n_ns
+'''
+
+
+def ga_compiled(mod, problem, solver, y0, h: float, t_end: float, breakpoint_aware: bool):
+    """The compiled generalized-alpha loop; returns what ``_fixed_step_loop`` returns, plus
+    ``n_rhs``, ``n_jac`` and the Newton statistics."""
+    n = problem.n
+    N = int(round(t_end / h))
+    bps = np.array(problem.breakpoints(0.0, N * h + 0.5 * h) if breakpoint_aware else [], float)
+    cap = N + len(bps) + 1
+    ts = np.empty(cap)
+    ys = np.empty((cap, 2 * n + 2))
+    G = np.empty((N + 1, len(problem.contact_names)))
+    info = np.zeros(11)
+    c = solver.coef
+    mod.ga_loop(np.asarray(y0, float), float(h), N, bps, bool(breakpoint_aware), c.alpha_m, c.alpha_f,
+                c.beta, c.gamma, float(solver.settings["tol"]), int(solver.settings["max_iter"]),
+                ts, ys, G, info)
+    nrec, nsteps, code, t_bad, stop_i, kfull = info[:6]
+    nrec, kfull, code, stop_i, nsteps = int(nrec), int(kfull), int(code), int(stop_i), int(nsteps)
+    ts, ys = ts[:nrec].copy(), ys[:nrec].copy()
+    events = events_from_gaps(G, kfull, h, problem.contact_names)
+    status, message = "ok", ""
+    if code in (1, 2):
+        status = "diverged"
+        message = f"non-finite state or singular mass matrix at t = {t_bad:.6g} s"
+    elif code == 3:
+        status = problem.stop_status[stop_i]
+        message = f"{problem.stop_names[stop_i]} at t = {kfull * h:.6g} s (first step point past it)"
+    elif code == 4:
+        hb = float(info[9])
+        status = "failed"
+        message = (f"{solver.name}: Newton did not converge in {solver.settings['max_iter']} iterations "
+                   f"on the step [{t_bad:.6g}, {t_bad + hb:.6g}] s (h = {hb:.3g} s) "
+                   f"(failed at t = {t_bad:.6g} s)")
+    newton = {"newton_iterations": int(info[8]), "newton_steps": int(info[10])}
+    if newton["newton_steps"]:
+        newton["newton_per_step"] = newton["newton_iterations"] / newton["newton_steps"]
+    return (ts, ys, events, status, message, {"n_steps": nsteps, "n_rejected": 0}, None,
+            int(info[6]), int(info[7]), newton)

@@ -266,3 +266,34 @@ def numba_module(B: Blocks, loops_text: str) -> str:
     loops_text = loops_text.replace("@RHS@", ind(rhs, 20)).replace("@POST@", ind(body, 8))
     parts.append(loops_text)
     return "\n\n".join(parts)
+
+
+def jacobian_kernel(eq, model) -> str:
+    """``jac_nb(t, y, a, sel, J, jfree, out)``: ``M, dr/dq, dr/dq', d(M a)/dq`` (row-major, each n x n)
+    with the laws written in and the contact states from the state (as ``eom_nb``)."""
+    B = Blocks.__new__(Blocks)
+    S = eq.S
+    n = len(S.q)
+    fold = folded_laws(model, S)
+    subs = {s: sp.Symbol(_pyname(s)) for s in S.state + S.qdd + S.laws_all + S.J}
+    a = S.qdd
+    Ma = [sum((eq.M[i, j] * a[j] for j in range(n)), sp.S.Zero) for i in range(n)]
+    ex = (list(eq.M) + [sp.diff(eq.r[i], S.q[j]) for i in range(n) for j in range(n)]
+          + [sp.diff(eq.r[i], S.qd[j]) for i in range(n) for j in range(n)]
+          + [sp.diff(Ma[i], S.q[j]) for i in range(n) for j in range(n)])
+    ex = [sp.sympify(e).xreplace(fold) for e in ex]
+    lines, res = _cse_lines(ex, subs, "j_")
+    unpack = ([f"{_pyname(s)} = y[{i}]" for i, s in enumerate(S.state)]
+              + [f"{_pyname(s)} = a[{i}]" for i, s in enumerate(S.qdd)])
+    if model.contacts:
+        glines, gres = _cse_lines([sp.sympify(c.deformation).xreplace(fold) for c in model.contacts],
+                                  subs, "g_")
+        ctc = (["if jfree:"] + ["    " + ln for ln in glines]
+               + [f"    {_pyname(j)} = 1.0 if {g} > 0.0 else 0.0" for j, g in zip(S.J, gres)]
+               + ["else:"] + [f"    {_pyname(j)} = J[{i}]" for i, j in enumerate(S.J)])
+    else:
+        ctc = []
+    del B
+    outs = [f"out[{i}] = {v}" for i, v in enumerate(res)]
+    return ("@njit(cache=True, error_model='numpy')\ndef jac_nb(t, y, a, sel, J, jfree, out):\n"
+            + _body(unpack + law_lines(model, S) + ctc + lines + outs + ["return 0"]))
