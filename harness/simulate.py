@@ -570,7 +570,7 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
     if runner is not None or hasattr(ev, "jit_s"):
         stats.update(jit_s=(runner or ev).jit_s, load_s=(runner or ev).load_s)
     stats.update((runner.last_stats if runner is not None else getattr(slv, "last_stats", {})) or {})
-    postprocess = _postprocess if runner is None else runner.post
+    postprocess = dispatch.postprocessor(problem, runner, _postprocess)
 
     step_cols = postprocess(problem, ts, ys)
     n = problem.n

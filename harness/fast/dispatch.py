@@ -163,3 +163,13 @@ class CompiledEvaluator(_evaluator_class()):
         if err:
             raise SingularMassMatrix(f"mass matrix not positive definite at t = {t:.6g} s")
         return out
+
+
+def postprocessor(problem, runner, reference):
+    """The post-processing of a run: the compiled one of a compiled run, the generated one-call
+    version for the interpreted backends, ``reference`` for problems without generated code."""
+    if runner is not None:
+        return runner.post
+    if problem._fast is not None and "post_at" in problem._fast:
+        return lambda p, ts, ys: loops.postprocess_python(p, ts, ys, reference)
+    return reference

@@ -578,3 +578,36 @@ def ga_compiled(mod, problem, solver, y0, h: float, t_end: float, breakpoint_awa
         newton["newton_per_step"] = newton["newton_iterations"] / newton["newton_steps"]
     return (ts, ys, events, status, message, {"n_steps": nsteps, "n_rejected": 0}, None,
             int(info[6]), int(info[7]), newton)
+
+
+def postprocess_python(problem, ts, ys, fallback):
+    """``harness.simulate._postprocess`` with the generated one-call-per-sample ``post_at``; a sample
+    where it raises (singular mass matrix, overflow) is done by ``fallback`` (the reference)."""
+    from .. import checking
+
+    n = problem.n
+    no = len(problem.output_names)
+    fn = problem._fast["post_at"]
+    m = len(ts)
+    out = np.empty((m, 4 + no + len(problem.stop_names) + 1))
+    yl = np.asarray(ys, float).tolist()
+    tl = np.asarray(ts, float).tolist()
+    for k in range(m):
+        try:
+            out[k] = fn(tl[k], yl[k])
+        except (ValueError, ZeroDivisionError, OverflowError):
+            c = fallback(problem, np.asarray(ts[k:k + 1]), np.asarray(ys[k:k + 1]))
+            out[k, :4] = c["T"][0], c["V"][0], c["V_g"][0], c["V_s"][0]
+            for j, nm in enumerate(problem.output_names):
+                out[k, 4 + j] = c[nm][0]
+            out[k, -1] = c["T_rel"][0]
+    T, V = out[:, 0].copy(), out[:, 1].copy()
+    E = checking.energy(T, V)
+    ys = np.asarray(ys)
+    ZT, Z = ys[:, 2 * n], ys[:, 2 * n + 1]
+    C = checking.checking_function(E, ZT, Z)
+    cols = {"T": T, "V": V, "E": E, "Z_T": ZT, "Z": Z, "C": C, "V_g": out[:, 2].copy(),
+            "V_s": out[:, 3].copy(), "T_rel": out[:, -1].copy()}
+    for j, nm in enumerate(problem.output_names):
+        cols[nm] = out[:, 4 + j].copy()
+    return cols

@@ -26,7 +26,7 @@ from ..codegen import _printer, _pyname, emit_spd_solve
 from ..laws import BREAKPOINT_TOL, Constant, PiecewisePolynomial, Smooth
 
 #: bump when the generated text changes (part of the disk-cache key)
-GENERATOR_VERSION = 4
+GENERATOR_VERSION = 5
 
 
 class Unsupported(Exception):
@@ -200,6 +200,14 @@ def python_module(B: Blocks) -> str:
         + [f"return [{', '.join(vel + B.acc)}, {B.zt}, {B.z}]"]))
     parts.append("def eom_at(t, y, sel, J, jfree):\n" + _body(
         B.unpack_y + B.laws + ctc + B.eom_lines + [f"return ({', '.join(B.eom_res)},)"]))
+    # post-processing of one sample, T_rel last (a ValueError: singular M, the caller falls back)
+    jl = (B.gap_lines + B.J_from_gaps) if B.nc else []
+    body = ["sel = t"] + B.unpack_y + B.laws + jl + B.eom_lines + ["trel_ = 0.0"]
+    for i in range(n):
+        row = " + ".join(f"{B.m_names[i * n + j]} * y[{n + j}]" for j in range(n))
+        body.append(f"trel_ += y[{n + i}] * ({row})")
+    body += B.solve + [f"{_pyname(a)} = a_{i}" for i, a in enumerate(B.S.qdd)] + B.post_lines
+    parts.append("def post_at(t, y):\n" + _body(body + [f"return [{', '.join(B.post_res)}, 0.5 * trel_]"]))
     if B.ns:
         jl = (B.gap_lines + B.J_from_gaps) if B.nc else []
         parts.append("def stops_at(t, y, sel):\n" + _body(
