@@ -26,7 +26,7 @@ from ..codegen import _printer, _pyname, emit_spd_solve
 from ..laws import BREAKPOINT_TOL, Constant, PiecewisePolynomial, Smooth
 
 #: bump when the generated text changes (part of the disk-cache key)
-GENERATOR_VERSION = 5
+GENERATOR_VERSION = 6
 
 
 class Unsupported(Exception):
@@ -96,13 +96,27 @@ def folded_laws(model, S) -> dict:
     return fold
 
 
+class _NamePrinter(type(_printer)):
+    """The code printer with the argument symbols printed under their Python names (a dictionary
+    lookup instead of rebuilding every expression with ``xreplace``)."""
+
+    def __init__(self, names):
+        super().__init__(dict(_printer._settings))
+        self._names = names
+
+    def _print_Symbol(self, expr):
+        nm = self._names.get(expr)
+        return nm if nm is not None else super()._print_Symbol(expr)
+
+
 def _cse_lines(exprs, subs, prefix):
     repl, reduced = sp.cse(list(exprs), symbols=sp.numbered_symbols(prefix), order="none")
-    lines = [f"{s.name} = {_printer.doprint(e.xreplace(subs))}" for s, e in repl]
+    pr = _NamePrinter({k: v.name for k, v in subs.items()})
+    lines = [f"{s.name} = {pr.doprint(e)}" for s, e in repl]
     names = []
     for k, e in enumerate(reduced):
         nm = f"{prefix}out{k}"
-        lines.append(f"{nm} = {_printer.doprint(sp.sympify(e).xreplace(subs))}")
+        lines.append(f"{nm} = {pr.doprint(sp.sympify(e))}")
         names.append(nm)
     return lines, names
 
