@@ -42,7 +42,8 @@ def generator_fingerprint() -> str:
 
         here = Path(__file__).parent
         h = hashlib.sha256(f"{__version__}|{GENERATOR_VERSION}|{sp.__version__}".encode())
-        for rel in ("nielsen.py", "codegen.py", "model.py", "laws.py", "fast/source.py", "fast/loops.py"):
+        for rel in ("nielsen.py", "codegen.py", "model.py", "laws.py", "problem.py", "fast/source.py",
+                    "fast/loops.py"):
             try:
                 h.update((here / rel).read_bytes())
             except OSError:
@@ -94,6 +95,28 @@ def model_key_text(model, form: str = "nielsen", mutate=None) -> str | None:
     return "\n".join(parts)
 
 
+#: at most this many entries of each kind are kept (the least recently used are removed)
+MAX_ENTRIES = 400
+
+
+def _prune(d: Path, pattern: str, keep: int | None = None):
+    """Remove the least recently used files matching ``pattern`` beyond ``keep`` (and, for numba
+    modules, their compiled files in ``__pycache__``)."""
+    keep = MAX_ENTRIES if keep is None else keep
+    try:
+        files = sorted(d.glob(pattern), key=lambda f: f.stat().st_mtime)
+    except OSError:
+        return
+    for f in files[:max(0, len(files) - keep)]:
+        try:
+            f.unlink()
+            if f.suffix == ".py":
+                for c in (d / "__pycache__").glob(f.stem + ".*"):
+                    c.unlink()
+        except OSError:
+            pass
+
+
 def key_of(text: str) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:32]
 
@@ -111,6 +134,10 @@ def load(text: str | None, kind: str = "problem") -> dict | None:
         return None
     if entry.get("key_text") != text:
         return None
+    try:
+        os.utime(path)  # recently used: kept by the pruning
+    except OSError:
+        pass
     return entry
 
 
@@ -126,6 +153,7 @@ def store(text: str | None, payload: dict, kind: str = "problem") -> Path | None
         with open(tmp, "w", encoding="utf-8") as fh:
             json.dump({"key_text": text, **payload}, fh)
         os.replace(tmp, path)
+        _prune(d, f"{kind}_*.json")
         return path
     except OSError:
         return None
@@ -144,11 +172,12 @@ def module_file(text: str, source: str, prefix: str = "nb") -> Path | None:
     path = d / name
     try:
         if path.exists() and path.read_text(encoding="utf-8") == source:
-            return path
+            return path  # (not touched: numba's cache index checks the file's time stamp)
         d.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f".tmp{os.getpid()}")
         tmp.write_text(source, encoding="utf-8")
         os.replace(tmp, path)
+        _prune(d, f"{prefix}_*.py", keep=MAX_ENTRIES // 8)
         return path
     except OSError:
         return None

@@ -206,3 +206,12 @@ def test_compiled_excavator(params, aware):
     a = run("excavator", "rk4", params=params, breakpoint_aware=aware, backend="python")
     b = run("excavator", "rk4", params=params, breakpoint_aware=aware, backend="numba")
     assert _same_run(a, b) <= 1e-12
+
+
+def test_cache_is_pruned(code_cache, monkeypatch):
+    from harness import cache
+
+    monkeypatch.setattr(cache, "MAX_ENTRIES", 2)
+    for k in (1.0e4, 2.0e4, 3.0e4):
+        compile_model(bouncer_model(k=k))
+    assert len(list(code_cache.glob("problem_*.json"))) == 2

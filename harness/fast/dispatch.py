@@ -7,8 +7,13 @@ import numpy as np
 
 from . import BACKENDS, compiled, loops
 
-#: estimated numba compile time [s] = JIT_BASE_S + JIT_PER_LINE_S * (lines of the generated module)
-JIT_BASE_S, JIT_PER_LINE_S = 2.0, 0.01
+#: estimated numba compile time [s] = JIT_BASE_S + JIT_PER_LINE_S * (lines of the generated module),
+#: times JIT_GA_FACTOR for the generalized-alpha module (measured on 2 loaded cores: excavator RK4
+#: module ~10-20 s, its generalized-alpha module ~20-30 s)
+JIT_BASE_S, JIT_PER_LINE_S, JIT_GA_FACTOR = 3.0, 0.01, 2.5
+#: RHS-equivalents of interpreted work a step: RK4 4 stages + post-processing; generalized alpha
+#: about 4 M,r evaluations, 2 Jacobians (~4 RHS each) and the numpy solves
+WORK_PER_STEP = {"rk4": 8, "ga": 20}
 
 
 def _supported(solver) -> str | None:
@@ -38,12 +43,12 @@ def _why_not(problem, solver, land_on_events) -> str | None:
     return None
 
 
-def _interpreted_estimate_s(problem, y0, n_steps) -> float:
-    """Seconds the interpreted loop and post-processing would take (one RHS timed, 8 a step)."""
+def _interpreted_estimate_s(problem, y0, n_steps, kind="rk4") -> float:
+    """Seconds the interpreted loop and post-processing would take (one RHS timed)."""
     t0 = time.perf_counter()
     for _ in range(5):
         problem.rhs(0.0, y0)
-    return (time.perf_counter() - t0) / 5 * 8 * n_steps
+    return (time.perf_counter() - t0) / 5 * WORK_PER_STEP[kind] * n_steps
 
 
 class CompiledRunner:
@@ -89,8 +94,9 @@ def compiled_runner(problem, solver, backend: str, land_on_events: bool, h: floa
         n_lines = problem._numba_src.count("\n")
         if y0 is None:
             return None
-        est = _interpreted_estimate_s(problem, y0, int(round(t_end / h)))
-        if est < JIT_BASE_S + JIT_PER_LINE_S * n_lines:
+        est = _interpreted_estimate_s(problem, y0, int(round(t_end / h)), kind)
+        jit = (JIT_BASE_S + JIT_PER_LINE_S * n_lines) * (JIT_GA_FACTOR if kind == "ga" else 1.0)
+        if est < jit:
             return None
     return CompiledRunner(problem, kind, solver)
 
