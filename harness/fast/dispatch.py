@@ -149,6 +149,10 @@ class CompiledEvaluator(_evaluator_class()):
         t0 = time.perf_counter()
         y = np.zeros(2 * problem.n + 2)
         self._kernel(0.0, y, 0.0, self._J0, True, np.empty_like(y))
+        self._gaps_k, self._stops_k = mod.gaps_nb, mod.stops_nb
+        self._nc, self._ns = len(problem.contact_names), len(problem.stop_names)
+        self._gaps_k(0.0, y, 0.0, np.empty(max(self._nc, 1)))
+        self._stops_k(0.0, y, 0.0, np.empty(max(self._ns, 1)))
         self.jit_s = time.perf_counter() - t0
         self.load_s = mod.load_s
 
@@ -179,3 +183,18 @@ def postprocessor(problem, runner, reference):
     if problem._fast is not None and "post_at" in problem._fast:
         return lambda p, ts, ys: loops.postprocess_python(p, ts, ys, reference)
     return reference
+
+    def gaps(self, t, y):
+        """The event functions' gaps, by the compiled kernel (laws at the segment's pieces)."""
+        if not self._nc:
+            return []
+        out = np.empty(self._nc)
+        self._gaps_k(t, np.ascontiguousarray(y, dtype=float), t if self.select is None else self.select, out)
+        return out
+
+    def stop_values(self, t, y):
+        if not self._ns:
+            return []
+        out = np.empty(self._ns)
+        self._stops_k(t, np.ascontiguousarray(y, dtype=float), t if self.select is None else self.select, out)
+        return out
