@@ -24,7 +24,7 @@ import sys
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 
 sys.path.insert(0, os.path.dirname(__file__))
 
@@ -109,22 +109,29 @@ def check_order_invariance(spec, order=5):
     return dq, dC
 
 
-def observed_order(spec, problem=None, t_end=0.5):
-    """``(order, h, delta_E pair)`` of RK4 between ``h`` and ``h/2``, ``h = 0.05 / rho`` with ``rho``
-    the spectral radius of the first-order Jacobian at the start (the asymptotic range), doubled
-    while ``delta_E(h/2)`` sits at round-off (< 1e-11)."""
+def observed_order(spec, problem=None, t_end=0.5, rho_h=0.0125):
+    """``(order, h, delta_E pair)`` of RK4 between ``h`` and ``h/2``, ``h = rho_h / rho`` with ``rho``
+    the spectral radius of the first-order Jacobian at the start.
+
+    ``rho h = 0.0125`` puts the pair in the asymptotic range: at ``rho h = 0.05`` a smooth one-body
+    tree still shows 3.3 (seed 7701: 3.30, 3.74, 3.89 for ``rho h`` = 0.05, 0.025, 0.0125; a 6-body
+    tree, seed 44: 2.51, 3.58, 3.82), the two-point estimate's deviation from 4 shrinking like ``h``.
+    ``h`` is doubled (up to ``rho h = 0.1``) while ``delta_E(h/2)`` sits near round-off (< 1e-13);
+    ``t_end`` is cut to 2000 steps of ``h``.
+    """
     su = _setup(spec)
     if problem is not None:
         import dataclasses
         su = dataclasses.replace(su, problem=problem)
     y0 = np.concatenate([su.q0, su.qd0, [0.0, 0.0]])
     rho = float(np.max(np.abs(np.linalg.eigvals(su.problem.jacobian(0.0, y0)))))
-    h = min(0.05 / max(rho, 1e-6), 0.01)
+    h = min(rho_h / max(rho, 1e-6), 0.01)
+    t_end = min(t_end, 2000 * h)
     h = t_end / math.ceil(t_end / h)
-    for _ in range(5):
+    for _ in range(3):
         d = [run(CASE, "rk4", h=hh, t_end=t_end, setup=su, breakpoint_aware=True).delta_E
              for hh in (h, h / 2)]
-        if d[1] >= 1e-11 or rho * h > 0.4:
+        if d[1] >= 1e-13 or rho * h > 0.1:
             break
         h *= 2
     return math.log2(d[0] / d[1]), h, d
@@ -256,7 +263,7 @@ def test_twin_convergence_fails_on_mutated_eom():
     """A mutated EOM's delta_E converges to the defect, not to zero: the order check rejects it."""
     spec = random_spec(2, bodies=3, base="no")
     su = _setup(spec)
-    eq = mutate_equations(su.problem.eq, su.problem.model, "drop_dT_dq")
+    eq = mutate_equations(su.problem.eq, su.problem.model, "gravity_sign")
     order, _, _ = observed_order(spec, compile_equations(su.problem.model, eq, share=su.problem))
     assert order < RK4_ORDER - ORDER_SLACK
 
@@ -294,6 +301,7 @@ def test_slow_C_invariant_to_body_order(spec):
 @pytest.mark.slow
 @slow(max(SLOW_N // 10, 10))
 @given(tree_specs(base="no"))
+@example(random_spec(7701, 1, "no"))  # order 3.31 at rho h = 0.05 (the first slow run's failure)
 def test_slow_delta_E_falls_at_rk4_order(spec):
     _record("convergence", spec, check_convergence(spec))
 
