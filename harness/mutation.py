@@ -207,7 +207,8 @@ def tree_trial(seed: int, case: str = "random-tree", mutations=None, n_states: i
     setup = cs.setup(p)
     clean = setup.problem
     model = clean.model
-    lagrange = compile_model(cs.build_model(cs.resolve(p)), form="lagrange")
+    ml = cs.build_model(cs.resolve(p))
+    lagrange = compile_equations(ml, nielsen.derive(ml, form="lagrange"))  # not via the disk cache
     rng = np.random.default_rng([seed, 2024])
     states = random_states(clean, setup.q0, setup.t_end, n_states, rng)
     mutations = list(CATALOGUE) if mutations is None else list(mutations)

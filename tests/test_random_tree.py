@@ -31,6 +31,7 @@ sys.path.insert(0, os.path.dirname(__file__))
 from cases.random_tree import TIGHT_SOLVER, build_model, initial_state, random_spec, tree_specs  # noqa: E402
 from harness.case import get_case  # noqa: E402
 from harness.mutation import accel_difference, compile_equations, mutate_equations, random_states  # noqa: E402
+from harness.nielsen import derive  # noqa: E402
 from harness.problem import compile_model  # noqa: E402
 from harness.simulate import run  # noqa: E402
 
@@ -72,7 +73,11 @@ def check_delta_E(spec):
 
 def check_nielsen_lagrange(spec, nielsen_problem=None):
     pn = nielsen_problem or _setup(spec).problem
-    pl = compile_model(build_model(spec), form="lagrange")
+    # derived here, not through compile_model's disk cache: the second form is surely Lagrange's
+    ml = build_model(spec)
+    eq_l = derive(ml, form="lagrange")
+    assert eq_l.form == "lagrange"
+    pl = compile_equations(ml, eq_l)
     rng = np.random.default_rng(spec.seed)
     q0 = [initial_state(spec)[nm][0] for nm in pn.names]
     d = 0.0
@@ -229,7 +234,8 @@ def test_twin_delta_E_bound_fails_on_mutated_eom():
 
 def test_twin_second_formulation_fails_on_factor_1():
     su = _setup(TWIN)
-    pl = compile_model(build_model(TWIN), form="lagrange")
+    ml = build_model(TWIN)
+    pl = compile_equations(ml, derive(ml, form="lagrange"))
     eq = mutate_equations(su.problem.eq, su.problem.model, "nielsen_factor_1")
     bad = compile_equations(su.problem.model, eq, share=su.problem)
     states = random_states(su.problem, su.q0, 2.0, 6, np.random.default_rng(0))
