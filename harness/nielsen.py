@@ -21,6 +21,19 @@ from dataclasses import dataclass, field
 import sympy as sp
 
 from .model import Model, t
+from .symdiff import Differentiator
+
+#: one memoised differentiator shared by the derivations of a process (variants of one case share
+#: most sub-expressions); renewed when its memo grows past this many entries
+_MEMO_LIMIT = 400_000
+_D = Differentiator()
+
+
+def _differentiator() -> Differentiator:
+    global _D
+    if len(_D._memo) > _MEMO_LIMIT:
+        _D = Differentiator()
+    return _D
 
 
 @dataclass
@@ -58,17 +71,23 @@ def make_symbols(model: Model) -> Symbols:
 
 def total_derivative(expr, S: Symbols):
     """``d expr / dt`` along the motion: chain rule through ``q, q'``, the laws and explicit ``t``."""
+    D = _differentiator()
     expr = sp.sympify(expr)
-    fs = expr.free_symbols
-    out = sp.diff(expr, S.t) if S.t in fs else sp.S.Zero
+    fs = D.free(expr)
+    out = D.diff(expr, S.t) if S.t in fs else sp.S.Zero
     for x, xd in zip(S.q + S.qd + S.law + S.law_d, S.qd + S.qdd + S.law_d + S.law_dd):
         if x in fs:
-            out += sp.diff(expr, x) * xd
+            out += D.diff(expr, x) * xd
     return out
 
 
+def _diff(expr, x):
+    return _differentiator().diff(expr, x)
+
+
 def gradient(expr, xs):
-    return [sp.diff(expr, x) for x in xs]
+    D = _differentiator()
+    return [D.diff(expr, x) for x in xs]
 
 
 @dataclass
@@ -116,9 +135,9 @@ def energies(model: Model, S: Symbols, mutate: dict | None = None) -> Energies:
             md = total_derivative(b.mass, S)
             jd = total_derivative(b.inertia, S)
             for i, qi in enumerate(S.q):
-                f[i] += md * (sp.diff(b.position[0], qi) * v[0] + sp.diff(b.position[1], qi) * v[1])
+                f[i] += md * (_diff(b.position[0], qi) * v[0] + _diff(b.position[1], qi) * v[1])
                 if b.inertia != 0:
-                    f[i] += jd * sp.diff(b.angle, qi) * w
+                    f[i] += jd * _diff(b.angle, qi) * w
     Vs = sp.S.Zero
     for s in model.springs:
         Vs += sp.Rational(1, 2) * s.stiffness * _gate(model, S, s) * s.deformation ** 2
@@ -129,11 +148,11 @@ def energies(model: Model, S: Symbols, mutate: dict | None = None) -> Energies:
         gate = sp.S.One if mutate.get("ungated_dampers") else _gate(model, S, e)
         force = -gate * (e.stiffness * u + e.damping * ud)
         for i, qi in enumerate(S.q):
-            f[i] += force * sp.diff(u, qi)
+            f[i] += force * _diff(u, qi)
     for pf in model.point_forces:
         gate = _gate(model, S, pf)
         for i, qi in enumerate(S.q):
-            f[i] += gate * (sp.diff(pf.point[0], qi) * pf.force[0] + sp.diff(pf.point[1], qi) * pf.force[1])
+            f[i] += gate * (_diff(pf.point[0], qi) * pf.force[0] + _diff(pf.point[1], qi) * pf.force[1])
     for gf in model.generalized_forces:
         f = [a + b for a, b in zip(f, gf)]
     return Energies(T, V, Vg, Vs, f, vel)
@@ -163,7 +182,7 @@ def _split_linear(exprs, xs):
     """``e = e0 + A x`` for expressions linear in ``xs``: returns ``(e0 list, A rows)``."""
     zero = {x: 0 for x in xs}
     e0 = [sp.sympify(e).xreplace(zero) for e in exprs]
-    A = [[sp.diff(e, x) for x in xs] for e in exprs]
+    A = [gradient(e, xs) for e in exprs]
     return e0, A
 
 
@@ -214,7 +233,7 @@ def derive(model: Model, form: str = "nielsen", mutate: dict | None = None) -> E
 
     # checking-function rates from the correct T, V, f
     ZT_rate = sum((v * d for v, d in zip(S.qd, dTdot_dqd)), sp.S.Zero) - Tdot
-    dV_dt = sp.diff(en.V, S.t) + sum((sp.diff(en.V, L) * Ld for L, Ld in zip(S.law, S.law_d)), sp.S.Zero)
+    dV_dt = _diff(en.V, S.t) + sum((_diff(en.V, L) * Ld for L, Ld in zip(S.law, S.law_d)), sp.S.Zero)
     Z_rate = (-sum((v * fi for v, fi in zip(S.qd, en.f)), sp.S.Zero) - dV_dt
               - 2 * sum((v * d for v, d in zip(S.qd, dT_dq)), sp.S.Zero))
     (ZT0,), (ZT_coef,) = _split_linear([ZT_rate], S.qdd)
