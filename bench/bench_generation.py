@@ -19,7 +19,8 @@ import pstats
 import sys
 import time
 
-os.environ["HARNESS_CACHE_DIR"] = "off"
+os.environ["HARNESS_CODE_CACHE"] = "off"  # no disk cache: every number is a real generation
+os.environ["HARNESS_CACHE_DIR"] = "off"  # (the variable's earlier name)
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 import sympy as sp  # noqa: E402
