@@ -85,7 +85,7 @@ class Problem:
         """``(q'', Z_T', Z')`` at state ``y`` (``q, q'`` first) with law values ``lv``, contacts ``J``."""
         try:
             return self._accel(t, y, lv, J)
-        except ValueError as exc:  # math domain error in the Cholesky pivot
+        except (ValueError, ZeroDivisionError) as exc:  # a negative or zero Cholesky pivot
             raise SingularMassMatrix(f"mass matrix not positive definite at t = {t:.6g} s") from exc
 
     def rhs(self, t: float, y, J=None, select=None) -> np.ndarray:
@@ -94,7 +94,7 @@ class Problem:
             try:
                 return np.array(self._fast["rhs"](t, _floats(y), t if select is None else select,
                                                   J, J is None))
-            except ValueError as exc:  # math domain error in the Cholesky pivot
+            except (ValueError, ZeroDivisionError) as exc:  # a negative or zero Cholesky pivot
                 raise SingularMassMatrix(f"mass matrix not positive definite at t = {t:.6g} s") from exc
         lv = self.law_values(t, select)
         if J is None:
@@ -290,6 +290,7 @@ class _LazyEquations(Equations):
 
     def __init__(self, model, form, mutate):  # noqa: D107 (fields come lazily)
         self.__dict__["_lazy"] = (model, form, mutate)
+        self.__dict__["form"] = form  # a dataclass default would shadow __getattr__
 
     def __getattr__(self, name):
         if name.startswith("__") or "_lazy" not in self.__dict__:

@@ -273,7 +273,11 @@ def _fixed_step_loop(setup: Setup, solver, ev: Evaluator, h: float, t_end: float
     ts, ys = [0.0], [y0.copy()]
     events = []
     status, message = "ok", ""
-    state = solver.start(ev, 0.0, y0)
+    try:
+        state = solver.start(ev, 0.0, y0)
+    except (SingularMassMatrix, OverflowError, ZeroDivisionError, FloatingPointError):
+        return (np.array(ts), np.array(ys), events, "diverged",
+                "singular mass matrix or overflow at t = 0 s", {"n_steps": 0, "n_rejected": 0}, None)
     split = breakpoint_aware or land_on_events
     bps = problem.breakpoints(0.0, N * h + 0.5 * h) if split else []
     gaps_prev = problem.gaps(0.0, y0)

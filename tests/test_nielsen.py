@@ -32,6 +32,7 @@ def test_nielsen_equals_lagrange(name):
     model = _models()[name]
     pn = compile_model(model, form="nielsen")
     pl = compile_model(model, form="lagrange")
+    assert (pn.eq.form, pl.eq.form) == ("nielsen", "lagrange")  # not one form's code twice (cache)
     rng = np.random.default_rng(1)
     for t, q, v, J in _random_states(pn, rng):
         lv = pn.law_values(t)
