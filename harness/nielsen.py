@@ -223,7 +223,8 @@ def derive(model: Model, form: str = "nielsen", mutate: dict | None = None) -> E
     r = [fi - dv - l0 for fi, dv, l0 in zip(en_eom.f, dV_dq, lhs0)]
     if mutate.get("drop_mass_rate"):
         # remove every term proportional to a mass/inertia rate (the N q' term)
-        rates = {sd: 0 for ls, sd in zip(model.laws, S.law_d) if ls.kind != "prescribed"}
+        mass_syms = set().union(*(b.mass.free_symbols | b.inertia.free_symbols for b in model.bodies))
+        rates = {sd: 0 for L, sd in zip(S.law, S.law_d) if L in mass_syms}
         r = [ri.xreplace(rates) for ri in r]
     if mutate.get("transpose_M"):
         M = M.T
