@@ -44,9 +44,13 @@ from .case import InputError, get_case
 from .damping import DampingSpec, measure
 from .orders import fit_order, observed_orders
 
-#: the tight reference and its independent check (a different method family)
+#: the tight reference and its independent check (a different method family: DOP853 is a one-step
+#: explicit Runge-Kutta method, LSODA a variable-order multistep method, Adams-Moulton switching to
+#: BDF with the analytic Jacobian when stiff).  The check was Radau (implicit Runge-Kutta) at
+#: rtol 1e-10 until issue 9: 5x slower on the excavator's pad contacts, with the same agreement
+#: (crane 2e-11 Radau, 1e-11 LSODA; excavator 3e-14, 1e-12 [m, rad])
 REFERENCE_SOLVER = "DOP853:rtol=1e-12:atol=1e-13"
-CHECK_SOLVER = "Radau:rtol=1e-10:atol=1e-12"
+CHECK_SOLVER = "LSODA:rtol=1e-12:atol=1e-14"
 _EPS = float(np.finfo(float).eps)
 #: the statuses of a run that ended as the case intends (not a numerical failure)
 FINISHED = ("ok", "tipped", "stopped")
@@ -165,17 +169,33 @@ def _on_grid(t, h):
 def run_task(task: dict) -> dict:
     """One run of the sweep (executed in a worker): its summary numbers and its coordinates on the
     comparison grid.  Any exception is recorded as the row's status, never raised."""
+    try:
+        r = run_of_task(task)
+    except Exception as exc:  # noqa: BLE001  (a failed run is a row, not the end of the sweep)
+        return task_error(task, exc)
+    return task_result(task, r)
+
+
+def run_of_task(task: dict):
+    """The :class:`harness.simulate.Run` of a sweep task (exceptions propagate)."""
     from .simulate import run
 
+    _warm_case(task["case"], task["params"])
+    return run(task["case"], task["spec"], h=task["h"], params=task["params"],
+               output_dt=task["output_dt"], breakpoint_aware=task["breakpoint_aware"],
+               land_on_events=task.get("land_on_events", False))
+
+
+def task_error(task: dict, exc: BaseException) -> dict:
+    """The result record of a task whose run raised ``exc``."""
+    msg = f"{type(exc).__name__}: {exc}".splitlines()[0]
+    return {"index": task["index"], "status": "error", "message": msg, "t": np.empty(0),
+            "q": np.empty((0, 0))}
+
+
+def task_result(task: dict, r) -> dict:
+    """The result record of a task from its finished run ``r``."""
     out = {"index": task["index"]}
-    try:
-        r = run(task["case"], task["spec"], h=task["h"], params=task["params"],
-                output_dt=task["output_dt"], breakpoint_aware=task["breakpoint_aware"],
-                land_on_events=task.get("land_on_events", False))
-    except Exception as exc:  # noqa: BLE001  (a failed run is a row, not the end of the sweep)
-        msg = f"{type(exc).__name__}: {exc}".splitlines()[0]
-        out.update(status="error", message=msg, t=np.empty(0), q=np.empty((0, 0)))
-        return out
     t, q = np.asarray(r.t, float), np.asarray(r.q, float)
     if task["h"] is not None:
         keep = _on_grid(t, task["h"])
@@ -190,6 +210,20 @@ def run_task(task: dict) -> dict:
                h_max=float(sizes.max()) if sizes.size else math.nan, n_events=len(r.events),
                names=list(r.names), t=t, q=q)
     return out
+
+
+_WARMED: set = set()
+
+
+def _warm_case(case: str, params) -> None:
+    """Once per process and problem: the lazily generated Jacobians (see :func:`_warm`), so that a
+    worker not forked from a warmed parent does not count code generation in a run's ``wall_s``."""
+    case_obj = get_case(case)
+    setup = case_obj.setup(params)
+    key = id(setup.problem)
+    if key not in _WARMED:
+        _WARMED.add(key)
+        _warm(setup, [True])
 
 
 # ---------------------------------------------------------------------------------------------
@@ -291,28 +325,99 @@ def get_reference(case, params: dict, t_end: float, dt: float, cache=True, check
     :data:`CHECK_SOLVER` and report its agreement (for an exact reference: the tight solver's
     agreement with the exact solution).
     """
+    prep = prepare_reference(case, params, t_end, dt, cache=cache, check=check)
+    if prep.ready is not None:
+        return prep.ready
+    runs = {}
+    for which, spec in prep.needed:
+        if log:
+            log(f"reference: {spec} on {case.name} (t_end = {t_end:g} s, grid {dt:g} s)"
+                if which == "reference" else f"reference check: {spec}")
+        runs[which] = _tight_run(case, spec, params, t_end, dt)
+    return prep.finish(runs)
+
+
+@dataclass
+class PreparedReference:
+    """A reference before its tight runs: ``ready`` (exact without check, or a cache hit) or the
+    runs it still ``needed`` (``(which, spec)``, which = "reference" | "check"); :meth:`finish`
+    builds it from those runs (wherever they were computed: the numbers do not depend on it)."""
+
+    case: Any
+    params: dict
+    t_end: float
+    dt: float
+    key: dict
+    path: Path | None
+    check: bool
+    ready: Reference | None = None
+    needed: list = field(default_factory=list)
+    exact: Callable | None = None
+    q_exact: np.ndarray | None = None
+    info: dict = field(default_factory=dict)
+
+    def finish(self, runs: dict) -> Reference:
+        if self.ready is not None:
+            return self.ready
+        dt, t_end, key, path = self.dt, self.t_end, self.key, self.path
+        if self.exact is not None:
+            info = dict(self.info)
+            tgrid = np.arange(int(round(t_end / dt)) + 1) * dt
+            r = runs["check"]
+            info["check"] = _run_info(r)
+            info["check"]["agreement"] = _agreement(tgrid, self.q_exact, r.t, r.q)
+            info["agreement"] = info["check"]["agreement"]
+            return Reference("exact", dt, tgrid, self.q_exact, float(tgrid[-1]), "ok", info,
+                             self.exact)
+        r = runs["reference"]
+        info = {"kind": "solver", **_run_info(r), "grid_dt": dt, "t_end": t_end,
+                "events_located": True, "restarted_at_breakpoints": True}
+        if self.check:
+            rc = runs["check"]
+            info["check"] = _run_info(rc)
+            info["check"]["agreement"] = _agreement(r.t, r.q, rc.t, rc.q)
+            info["agreement"] = info["check"]["agreement"]
+        ref = Reference("solver", dt, np.asarray(r.t, float), np.asarray(r.q, float),
+                        float(r.t_stop), r.status, info)
+        if path is not None and r.status in FINISHED:
+            from .io import _clean
+
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_name(path.name + f".{os.getpid()}.tmp.npz")
+            np.savez(tmp, t=ref.t, q=ref.q, key=json.dumps(key, sort_keys=True),
+                     info=json.dumps(_clean(info)))
+            os.replace(tmp, path)
+        info["cache"] = {"path": str(path) if path else None, "hit": False, "key": key}
+        return ref
+
+
+def prepare_reference(case, params: dict, t_end: float, dt: float, cache=True,
+                      check: bool = True) -> PreparedReference:
+    """The first half of :func:`get_reference`: the exact solution or the cache, else the tight
+    runs still needed (which the caller may run anywhere, e.g. in a process pool)."""
     p = case.resolve(params)
     ex = case.exact(p)
     n_grid = int(round(t_end / dt))
     tgrid = np.arange(n_grid + 1) * dt
     key = reference_key(case, p, t_end, dt, check)
+    prep = PreparedReference(case, params, t_end, dt, key, None, check)
     if ex is not None:
         info = {"kind": "exact", "source": f"{type(case).__name__}.exact(p), the case's closed-form "
                                           f"solution", "grid_dt": dt, "t_end": t_end}
         n = len(case.setup(params).q0)
         q = _exact_q(ex, tgrid, n)
-        if check:
-            r = _tight_run(case, REFERENCE_SOLVER, params, t_end, dt)
-            info["check"] = _run_info(r)
-            info["check"]["agreement"] = _agreement(tgrid, q, r.t, r.q)
-            info["agreement"] = info["check"]["agreement"]
-        return Reference("exact", dt, tgrid, q, float(tgrid[-1]), "ok", info, ex)
+        if not check:
+            prep.ready = Reference("exact", dt, tgrid, q, float(tgrid[-1]), "ok", info, ex)
+        else:
+            prep.exact, prep.q_exact, prep.info = ex, q, info
+            prep.needed = [("check", REFERENCE_SOLVER)]
+        return prep
 
-    path = None
     if cache is not False:
         folder = default_cache_dir() if cache is True else Path(cache)
         digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
         path = folder / f"ref-{case.name}-{digest}.npz"
+        prep.path = path
         if path.exists():
             try:
                 with np.load(path, allow_pickle=False) as z:
@@ -320,34 +425,19 @@ def get_reference(case, params: dict, t_end: float, dt: float, cache=True, check
                     if stored == key:
                         info = json.loads(str(z["info"]))
                         info["cache"] = {"path": str(path), "hit": True, "key": key}
-                        return Reference("solver", dt, z["t"], z["q"], float(info["t_stop"]),
-                                         info["status"], info)
+                        prep.ready = Reference("solver", dt, z["t"], z["q"], float(info["t_stop"]),
+                                               info["status"], info)
+                        return prep
             except (OSError, ValueError, KeyError):
                 pass  # unreadable or stale: recompute and overwrite
-    if log:
-        log(f"reference: {REFERENCE_SOLVER} on {case.name} (t_end = {t_end:g} s, grid {dt:g} s)")
-    r = _tight_run(case, REFERENCE_SOLVER, params, t_end, dt)
-    info = {"kind": "solver", **_run_info(r), "grid_dt": dt, "t_end": t_end,
-            "events_located": True, "restarted_at_breakpoints": True}
-    if check:
-        if log:
-            log(f"reference check: {CHECK_SOLVER}")
-        rc = _tight_run(case, CHECK_SOLVER, params, t_end, dt)
-        info["check"] = _run_info(rc)
-        info["check"]["agreement"] = _agreement(r.t, r.q, rc.t, rc.q)
-        info["agreement"] = info["check"]["agreement"]
-    ref = Reference("solver", dt, np.asarray(r.t, float), np.asarray(r.q, float), float(r.t_stop),
-                    r.status, info)
-    if path is not None and r.status in FINISHED:
-        from .io import _clean
+    prep.needed = [("reference", REFERENCE_SOLVER)] + ([("check", CHECK_SOLVER)] if check else [])
+    return prep
 
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(path.name + f".{os.getpid()}.tmp.npz")
-        np.savez(tmp, t=ref.t, q=ref.q, key=json.dumps(key, sort_keys=True),
-                 info=json.dumps(_clean(info)))
-        os.replace(tmp, path)
-    info["cache"] = {"path": str(path) if path else None, "hit": False, "key": key}
-    return ref
+
+def tight_task(case: str, spec: str, params, t_end: float, dt: float):
+    """A reference's tight run in a worker (by case name): the :class:`harness.simulate.Run`."""
+    _warm_case(case, params)
+    return _tight_run(get_case(case), spec, params, t_end, dt)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -578,11 +668,142 @@ def sweep(case, solvers=None, hs=None, params: dict | None = None, tols=None, jo
     land_on_events : fixed-step runs also cut their steps at located contact switches (``err_ref``
         and the damping are then measured on the points ``t_n = n h`` of the run).
     """
-    import pandas as pd
+    plan = plan_sweep(case, solvers, hs, params=params, tols=tols, jobs=jobs, executor=executor,
+                      scheduler=scheduler, cache=cache, check=check,
+                      breakpoint_aware=breakpoint_aware, land_on_events=land_on_events)
+    if progress is None:
+        progress = sys.stderr.isatty()
+    bar = _Progress(0, plan.case.name, bool(progress))
+    if executor == "dask" or plan.jobs <= 1:
+        ref_runs = {}
+        for g, prep in plan.refs.items():
+            for which, spec in prep.needed:
+                bar.log(f"reference: {spec} on {plan.case.name} (t_end = {prep.t_end:g} s, grid "
+                        f"{prep.dt:g} s)" if which == "reference" else f"reference check: {spec}")
+                ref_runs[(g, which)] = _tight_run(plan.case, spec, prep.params, prep.t_end, prep.dt)
+        bar.total = len(plan.tasks)
+        if executor == "dask":
+            results = _map_dask(plan.tasks, scheduler, bar)
+        else:
+            results = _map_local(plan.tasks, plan.jobs, bar)
+    else:
+        # one pool for the reference's tight runs and the grid: both cores busy from the start
+        results, ref_runs = _map_local_with_refs(plan, bar)
+    sw = plan.finish(results, ref_runs)
+    if out is not None:
+        sw.write(out)
+    return sw
 
+
+@dataclass
+class SweepPlan:
+    """A sweep before its runs: the validated inputs, the reference preparations per grid
+    (:class:`PreparedReference`) and the run ``tasks`` (dicts for :func:`run_task`).
+    :meth:`finish` turns the task results and the references' tight runs into the :class:`Sweep`;
+    where the runs were computed (serially, a pool, a cluster) does not change a number."""
+
+    case: Any
+    objs: list
+    params: dict
+    p: dict
+    setup: Any
+    dflt: SweepDefaults
+    hs: list
+    tols: list
+    jobs: int
+    groups: dict
+    refs: dict
+    tasks: list
+    damp: Any
+    omega: Any
+    executor: str
+    check: bool
+    breakpoint_aware: bool
+    land_on_events: bool
+
+    def ref_jobs(self) -> list:
+        """``((grid, which), (case name, spec, params, t_end, dt))`` of every tight run still needed."""
+        return [((g, which), (self.case.name, spec, prep.params, prep.t_end, prep.dt))
+                for g, prep in self.refs.items() for which, spec in prep.needed]
+
+    def finish(self, results: dict, ref_runs: dict) -> "Sweep":
+        import pandas as pd
+
+        from . import versions
+
+        case_obj, p, setup, dflt = self.case, self.p, self.setup, self.dflt
+        refs = {g: prep.finish({w: r for (gg, w), r in ref_runs.items() if gg == g})
+                for g, prep in self.refs.items()}
+        ref_of_h = {h: refs[g] for g, members in self.groups.items() for h in members}
+        adaptive_grid = next(iter(self.groups))
+        rows = []
+        for t in self.tasks:
+            res = results[t["index"]]
+            ref = ref_of_h.get(t["h"], refs[adaptive_grid])
+            rows.append(_row(case_obj, p, t, res, ref, self.damp, self.omega, setup, dflt))
+        table = pd.DataFrame(rows)
+        orders = _orders(table, self.objs, refs, setup)
+        table = _column_order(table)
+        ref_info = {"grids": {repr(g): r.info for g, r in refs.items()},
+                    "kind": next(iter(refs.values())).kind}
+        first = next(iter(refs.values())).info
+        ref_info.update({k: first.get(k) for k in ("source", "solver", "status", "delta_E", "agreement")
+                         if k in first})
+        meta = {"case": case_obj.name, "params": p, "solvers": [o.spec for o in self.objs],
+                "hs": self.hs, "tols": self.tols, "atol_ratio": dflt.atol_ratio,
+                "t_end": setup.t_end, "jobs": self.jobs, "executor": self.executor,
+                "breakpoint_aware": self.breakpoint_aware, "land_on_events": self.land_on_events,
+                "damping": None if self.damp is None else self.damp.__dict__,
+                "linear_omega": self.omega, "reference_solver": REFERENCE_SOLVER,
+                "check_solver": CHECK_SOLVER if self.check else None, "versions": versions()}
+        return Sweep(case_obj.name, p, table, orders, ref_info, meta)
+
+
+def task_cost(task: dict, setup=None) -> float:
+    """A rough cost of a task comparable across cases: :func:`_expected_cost` times the case's
+    ``t_end`` and number of coordinates (ordering only; never changes a result)."""
+    scale = 1.0 if setup is None else setup.t_end * setup.problem.n
+    return _expected_cost(task) * scale
+
+
+def _map_local_with_refs(plan: SweepPlan, progress):
+    """The reference's tight runs and the grid's runs in one local process pool (the tight runs
+    first: the longest), so that no core waits while the reference is computed."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+    results, ref_runs = {}, {}
+    jobs = plan.ref_jobs()
+    progress.total = len(plan.tasks) + len(jobs)
+    with ProcessPoolExecutor(max_workers=plan.jobs, mp_context=ctx) as pool:
+        futs = {}
+        for key, args in jobs:
+            progress.log(f"reference: {args[1]} on {plan.case.name} (t_end = {args[3]:g} s, grid "
+                         f"{args[4]:g} s)" if key[1] == "reference" else f"reference check: {args[1]}")
+            futs[pool.submit(tight_task, *args)] = ("ref", key, f"reference {args[1]}")
+        for t in sorted(plan.tasks, key=_expected_cost, reverse=True):
+            futs[pool.submit(run_task, t)] = ("task", t, t["label"])
+        for f in as_completed(futs):
+            kind, what, label = futs[f]
+            if kind == "ref":
+                ref_runs[what] = f.result()
+            else:
+                try:
+                    results[what["index"]] = f.result()
+                except Exception as exc:  # noqa: BLE001  (a worker that died)
+                    results[what["index"]] = task_error(what, exc)
+            progress.update(label)
+    return results, ref_runs
+
+
+def plan_sweep(case, solvers=None, hs=None, params: dict | None = None, tols=None,
+               jobs: int | None = None, executor: str = "local", scheduler=None, cache=True,
+               check: bool = True, breakpoint_aware: bool = False,
+               land_on_events: bool = False) -> SweepPlan:
+    """Validate the inputs of :func:`sweep` (same arguments), compile the model, prepare the
+    references (exact, cached or still to run) and list the run tasks."""
     from solvers import make_solver
-
-    from . import versions
 
     case_obj = get_case(case) if isinstance(case, str) else case
     dflt = defaults_for(case_obj)
@@ -601,8 +822,6 @@ def sweep(case, solvers=None, hs=None, params: dict | None = None, tols=None, jo
         if h > t_end:
             raise InputError(f"--h {h:g} is larger than t_end = {t_end:g} s")
     jobs = jobs or os.cpu_count() or 1
-    if progress is None:
-        progress = sys.stderr.isatty()
     damp = dflt.damping_for(p)
     if damp is not None and damp.coordinate not in setup.problem.names:
         damp = None
@@ -615,11 +834,8 @@ def sweep(case, solvers=None, hs=None, params: dict | None = None, tols=None, jo
         groups = {float(case_obj.h): []}
     t_last = {h: round(t_end / h) * h for h in hs}
     t_ref_end = max([t_end] + list(t_last.values()))
-    bar = _Progress(0, case_obj.name, bool(progress))
-    refs = {}
-    for g in groups:
-        refs[g] = get_reference(case_obj, params, t_ref_end, g, cache=cache, check=check, log=bar.log)
-    ref_of_h = {h: refs[g] for g, members in groups.items() for h in members}
+    refs = {g: prepare_reference(case_obj, params, t_ref_end, g, cache=cache, check=check)
+            for g in groups}
     adaptive_grid = next(iter(groups))
 
     tasks = []
@@ -639,36 +855,8 @@ def sweep(case, solvers=None, hs=None, params: dict | None = None, tols=None, jo
                                   land_on_events=land_on_events, label=f"{o.spec} h={h:g}"))
     for i, t in enumerate(tasks):
         t["index"] = i
-    bar.total = len(tasks)
-    if executor == "dask":
-        results = _map_dask(tasks, scheduler, bar)
-    else:
-        results = _map_local(tasks, jobs, bar)
-
-    rows = []
-    for t in tasks:
-        res = results[t["index"]]
-        ref = ref_of_h.get(t["h"], refs[adaptive_grid])
-        rows.append(_row(case_obj, p, t, res, ref, damp, omega, setup, dflt))
-    table = pd.DataFrame(rows)
-    orders = _orders(table, objs, refs, setup)
-    table = _column_order(table)
-    ref_info = {"grids": {repr(g): r.info for g, r in refs.items()},
-                "kind": next(iter(refs.values())).kind}
-    first = next(iter(refs.values())).info
-    ref_info.update({k: first.get(k) for k in ("source", "solver", "status", "delta_E", "agreement")
-                     if k in first})
-    meta = {"case": case_obj.name, "params": p, "solvers": [o.spec for o in objs], "hs": hs,
-            "tols": tols, "atol_ratio": dflt.atol_ratio, "t_end": t_end, "jobs": jobs,
-            "executor": executor, "breakpoint_aware": breakpoint_aware,
-            "land_on_events": land_on_events,
-            "damping": None if damp is None else damp.__dict__, "linear_omega": omega,
-            "reference_solver": REFERENCE_SOLVER, "check_solver": CHECK_SOLVER if check else None,
-            "versions": versions()}
-    sw = Sweep(case_obj.name, p, table, orders, ref_info, meta)
-    if out is not None:
-        sw.write(out)
-    return sw
+    return SweepPlan(case_obj, objs, params, p, setup, dflt, hs, tols, jobs, groups, refs, tasks,
+                     damp, omega, executor, check, breakpoint_aware, land_on_events)
 
 
 def _warm(setup, objs):

@@ -89,6 +89,9 @@ def build_report(out="reports", quick=False, cases=None, jobs=None, gate=True, p
         pool = ProcessPoolExecutor(max_workers=max(1, jobs - 1))
         S.start_mutation(ctx, pool)
     try:
+        if jobs > 1:
+            ctx.prefetch([c for c in cases if c in have], S.planned_runs, S.sweep_inputs,
+                         S.planned_sweeps)
         for c in cases:
             tc = time.perf_counter()
             if c == "mutation":
@@ -99,6 +102,7 @@ def build_report(out="reports", quick=False, cases=None, jobs=None, gate=True, p
                 secs.append(S.case_section(ctx, c))
             ctx.timings[c] = time.perf_counter() - tc
     finally:
+        ctx.close()
         if pool is not None:
             pool.shutdown(wait=False, cancel_futures=True)
     gate_html, gate_table = _gate(ctx, gate, gate_config)

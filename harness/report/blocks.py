@@ -76,23 +76,146 @@ class Context:
         self.runs: dict = {}
         self.cases_cmd = cases_cmd
         self.timings: dict = {}
+        self.pool = None
+        self.futures: dict = {}
+        self.pending_sweeps: dict = {}
 
     def progress(self, text: str):
         if self.show_progress:
             print(f"[report {time.perf_counter() - self.t0:6.1f} s] {text}", file=sys.stderr,
                   flush=True)
 
+    @staticmethod
+    def run_key(case, solver, h, params, kw) -> tuple:
+        return (case, solver, h, tuple(sorted((params or {}).items())), tuple(sorted(kw.items())))
+
     def run(self, case: str, solver: str = "rk4", h=None, params=None, **kw):
-        """:func:`harness.simulate.run`, cached by its arguments (one run feeds several figures)."""
+        """:func:`harness.simulate.run`, cached by its arguments (one run feeds several figures).
+
+        A run the report started early in its pool (:meth:`prefetch`) is taken from there; one
+        still queued is taken back and computed here (the main process would only wait)."""
         from ..simulate import run
 
-        key = (case, solver, h, tuple(sorted((params or {}).items())), tuple(sorted(kw.items())))
+        key = self.run_key(case, solver, h, params, kw)
         if key not in self.runs:
             hs = "" if h is None else f" h={h:g}"
             ps = " ".join(f"{k}={v}" for k, v in (params or {}).items())
-            self.progress(f"{case} {ps} run {solver}{hs}")
-            self.runs[key] = run(case, solver, h=h, params=params or None, **kw)
+            fut = self.futures.pop(key, None)
+            if fut is not None and not fut.cancel():
+                self.progress(f"{case} {ps} run {solver}{hs} (pool)")
+                self.runs[key] = fut.result()
+            else:
+                self.progress(f"{case} {ps} run {solver}{hs}")
+                self.runs[key] = run(case, solver, h=h, params=params or None, **kw)
         return self.runs[key]
+
+    # -- the report's pool: every run and sweep of the page started up front ------------------
+    def prefetch(self, cases, planned_runs, sweep_inputs, planned_sweeps):
+        """Start, in one process pool of ``jobs`` workers, every sweep's reference and grid runs
+        and every run the sections will ask for, the longest first, so that both cores stay busy
+        while the main process builds the figures.  A section run that is also a sweep task is
+        run once.  The models are compiled here first, so the forked workers inherit them."""
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        from ..case import get_case
+
+        try:
+            from .. import sweep as S
+        except ModuleNotFoundError:     # the sections say so; nothing to start
+            return
+        runs, sweeps = [], []
+        for c in cases:
+            for solver, h, params, kw in planned_runs(c):
+                runs.append((c, solver, h, params, kw))
+                get_case(c).setup(params or None)
+            for sp in planned_sweeps(self, c):
+                a = sweep_inputs(self, c, sp)
+                plan = S.plan_sweep(a["case"], a["solvers"], a["hs"], params=a["params"],
+                                    tols=a["tols"], jobs=a["jobs"], **a["kw"])
+                sweeps.append((a, plan))
+        ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+        self.pool = ProcessPoolExecutor(max_workers=self.jobs, mp_context=ctx)
+        jobs = []                                   # (cost, kind, key, fn, args)
+        for a, plan in sweeps:
+            ref_f = {}
+            for key, args in plan.ref_jobs():
+                # the tight runs are the longest: first in the queue
+                jobs.append((1e12 * plan.setup.t_end * plan.setup.problem.n, "ref", (ref_f, key),
+                             S.tight_task, args))
+            shared = {}
+            for t in plan.tasks:
+                kw = {} if t["output_dt"] is None else {"output_dt": t["output_dt"]}
+                kw.update({k: True for k in ("breakpoint_aware", "land_on_events") if t.get(k)})
+                rk = self.run_key(t["case"], t["spec"], t["h"], t["params"], kw)
+                shared[t["index"]] = rk
+                jobs.append((S.task_cost(t, plan.setup), "run", rk, _pool_run,
+                             (t["case"], t["spec"], t["h"], t["params"], kw)))
+            self.pending_sweeps[_sweep_key(a)] = (plan, shared, ref_f)
+        for c, solver, h, params, kw in runs:
+            setup = get_case(c).setup(params or None)
+            task = {"h": h, "tol": 1e-10 if h is None else None}
+            jobs.append((S.task_cost(task, setup), "run", self.run_key(c, solver, h, params, kw),
+                         _pool_run, (c, solver, h, params, kw)))
+        for cost, kind, key, fn, args in sorted(jobs, key=lambda j: -j[0]):
+            if kind == "ref":
+                store, k = key
+                store[k] = self.pool.submit(fn, *args)
+            elif key not in self.futures:
+                self.futures[key] = self.pool.submit(fn, *args)
+        self.progress(f"pool: {len(self.futures)} runs and "
+                      f"{sum(len(r) for _, _, r in self.pending_sweeps.values())} reference runs "
+                      f"on {self.jobs} workers")
+
+    def sweep(self, mod, a):
+        """``harness.sweep.sweep`` with the inputs ``a`` (:func:`sections.sweep_inputs`), from the
+        runs started by :meth:`prefetch` where there are any."""
+        pend = self.pending_sweeps.pop(_sweep_key(a), None)
+        if pend is None:
+            return mod.sweep(a["case"], a["solvers"], a["hs"], params=a["params"], tols=a["tols"],
+                             jobs=a["jobs"], progress=False, **a["kw"])
+        plan, shared, ref_f = pend
+        ref_runs = {}
+        for key, fut in ref_f.items():
+            if fut.cancel():
+                g, which = key
+                prep = plan.refs[g]
+                spec = dict(prep.needed)[which]
+                ref_runs[key] = mod.tight_task(plan.case.name, spec, prep.params, prep.t_end, prep.dt)
+            else:
+                ref_runs[key] = fut.result()
+        results = {}
+        for t in plan.tasks:
+            key = shared[t["index"]]
+            try:
+                if key in self.runs:                     # also a section's run
+                    r = self.runs[key]
+                else:
+                    fut = self.futures.pop(key, None)
+                    r = mod.run_of_task(t) if fut is None or fut.cancel() else fut.result()
+            except Exception as exc:  # noqa: BLE001  (a failed run is a row, as in the sweep)
+                results[t["index"]] = mod.task_error(t, exc)
+                continue
+            results[t["index"]] = mod.task_result(t, r)
+        return plan.finish(results, ref_runs)
+
+    def close(self):
+        if self.pool is not None:
+            self.pool.shutdown(wait=False, cancel_futures=True)
+            self.pool = None
+
+
+def _sweep_key(a: dict) -> str:
+    return repr(sorted((k, v) for k, v in a.items() if k != "absent"))
+
+
+def _pool_run(case, solver, h, params, kw):
+    """A run in a worker of the report's pool (Jacobians generated before the clock starts)."""
+    from ..simulate import run
+    from ..sweep import _warm_case
+
+    _warm_case(case, params or None)
+    return run(case, solver, h=h, params=params or None, **kw)
 
 
 def run_command(case: str, solver: str = "rk4", h=None, params=None, **kw) -> str:

@@ -315,6 +315,34 @@ def _intervals(t, u):
     return out
 
 
+#: the crane's mass-contrast variants (label, parameters, colour)
+CRANE_VARIANTS = [("variable m4, paper (d(m v)/dt = F)", {"load": "variable"}, "tab:blue"),
+                  ("variable m4, comoving (m dv/dt = F)", {"load": "variable", "mass_flow": "comoving"},
+                   "tab:purple"),
+                  ("constant m4 = 3500 kg", {"load": "constant"}, "tab:red")]
+
+
+def planned_runs(case: str) -> list:
+    """The runs ``(solver, h, params, kw)`` the section of ``case`` will ask ``ctx.run`` for (read
+    off the same plan as the section builders), so that the report can start them early in its
+    pool.  A run left out here is computed when the section asks for it: only slower."""
+    pl = PLANS.get(case)
+    if pl is None:
+        return []
+    p = pl["params"]
+    out = [("rk4", pl["h_good"], p, {}), ("rk4", pl["h_bad"], p, {})]
+    if not pl.get("exact"):
+        out.append((REFERENCE, None, p, {"output_dt": pl["h_good"]}))
+    z = pl.get("zoom")
+    if z:
+        out.append(("rk4", z["h"], z["params"], {}))
+        if z.get("aware"):
+            out.append(("rk4", z["h"], z["params"], {"breakpoint_aware": True}))
+    if pl.get("crane"):
+        out += [(REFERENCE, None, vp, {"output_dt": pl["h_good"]}) for _, vp, _ in CRANE_VARIANTS]
+    return out
+
+
 def crane_blocks(cc: CaseContext) -> list:
     """Paper Figs. 6-11: rope force, pad reactions with lift-off, trajectories; mass contrast."""
     p = cc.plan["params"]
@@ -361,10 +389,7 @@ def crane_blocks(cc: CaseContext) -> list:
                        "end follows it magnified by the jib, the load swings on a widening arc.",
                        _run_frame(ref, ["r1_y", "r1_z", "rB_y", "rB_z", "r4_y", "r4_z"]), [cmd]))
     # stable (variable mass) against constant mass; the mass-flow law as a third line
-    variants = [("variable m4, paper (d(m v)/dt = F)", {"load": "variable"}, "tab:blue"),
-                ("variable m4, comoving (m dv/dt = F)", {"load": "variable", "mass_flow": "comoving"},
-                 "tab:purple"),
-                ("constant m4 = 3500 kg", {"load": "constant"}, "tab:red")]
+    variants = CRANE_VARIANTS
     runs, data, cmds = [], [], []
     for lab, vp, col in variants:
         r = cc.run(REFERENCE, None, vp, output_dt=dt)
@@ -445,30 +470,46 @@ def sweep_blocks(cc: CaseContext) -> list:
     return blocks
 
 
-def _one_sweep(cc, mod, plan, suffix):
+def sweep_inputs(ctx, case: str, plan: dict) -> dict:
+    """The arguments of ``harness.sweep.sweep`` for one of a case's planned sweeps (the module's
+    defaults for the case; the quick report: fewer step sizes, no cross-check), plus ``absent``:
+    default solvers not in this build."""
     from solvers import load_all, registry
 
+    mod = optional_module("harness.sweep")
     load_all()
-    dflt = mod.defaults_for(cc.obj)
+    dflt = mod.defaults_for(get_case(case))
     params = plan.get("params") or {}
     solvers, hs, tols = list(dflt.solvers), list(dflt.hs), list(dflt.tols)
     absent = [sv for sv in solvers if sv.split(":")[0] not in registry]
     solvers = [sv for sv in solvers if sv not in absent]
-    notes = [missing("solvers.newmark" if any(a.startswith(("newmark", "hht", "genalpha"))
-                                              for a in absent) else "solvers",
-                     f"the solvers {', '.join(absent)} of the default sweep")] if absent else []
-    if cc.ctx.quick:
+    if ctx.quick:
         # fewer step sizes, and not the finest (the costliest): a fast look at the same table
         hs = _thin(sorted(hs)[1:] if len(hs) > QUICK_HS else hs, QUICK_HS)
         tols = _thin(tols, 2)
     hs, tols = sorted(hs, reverse=True), sorted(tols, reverse=True)
+    kw = {}
+    if ctx.quick and "check" in inspect.signature(mod.sweep).parameters:
+        kw["check"] = False            # quick: the reference is not cross-checked by a 2nd solver
+    return dict(case=case, solvers=solvers, hs=hs, params=params or None, tols=tols,
+                jobs=ctx.jobs, kw=kw, absent=absent)
+
+
+def planned_sweeps(ctx, case: str) -> list:
+    """The sweep plans (``plan["sweeps"]``) of a case section, in page order."""
+    pl = PLANS.get(case)
+    return list((pl or {}).get("sweeps") or [dict(params=(pl or {}).get("params", {}))])
+
+
+def _one_sweep(cc, mod, plan, suffix):
+    a = sweep_inputs(cc.ctx, cc.case, plan)
+    params, solvers, hs, tols, absent = a["params"] or {}, a["solvers"], a["hs"], a["tols"], a["absent"]
+    notes = [missing("solvers.newmark" if any(x.startswith(("newmark", "hht", "genalpha"))
+                                              for x in absent) else "solvers",
+                     f"the solvers {', '.join(absent)} of the default sweep")] if absent else []
     cc.ctx.progress(f"{cc.case} {_pstr(params)} sweep: {len(solvers)} solvers, {len(hs)} h, "
                     f"{len(tols)} tol")
-    kw = {}
-    if cc.ctx.quick and "check" in inspect.signature(mod.sweep).parameters:
-        kw["check"] = False            # quick: the reference is not cross-checked by a 2nd solver
-    sw = mod.sweep(cc.case, solvers, hs, params=params or None, tols=tols, jobs=cc.ctx.jobs,
-                   progress=False, **kw)
+    sw = cc.ctx.sweep(mod, a)
     tab = sw.table
     solvers = ",".join(solvers)
     hstr = ",".join(f"{h:g}" for h in sorted(set(tab["h"].dropna())))
@@ -489,7 +530,8 @@ def _one_sweep(cc, mod, plan, suffix):
             cc, "convergence" + suffix, "Convergence table" + tag, tab,
             caption="From <code>harness.sweep.sweep</code> (the case's default solvers and step "
                     "sizes): delta_E, delta_K on the solver's own steps; err_ref = max error of q "
-                    "against the sweep's reference (exact solution or checked tight run) [m, rad]; "
+                    f"against the sweep's reference (exact solution, or a tight {mod.REFERENCE_SOLVER} "
+                    f"run checked by a second method, {mod.CHECK_SOLVER}) [m, rad]; "
                     "order = observed order of err_ref between neighbouring h; amp_ratio, "
                     "period_err = algorithmic damping and period error measured on the response; "
                     "n_rhs = right-hand-side evaluations; wall_s [s]. The CSV has every column."
@@ -561,6 +603,10 @@ def mutation_section(ctx) -> Section:
     n = mutation_trees(ctx)
     pending = getattr(ctx, "mutation_futures", None)
     if pending:
+        if getattr(ctx, "pool", None) is not None:
+            # the trees still queued behind the background worker go to the (now idle) report pool
+            pending = [ctx.pool.submit(_mutation_trial, MUTATION_SEED + k) if f.cancel() else f
+                       for k, f in enumerate(pending)]
         ctx.progress(f"mutation detection matrix: waiting for {n} random trees")
         df = mod.summarize(pd.concat([f.result() for f in pending], ignore_index=True))
     else:
