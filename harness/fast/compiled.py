@@ -101,11 +101,46 @@ def load(problem, kind: str = "rk4"):
 
 def warm(mod, problem, kind: str = "rk4"):
     """Compile (or load from numba's cache) the module's loop and post-processing; returns s."""
-    import numpy as np
-
     if getattr(mod, "jit_" + kind, None) is not None:
         return 0.0
     t0 = time.perf_counter()
+    with _jit_lock(mod):
+        _warm_calls(mod, problem, kind)
+    setattr(mod, "jit_" + kind, time.perf_counter() - t0)
+    return getattr(mod, "jit_" + kind)
+
+
+class _jit_lock:
+    """An exclusive file lock beside the module while its loops are compiled: a second process
+    (e.g. another worker of a pool) waits, then loads the first one's result from numba's disk
+    cache instead of compiling the same module at the same time."""
+
+    def __init__(self, mod):
+        self.path = str(getattr(mod, "__file__", "") or "") + ".jitlock"
+        self.fh = None
+
+    def __enter__(self):
+        try:
+            import fcntl
+
+            self.fh = open(self.path, "a")
+            fcntl.flock(self.fh, fcntl.LOCK_EX)
+        except (ImportError, OSError):
+            self.fh = None
+        return self
+
+    def __exit__(self, *exc):
+        if self.fh is not None:
+            import fcntl
+
+            fcntl.flock(self.fh, fcntl.LOCK_UN)
+            self.fh.close()
+        return False
+
+
+def _warm_calls(mod, problem, kind):
+    import numpy as np
+
     n = problem.n
     y0 = np.zeros(2 * n + 2)
     y0[:n] = 1.0  # any state: the loop runs no step (N = 0)
@@ -118,5 +153,3 @@ def warm(mod, problem, kind: str = "rk4"):
                     np.empty((1, 2 * n + 2)), np.empty((1, nc)), np.zeros(11))
     mod.post_all(np.empty(0), np.empty((0, 2 * n + 2)),
                  np.empty((0, 5 + len(problem.output_names) + len(problem.stop_names))))
-    setattr(mod, "jit_" + kind, time.perf_counter() - t0)
-    return getattr(mod, "jit_" + kind)

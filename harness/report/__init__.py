@@ -9,6 +9,13 @@ Sections: a header (gate verdict per threshold, versions, machine, date), then o
 (model, checking function, discontinuity instants, responses, the crane's forces and trajectories,
 runs, convergence/damping/work-precision from ``harness.sweep``) and the mutation detection matrix
 (``harness.mutation``).  A section whose source module is not in this build says so.
+
+Scheduling (``jobs > 1``): the models are compiled first, then one process pool of ``jobs`` workers
+gets every sweep's reference and grid runs and every run the sections will ask for, the longest
+first (:meth:`Context.prefetch`); a section run that is also a sweep task runs once.  The main
+process builds the sections in page order and takes back any run still queued when it needs it;
+the mutation trees run in a background worker from the start.  Where a run is computed never
+changes a number (only the ``wall`` columns).
 """
 from __future__ import annotations
 
