@@ -54,6 +54,7 @@ class Evaluator:
         self.n = problem.n
         self.J = None
         self.select = None
+        self.dense = True
         self.n_rhs = 0
         self.n_jac = 0
 
@@ -557,6 +558,9 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
         problem, slv, backend, land_on_events, h, t_end,
         np.concatenate([setup.q0, setup.qd0, [0.0, 0.0]]))
     ev = (dispatch.adaptive_evaluator(problem, backend) if slv.adaptive else None) or Evaluator(problem)
+    # an adaptive solver builds its dense output only when the output grid needs it (DOP853's
+    # interpolant costs 3 extra RHS evaluations a step); events are located without it
+    ev.dense = output_dt is not None
     wall0 = time.perf_counter()
     if runner is not None:
         ts, ys, events, status, message, st, dense, ev.n_rhs = runner(setup, h, t_end, breakpoint_aware)

@@ -20,7 +20,7 @@ class ScipyIVP(AdaptiveSolver):
 
     def integrate(self, ev, t0, y0, t1, events):
         kw = dict(method=self.method, rtol=self.settings["rtol"], atol=self.settings["atol"],
-                  dense_output=True, events=events or None, max_step=self.settings["max_step"])
+                  dense_output=getattr(ev, "dense", True), events=events or None, max_step=self.settings["max_step"])
         if self.implicit:
             kw["jac"] = ev.jac
         sol = solve_ivp(ev.F, (t0, t1), np.asarray(y0, float), **kw)

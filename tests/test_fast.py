@@ -181,6 +181,12 @@ def test_compiled_kernel_in_solve_ivp_reproduces_interpreted():
     b = run(case, "DOP853:rtol=1e-8:atol=1e-10", backend="numba", t_end=0.5)
     assert b.stats["backend"] == "numba" and len(a.events) >= 2
     assert _same_run(a, b) <= 1e-12
+    # the event functions of the compiled run use the compiled gaps and stops (once dead code)
+    from harness.fast.dispatch import CompiledEvaluator
+    from harness.simulate import Evaluator
+
+    assert CompiledEvaluator.gaps is not Evaluator.gaps
+    assert CompiledEvaluator.stop_values is not Evaluator.stop_values
 
 
 @pytest.mark.slow

@@ -157,8 +157,6 @@ class CompiledEvaluator(_evaluator_class()):
         self.load_s = mod.load_s
 
     def F(self, t, y):
-        from ..problem import SingularMassMatrix
-
         self.n_rhs += 1
         y = np.ascontiguousarray(y, dtype=float)
         out = np.empty(y.shape[0])
@@ -171,18 +169,10 @@ class CompiledEvaluator(_evaluator_class()):
                 self._J_list, self._J_arr = J, np.array(J, float) if len(J) else self._J0
             err = self._kernel(t, y, sel, self._J_arr, False, out)
         if err:
+            from ..problem import SingularMassMatrix
+
             raise SingularMassMatrix(f"mass matrix not positive definite at t = {t:.6g} s")
         return out
-
-
-def postprocessor(problem, runner, reference):
-    """The post-processing of a run: the compiled one of a compiled run, the generated one-call
-    version for the interpreted backends, ``reference`` for problems without generated code."""
-    if runner is not None:
-        return runner.post
-    if problem._fast is not None and "post_at" in problem._fast:
-        return lambda p, ts, ys: loops.postprocess_python(p, ts, ys, reference)
-    return reference
 
     def gaps(self, t, y):
         """The event functions' gaps, by the compiled kernel (laws at the segment's pieces)."""
@@ -198,3 +188,13 @@ def postprocessor(problem, runner, reference):
         out = np.empty(self._ns)
         self._stops_k(t, np.ascontiguousarray(y, dtype=float), t if self.select is None else self.select, out)
         return out
+
+
+def postprocessor(problem, runner, reference):
+    """The post-processing of a run: the compiled one of a compiled run, the generated one-call
+    version for the interpreted backends, ``reference`` for problems without generated code."""
+    if runner is not None:
+        return runner.post
+    if problem._fast is not None and "post_at" in problem._fast:
+        return lambda p, ts, ys: loops.postprocess_python(p, ts, ys, reference)
+    return reference
