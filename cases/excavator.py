@@ -139,6 +139,8 @@ class Excavator(Case):
             m.add_output(f"F_d_{pad}", J * p["d_z"] * uz_dot)        # damper force on the machine [N]
             m.add_output(f"F_y_{pad}", -J * p["c_y"] * uy)           # shear force on the machine [N]
             m.add_output(f"J_{pad}", J)
+            m.add_output(f"P{i}_y", P[0])   # pad point [m] (the report's schematic draws it)
+            m.add_output(f"P{i}_z", P[1])
         for nm, pt in (("A", A), ("B", B), ("C", C)):
             m.add_output(f"{nm}_y", pt[0])
             m.add_output(f"{nm}_z", pt[1])
