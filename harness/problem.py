@@ -77,6 +77,12 @@ class Problem:
         """``J_i = 1.0`` iff ``u_i > 0`` at the state."""
         return [1.0 if u > 0.0 else 0.0 for u in self.gaps(t, y, lv)]
 
+    def describe_state(self, y) -> str:
+        """``name=value`` of every coordinate and velocity of ``y`` (for stop and failure messages)."""
+        n = self.n
+        return ", ".join([f"{nm}={float(y[i]):.6g}" for i, nm in enumerate(self.names)]
+                         + [f"{nm}_dot={float(y[n + i]):.6g}" for i, nm in enumerate(self.names)])
+
     def breakpoints(self, t0: float, t1: float) -> list:
         return self.model.breakpoints(t0, t1)
 

@@ -349,7 +349,8 @@ def _fixed_step_loop(setup: Setup, solver, ev: Evaluator, h: float, t_end: float
             hit = [i for i, s in enumerate(sv) if s >= 0]
             if hit:
                 status = problem.stop_status[hit[0]]
-                message = f"{problem.stop_names[hit[0]]} at t = {tb:.6g} s (first step point past it)"
+                message = (f"{problem.stop_names[hit[0]]} at t = {tb:.6g} s (first step point past it); "
+                           f"state {problem.describe_state(state.y)}")
                 break
         if progress and time.perf_counter() - t_last_print > 1.0:
             progress(tb, t_end)
@@ -427,7 +428,7 @@ def _adaptive_loop(setup: Setup, solver, ev: Evaluator, t_end: float, progress):
                 continue
             s = k - nc
             status = problem.stop_status[s]
-            message = f"{problem.stop_names[s]} at t = {te:.6g} s"
+            message = f"{problem.stop_names[s]} at t = {te:.6g} s; state {problem.describe_state(ye)}"
             t = te
             break
         t, y = seg_end, res.y[-1]

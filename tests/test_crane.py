@@ -315,3 +315,13 @@ def test_prescribed_jib_law_is_accepted():
     """A moving jib (beta(t) law, in deg): C still at round-off with the tight solver."""
     r = run("crane", DOP853(**TIGHT), t_end=1.0, params={"beta_law": "40 + 2*sin(3*t)"})
     assert r.status == "ok" and r.delta_E < 1e-12
+
+
+def test_tip_over_summary_names_time_and_state():
+    """Issue 3: the run ends with status tipped, the time and the state, and the summary line says so."""
+    from harness.simulate import run
+
+    r = run("crane", "rk4", h=0.01, params={"load": "constant"})
+    line = r.summary_line()
+    assert r.status == "tipped" and "status=tipped" in line
+    assert "t = 4.02 s" in line and "phi=-0.30" in line and "gamma_dot=" in line

@@ -180,7 +180,8 @@ def rk4_compiled(mod, problem, y0, h: float, t_end: float, breakpoint_aware: boo
         message = f"non-finite state or singular mass matrix at t = {t_bad:.6g} s"
     elif code == 3:
         status = problem.stop_status[stop_i]
-        message = f"{problem.stop_names[stop_i]} at t = {kfull * h:.6g} s (first step point past it)"
+        message = (f"{problem.stop_names[stop_i]} at t = {kfull * h:.6g} s (first step point past it); "
+                   f"state {problem.describe_state(ys[-1])}")
     return ts, ys, events, status, message, {"n_steps": int(nsteps), "n_rejected": 0}, None, int(n_rhs)
 
 
@@ -566,7 +567,8 @@ def ga_compiled(mod, problem, solver, y0, h: float, t_end: float, breakpoint_awa
         message = f"non-finite state or singular mass matrix at t = {t_bad:.6g} s"
     elif code == 3:
         status = problem.stop_status[stop_i]
-        message = f"{problem.stop_names[stop_i]} at t = {kfull * h:.6g} s (first step point past it)"
+        message = (f"{problem.stop_names[stop_i]} at t = {kfull * h:.6g} s (first step point past it); "
+                   f"state {problem.describe_state(ys[-1])}")
     elif code == 4:
         hb = float(info[9])
         status = "failed"
