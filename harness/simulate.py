@@ -600,6 +600,10 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
     dK = checking.delta_K(sc["C"], sc["T_rel"], sc["V_s"])
     finite = np.isfinite(sc["C"])
     max_C = float(np.max(np.abs(sc["C"]))) if finite.all() else float("inf")
+    if status in ("diverged", "failed"):
+        # a run that blew up or stopped integrating is never "correct", however small C was
+        # on the part computed before (a singular mass matrix at t = 0 leaves C = 0 on one sample)
+        dE = dP = dK = max_C = float("inf")
     settings = dict(slv.settings)
     return Run(case=case_obj.name, solver=slv.spec, settings=settings, params=setup.params,
                t=np.asarray(t_out), q=np.asarray(y_out)[:, :n], qd=np.asarray(y_out)[:, n:2 * n],

@@ -100,3 +100,4 @@ def test_singular_mass_matrix_is_a_status_for_every_solver_kind():
     for solver in ("rk4", "DOP853", "Radau", "newmark-avg"):
         r = run(Singular(), solver, backend="python") if solver in ("rk4", "newmark-avg") else run(Singular(), solver)
         assert r.status == "diverged" and "t = 0" in r.message, (solver, r.status, r.message)
+        assert r.delta_E == float("inf") and r.delta_K == float("inf")  # never "correct"

@@ -145,4 +145,8 @@ def test_detection_matrix_on_random_trees(tmp_path):
         if m.power_free:
             assert row.C_detect <= 0.03, name
         else:
-            assert row.C_detect >= 0.95, name
+            # over the trees where the error acted on the run: an ungated damper on pads that never
+            # open changes nothing along that trajectory, and no oracle on the run can see it
+            # (docs/mutations.md); the second formulation, which samples open contacts, does
+            assert row.C_detect_exercised >= 0.95, name
+            assert row.n_exercised >= 0.5 * row.n_applicable, name
