@@ -145,6 +145,7 @@ class Run:
     datum: float
     stats: dict
     step_sizes: np.ndarray = field(default_factory=lambda: np.empty(0))
+    warnings: list = field(default_factory=list)
     step_y: np.ndarray = field(default_factory=lambda: np.empty((0, 0)))
 
     @property
@@ -172,7 +173,7 @@ class Run:
             "delta_E": self.delta_E, "delta_K": self.delta_K, "delta_P": self.delta_P,
             "max_abs_C": self.max_abs_C, "max_scale": self.max_scale, "t_peak_C": self.t_peak_C,
             "datum_m": self.datum, **self.stats, "n_events": len(self.events),
-            "versions": versions(),
+            "warnings": list(self.warnings), "versions": versions(),
         }
 
     def summary_line(self) -> str:
@@ -182,6 +183,8 @@ class Run:
              f"wall={self.stats['wall_s']:.3g}s")
         if self.status not in ("ok",):
             s += f" ({self.message})"
+        for w in self.warnings:
+            s += f" WARNING: {w}"
         return s
 
 
@@ -605,7 +608,8 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
         # on the part computed before (a singular mass matrix at t = 0 leaves C = 0 on one sample)
         dE = dP = dK = max_C = float("inf")
     settings = dict(slv.settings)
-    return Run(case=case_obj.name, solver=slv.spec, settings=settings, params=setup.params,
+    return Run(warnings=_model_warnings(problem.model, events),
+               case=case_obj.name, solver=slv.spec, settings=settings, params=setup.params,
                t=np.asarray(t_out), q=np.asarray(y_out)[:, :n], qd=np.asarray(y_out)[:, n:2 * n],
                names=list(problem.names), columns=cols, step_t=ts, step_C=sc["C"], events=events,
                status=status, message=message, t_stop=float(ts[-1]), t_end=float(t_end),
@@ -613,6 +617,17 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
                max_scale=checking.energy_scale(sc["E"], sc["Z_T"], sc["Z"]),
                t_peak_C=checking.peak_time(ts, np.nan_to_num(sc["C"], nan=np.inf)),
                datum=problem.model.datum, stats=stats, step_sizes=np.diff(ts), step_y=ys)
+
+
+def _model_warnings(model, events) -> list:
+    """Modelling problems the run revealed: a spring kept in ``V`` but gated by a contact that opened
+    (its stored energy vanishes at the opening, so ``C`` jumps there; method.md: model it as a force)."""
+    opened = {e["contact"] for e in events if e["kind"] == "opening"}
+    bad = sorted(s.name for s in model.springs if s.gate in opened)
+    if not bad:
+        return []
+    return [f"spring(s) {', '.join(bad)} in V are gated by a contact that opened: their energy jumps "
+            f"at the opening and C with it; model them as force elements (add_force_element)"]
 
 
 def _dense_eval(dense, t_out, ts, ys):

@@ -424,3 +424,15 @@ def test_normalisation_study(rk4_all, tight, capsys):
     for name in ("A plain", "B aware"):
         assert by[(name, 0.005)]["delta_K"] < EPS / 10 < EPS * 3 < by[(name, 0.03)]["delta_K"]
         assert by[(name, 0.03)]["delta_E"] < 1e-5 and by[(name, 0.03)]["C_over_T_plus_Vs"] < 1e-2
+
+
+def test_gated_spring_in_V_that_opens_is_warned_about():
+    """A shear spring kept in V (the spec's form) whose pad opens makes C jump: the run says so."""
+    from harness.simulate import run
+
+    lift = {"example": "B", "boom_scale": 4, "t_end": 1.5}
+    bad = run("excavator", "DOP853:rtol=1e-10:atol=1e-12", params={**lift, "shear": "V"})
+    good = run("excavator", "DOP853:rtol=1e-10:atol=1e-12", params={**lift, "shear": "f"})
+    assert any(e["kind"] == "opening" for e in bad.events)
+    assert bad.warnings and "pad_rear_y" in bad.warnings[0] and "WARNING" in bad.summary_line()
+    assert good.warnings == [] and good.max_abs_C < 1e-6 < bad.max_abs_C
