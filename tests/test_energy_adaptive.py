@@ -5,12 +5,12 @@ import numpy as np
 import pytest
 
 from harness import checking
-from harness.case import Case, InputError, get_case
-from harness.model import Model
+from harness.case import InputError, get_case
 from harness.simulate import run
 from solvers import make_solver
 from solvers.base import SettingsError
 from solvers.energy_adaptive import HermiteDense
+from testmodels import BouncingBall, bounce_times
 
 
 def fixed_rk4_steps_for(case, target, t_end=10.0):
@@ -91,33 +91,11 @@ def test_hermite_dense_is_cubic_exact():
         assert d(s)[0] == pytest.approx(s**3, rel=1e-13)
 
 
-class Ball(Case):
-    """A 1 kg ball thrown up from ``z0`` with ``v0`` onto a bilinear ground spring; stops above 0.6 m."""
-
-    name = "ball"
-    params = {"k": 1e4, "z0": 0.5, "v0": 0.0, "t_end": 1.0}
-    state_params = ("z0", "v0", "t_end")
-    t_end = 1.0
-    h = 1e-3
-
-    def build_model(self, p):
-        m = Model("ball")
-        z, = m.coordinates("z")
-        m.add_body("ball", 1.0, (0, z))
-        m.add_spring("ground", -z, p["k"], unilateral=True)
-        m.stop_when("high", z - 0.6, "escaped")
-        return m
-
-    def initial_state(self, problem, p):
-        return [p["z0"]], [p["v0"]]
+Ball = BouncingBall
 
 
 def test_contact_events_located():
-    g, k, z0 = 9.81, 1e4, 0.5
-    w, v = math.sqrt(k), math.sqrt(2 * g * z0)
-    t1 = math.sqrt(2 * z0 / g)
-    t2 = t1 + (math.pi + 2 * math.atan(g / (w * v))) / w
-    exact = [t1, t2, t2 + 2 * v / g]
+    exact = bounce_times()
     r = run(Ball(), "rk4-energy:eps=1e-5")
     assert r.status == "ok"
     assert [e["kind"] for e in r.events] == ["closing", "opening", "closing"]

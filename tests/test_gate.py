@@ -10,16 +10,9 @@ import pytest
 from harness import gate
 from harness.cli import main as cli_main
 from harness.simulate import run
+from testmodels import GATE_CHECK
 
-# a short oscillator run keeps these tests fast (t_end = 1 s, 100 RK4 steps)
-CHECK = """
-[[tool.harness.gate.check]]
-case = "oscillator"
-solver = "rk4"
-h = 0.05
-t_end = 1.0
-delta_E_max = {bound}
-"""
+CHECK = GATE_CHECK
 
 
 def _write(tmp_path, text, name="gate.toml"):

@@ -9,11 +9,11 @@ import math
 import numpy as np
 import pytest
 
-from harness.case import Case, get_case
-from harness.model import Model
+from harness.case import get_case
 from harness.simulate import run
 from solvers.base import StepState
 from solvers.newmark import NewmarkAvg
+from testmodels import BouncingBall, bounce_times
 
 KINK = {"law": "kinked", "k": 4.0, "mu": 0.05, "mu2": 0.5, "t_kink": 0.7871}
 T_END = 1.5
@@ -64,32 +64,7 @@ def test_stale_acceleration_across_breakpoint_is_caught():
     assert stale < 1.7 and errs_stale[-1] > 3 * errs_good[-1], (stale, errs_stale, errs_good)
 
 
-class Bounce(Case):
-    """A 1 kg ball dropped from ``z0`` onto a bilinear ground spring ``k`` (exact event times)."""
-
-    name = "bounce"
-    params = {"k": 1e4, "z0": 0.5}
-    t_end = 1.0
-    h = 1e-3
-
-    def build_model(self, p):
-        m = Model("bounce")
-        z, = m.coordinates("z")
-        m.add_body("ball", 1.0, (0, z))
-        m.add_spring("ground", -z, p["k"], unilateral=True)
-        return m
-
-    def initial_state(self, problem, p):
-        return [p["z0"]], [0.0]
-
-
-def bounce_times(k=1e4, z0=0.5, g=9.81):
-    """Closing, opening and the next closing time [s] of the elastic bounce."""
-    w = math.sqrt(k)
-    v = math.sqrt(2 * g * z0)
-    t1 = math.sqrt(2 * z0 / g)
-    t2 = t1 + (math.pi + 2 * math.atan(g / (w * v))) / w
-    return [t1, t2, t2 + 2 * v / g]
+Bounce = BouncingBall
 
 
 @pytest.mark.parametrize("spec", ["rk4", "newmark-avg", "genalpha"])

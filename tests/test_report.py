@@ -21,15 +21,9 @@ import pytest
 from harness.cli import main as cli_main
 from harness.report import build_report
 from harness.report import plans, sections
+from testmodels import GATE_CHECK
 
-GATE = """
-[[tool.harness.gate.check]]
-case = "oscillator"
-solver = "rk4"
-h = 0.05
-t_end = 1.0
-delta_E_max = {bound}
-"""
+GATE = GATE_CHECK
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                   "--disable-background-networking", "--disable-component-update", "--disable-sync",
                   "--hide-scrollbars"]

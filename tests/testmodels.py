@@ -1,5 +1,9 @@
 """Small models used by several tests (not a case: no registry entry)."""
+import math
+
 import sympy as sp
+
+from harness.case import Case
 
 from harness.laws import Linear, PiecewiseLinear, Smooth
 from harness.model import Model, t
@@ -33,3 +37,46 @@ def rich_model(mass_flow="paper"):
     m.add_point_force("push", end, (3.0 * sp.cos(t), 0.0))
     m.add_generalized_force([-0.5 * ad, 0])
     return m
+
+
+#: a one-check gate config on a short oscillator run (t_end = 1 s, 20 RK4 steps); ``{bound}`` is the
+#: delta_E bound (tests of harness.gate and of the report's gate header)
+GATE_CHECK = """
+[[tool.harness.gate.check]]
+case = "oscillator"
+solver = "rk4"
+h = 0.05
+t_end = 1.0
+delta_E_max = {bound}
+"""
+
+
+class BouncingBall(Case):
+    """A 1 kg ball started at ``z0`` with ``v0`` onto a bilinear ground spring ``k`` [N/m]; the run
+    stops (status ``escaped``) if the ball rises above ``z_stop`` [m]."""
+
+    name = "ball"
+    params = {"k": 1e4, "z0": 0.5, "v0": 0.0, "z_stop": 0.6, "t_end": 1.0}
+    state_params = ("z0", "v0", "t_end")
+    t_end = 1.0
+    h = 1e-3
+
+    def build_model(self, p):
+        m = Model("ball")
+        z, = m.coordinates("z")
+        m.add_body("ball", 1.0, (0, z))
+        m.add_spring("ground", -z, p["k"], unilateral=True)
+        m.stop_when("high", z - p["z_stop"], "escaped")
+        return m
+
+    def initial_state(self, problem, p):
+        return [p["z0"]], [p["v0"]]
+
+
+def bounce_times(k=1e4, z0=0.5, g=9.81):
+    """Exact closing, opening and next closing times [s] of the ball dropped from rest at ``z0``."""
+    w = math.sqrt(k)
+    v = math.sqrt(2 * g * z0)
+    t1 = math.sqrt(2 * z0 / g)
+    t2 = t1 + (math.pi + 2 * math.atan(g / (w * v))) / w
+    return [t1, t2, t2 + 2 * v / g]

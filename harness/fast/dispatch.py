@@ -174,21 +174,20 @@ class CompiledEvaluator(_evaluator_class()):
             raise SingularMassMatrix(f"mass matrix not positive definite at t = {t:.6g} s")
         return out
 
-    def gaps(self, t, y):
-        """The event functions' gaps, by the compiled kernel (laws at the segment's pieces)."""
-        if not self._nc:
+    def _values(self, kernel, count, t, y):
+        """``count`` values of a compiled per-state kernel (laws at the segment's pieces)."""
+        if not count:
             return []
-        out = np.empty(self._nc)
-        self._gaps_k(t, np.ascontiguousarray(y, dtype=float), t if self.select is None else self.select, out)
+        out = np.empty(count)
+        kernel(t, np.ascontiguousarray(y, dtype=float), t if self.select is None else self.select, out)
         return out
+
+    def gaps(self, t, y):
+        """The event functions' gaps, by the compiled kernel."""
+        return self._values(self._gaps_k, self._nc, t, y)
 
     def stop_values(self, t, y):
-        if not self._ns:
-            return []
-        out = np.empty(self._ns)
-        self._stops_k(t, np.ascontiguousarray(y, dtype=float), t if self.select is None else self.select, out)
-        return out
-
+        return self._values(self._stops_k, self._ns, t, y)
 
 def postprocessor(problem, runner, reference):
     """The post-processing of a run: the compiled one of a compiled run, the generated one-call
