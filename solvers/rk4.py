@@ -1,7 +1,15 @@
 """Classical fourth-order Runge-Kutta with a fixed step (the paper's integrator)."""
 from __future__ import annotations
 
-from .base import FixedStepSolver, StepState, register
+import numpy as np
+
+from .base import FixedStepSolver, Param, StepState, register
+
+SUMMATIONS = ("compensated", "plain")
+
+
+def _summation_check(v):
+    return None if v in SUMMATIONS else f"is not one of {', '.join(SUMMATIONS)}"
 
 
 @register
@@ -10,11 +18,29 @@ class RK4(FixedStepSolver):
 
     Contact states and law pieces are evaluated per stage by the evaluator (the specs' plain
     convention) unless the driver freezes them for the step.
+
+    ``summation=compensated`` (the default) adds each step's increment to ``y`` with Kahan's
+    compensated summation: the rounding error of ``y_n + incr`` is carried in the state and
+    subtracted from the next increment.  Plain summation lets round-off grow with the number of
+    steps ``N`` (roughly ``N eps`` relative in the running integrals ``Z_T, Z`` and so in ``C``),
+    which puts a floor under ``delta_E`` that rises as ``h`` falls; compensated, the floor stays near
+    ``eps``.  The stages are the same in both; only the sum that forms ``y_{n+1}`` differs.
+    ``summation=plain`` reproduces the textbook update bit for bit.
     """
 
     name = "rk4"
     order = 4
     description = "classical Runge-Kutta, fixed step h"
+    params = {"summation": Param("compensated", _summation_check,
+                                 "update of y: compensated (Kahan, default) | plain", kind=str)}
+
+    @property
+    def compensated(self) -> bool:
+        return self.settings["summation"] == "compensated"
+
+    def start(self, ev, t0, y0):
+        y = np.array(y0, dtype=float)
+        return StepState(y, {"carry": np.zeros_like(y)} if self.compensated else {})
 
     def step(self, ev, t, state, h):
         y = state.y
@@ -23,4 +49,9 @@ class RK4(FixedStepSolver):
         k2 = F(t + 0.5 * h, y + 0.5 * h * k1)
         k3 = F(t + 0.5 * h, y + 0.5 * h * k2)
         k4 = F(t + h, y + h * k3)
-        return StepState(y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4))
+        incr = (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        if not self.compensated:
+            return StepState(y + incr)
+        d = incr - state.extra["carry"]
+        y_new = y + d
+        return StepState(y_new, {"carry": (y_new - y) - d})

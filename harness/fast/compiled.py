@@ -146,7 +146,7 @@ def _warm_calls(mod, problem, kind):
     y0[:n] = 1.0  # any state: the loop runs no step (N = 0)
     nc = len(problem.contact_names)
     if kind == "rk4":
-        mod.rk4_loop(y0, 1.0, 0, np.empty(0), False, np.empty(1), np.empty((1, 2 * n + 2)),
+        mod.rk4_loop(y0, 1.0, 0, np.empty(0), False, True, np.empty(1), np.empty((1, 2 * n + 2)),
                      np.empty((1, nc)), np.zeros(7))
     else:
         mod.ga_loop(y0, 1.0, 0, np.empty(0), False, 0.0, 0.0, 0.25, 0.5, 1e-10, 20, np.empty(1),

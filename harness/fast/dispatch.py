@@ -65,7 +65,8 @@ class CompiledRunner:
     def __call__(self, setup, h, t_end, breakpoint_aware):
         y0 = np.concatenate([setup.q0, setup.qd0, [0.0, 0.0]])
         if self.kind == "rk4":
-            return loops.rk4_compiled(self.mod, self.problem, y0, h, t_end, breakpoint_aware)
+            return loops.rk4_compiled(self.mod, self.problem, y0, h, t_end, breakpoint_aware,
+                                      self.solver.compensated)
         *out, self.n_jac, self.last_stats = loops.ga_compiled(self.mod, self.problem, self.solver, y0,
                                                               h, t_end, breakpoint_aware)
         return tuple(out)

@@ -22,12 +22,15 @@ import numpy as np
 #: code once instead of once per calling function (numba links a copy of each callee).
 LOOPS = r'''
 @njit(cache=True, error_model='numpy')
-def rk4_loop(y0, h, N, bps, split, ts, ys, G, info):
+def rk4_loop(y0, h, N, bps, split, comp, ts, ys, G, info):
     """info <- [n_rec, n_steps, status (0 ok, 1 non-finite, 2 singular, 3 stop), t_bad, stop index,
-    full steps done, n_rhs].  The stages follow solvers/rk4.py operation by operation."""
+    full steps done, n_rhs].  The stages and the (compensated if ``comp``) update follow
+    solvers/rk4.py operation by operation."""
     m = y0.shape[0]
     y = y0.copy()
     ynew = np.empty(m)
+    carry = np.zeros(m)
+    cnew = np.empty(m)
     K = np.empty((4, m))
     tmp = np.empty(m)
     g = np.empty(max(N_C, 1))
@@ -87,7 +90,13 @@ def rk4_loop(y0, h, N, bps, split, ts, ys, G, info):
                     break
                 c6 = hh / 6.0
                 for i in range(m):
-                    ynew[i] = y[i] + c6 * (((K[0, i] + 2.0 * K[1, i]) + 2.0 * K[2, i]) + K[3, i])
+                    inc = c6 * (((K[0, i] + 2.0 * K[1, i]) + 2.0 * K[2, i]) + K[3, i])
+                    if comp:
+                        d = inc - carry[i]
+                        ynew[i] = y[i] + d
+                        cnew[i] = (ynew[i] - y[i]) - d
+                    else:
+                        ynew[i] = y[i] + inc
                 nsteps += 1
                 fin = True
                 for i in range(m):
@@ -98,6 +107,8 @@ def rk4_loop(y0, h, N, bps, split, ts, ys, G, info):
                     t_bad = sub_t + hh
                     break
                 y[:] = ynew
+                if comp:
+                    carry[:] = cnew
                 sub_t = sub_t + hh
                 ts[nrec] = sub_t
                 ys[nrec, :] = y
@@ -158,7 +169,8 @@ def events_from_gaps(G: np.ndarray, kfull: int, h: float, contact_names) -> list
     return events
 
 
-def rk4_compiled(mod, problem, y0, h: float, t_end: float, breakpoint_aware: bool):
+def rk4_compiled(mod, problem, y0, h: float, t_end: float, breakpoint_aware: bool,
+                 compensated: bool = True):
     """The compiled RK4 loop; returns what ``_fixed_step_loop`` returns, plus ``n_rhs``."""
     n = problem.n
     N = int(round(t_end / h))
@@ -169,7 +181,8 @@ def rk4_compiled(mod, problem, y0, h: float, t_end: float, breakpoint_aware: boo
     nc = len(problem.contact_names)
     G = np.empty((N + 1, nc))
     info = np.zeros(7)
-    mod.rk4_loop(np.asarray(y0, float), float(h), N, bps, bool(breakpoint_aware), ts, ys, G, info)
+    mod.rk4_loop(np.asarray(y0, float), float(h), N, bps, bool(breakpoint_aware), bool(compensated),
+                 ts, ys, G, info)
     nrec, nsteps, code, t_bad, stop_i, kfull, n_rhs = info
     nrec, kfull, code, stop_i = int(nrec), int(kfull), int(code), int(stop_i)
     ts, ys = ts[:nrec].copy(), ys[:nrec].copy()
@@ -505,6 +518,8 @@ def ga_loop(y0, h, N, bps, split, am, af, beta, gamma, tol, max_iter, ts, ys, G,
                 h_prev = hh
                 has_prev = True
                 y[:] = ynew
+                if comp:
+                    carry[:] = cnew
                 sub_t = sub_t + hh
                 ts[nrec] = sub_t
                 ys[nrec, :] = y
