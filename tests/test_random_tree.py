@@ -7,7 +7,8 @@ Each property is checked against something independent of the generator under te
 * for constant-mass trees, ``M`` and ``r`` agree with ``sympy.physics.mechanics`` (tests/tree_mechanics.py,
   built from the tree's numbers only);
 * ``C`` and the trajectory do not depend on the order in which bodies and coordinates are listed;
-* ``delta_E`` falls with the step size at RK4's order 4 (step sizes scaled by the tree's spectral radius).
+* ``delta_E`` falls with the step size at RK4's order 4 (step sizes scaled by the tree's spectral radius;
+  the order from a two-term expansion fit, see :func:`observed_order`).
 
 Each has a seeded-failure twin (a mutated equation, model or listing that the same check rejects).
 Profiles: the default (fast) runs a few trees per property inside the default suite; the
@@ -32,15 +33,28 @@ from cases.random_tree import TIGHT_SOLVER, build_model, initial_state, random_s
 from harness.case import get_case  # noqa: E402
 from harness.mutation import accel_difference, compile_equations, mutate_equations, random_states  # noqa: E402
 from harness.nielsen import derive  # noqa: E402
+from harness.orders import FLOOR_FACTOR, fit_expansion_order  # noqa: E402
 from harness.problem import compile_model  # noqa: E402
 from harness.simulate import run  # noqa: E402
+from solvers.base import StepState  # noqa: E402
+from solvers.rk4 import RK4  # noqa: E402
 
 #: the bound on delta_E of a correct tree under TIGHT_SOLVER (the issue's 1e-7)
 DELTA_E_BOUND = 1e-7
 #: relative agreement of two formulations' M and r (round-off of the generated code)
 FORM_TOL = 1e-9
-#: RK4's order and the shortfall allowed for a two-point estimate in the asymptotic range
+#: RK4's order and the shortfall allowed for the fitted order of delta_E
 RK4_ORDER, ORDER_SLACK = 4.0, 0.5
+#: the smallest round-off floor of delta_E assumed under compensated RK4 (measured 1.5e-15..5e-15
+#: over up to 3e4 steps on most trees); a tree's floor is the larger of it and FLOOR_SOLVER's
+#: delta_E on the same run (1.2e-14 on seed 314598, where RK4's ladder levels off at 2.3e-14);
+#: samples below FLOOR_FACTOR times the floor are left out of the order fit
+ROUNDOFF_FLOOR = 3e-15
+FLOOR_SOLVER = "DOP853:rtol=1e-13:atol=1e-15"
+#: a FLOOR_SOLVER delta_E above this is not round-off: the equations do not keep C constant
+MAX_FLOOR = 1e-12
+#: samples above this (1 % of the energy scale) are far from the asymptotic range and left out of the fit
+PRE_ASYMPTOTIC = 1e-2
 
 SLOW_N = int(os.environ.get("RANDOM_TREE_SLOW_EXAMPLES", "500"))
 _common = dict(deadline=None, database=None, print_blob=True,
@@ -114,39 +128,85 @@ def check_order_invariance(spec, order=5):
     return dq, dC
 
 
-def observed_order(spec, problem=None, t_end=0.5, rho_h=0.0125):
-    """``(order, h, delta_E pair)`` of RK4 between ``h`` and ``h/2``, ``h = rho_h / rho`` with ``rho``
-    the spectral radius of the first-order Jacobian at the start.
-
-    ``rho h = 0.0125`` puts the pair in the asymptotic range: at ``rho h = 0.05`` a smooth one-body
-    tree still shows 3.3 (seed 7701: 3.30, 3.74, 3.89 for ``rho h`` = 0.05, 0.025, 0.0125; a 6-body
-    tree, seed 44: 2.51, 3.58, 3.82), the two-point estimate's deviation from 4 shrinking like ``h``.
-    ``h`` is doubled (up to ``rho h = 0.1``) while ``delta_E(h/2)`` sits near round-off (< 1e-13);
-    ``t_end`` is cut to 2000 steps of ``h``.
-    """
+def _setup_with(spec, problem=None):
     su = _setup(spec)
     if problem is not None:
         import dataclasses
         su = dataclasses.replace(su, problem=problem)
+    return su
+
+
+def _t_end(su, t_end):
+    """``t_end`` cut to ``2000 * 0.0125 / rho`` (stiff trees) and ``rho`` [1/s], the spectral radius
+    of the first-order Jacobian at the start."""
     y0 = np.concatenate([su.q0, su.qd0, [0.0, 0.0]])
-    rho = float(np.max(np.abs(np.linalg.eigvals(su.problem.jacobian(0.0, y0)))))
-    h = min(rho_h / max(rho, 1e-6), 0.01)
-    t_end = min(t_end, 2000 * h)
-    h = t_end / math.ceil(t_end / h)
-    for _ in range(3):
-        d = [run(CASE, "rk4", h=hh, t_end=t_end, setup=su, breakpoint_aware=True).delta_E
-             for hh in (h, h / 2)]
-        if d[1] >= 1e-13 or rho * h > 0.1:
+    rho = max(float(np.max(np.abs(np.linalg.eigvals(su.problem.jacobian(0.0, y0))))), 1e-6)
+    return min(t_end, 25.0 / rho), rho
+
+
+def delta_E_ladder(spec, problem=None, t_end=0.5, guard=FLOOR_FACTOR * ROUNDOFF_FLOOR, rho_h0=0.1,
+                   halvings=8, solver="rk4"):
+    """``(h, delta_E)`` of ``solver`` (breakpoint-aware) at ``rho h = rho_h0 / 2^(k/2)``,
+    ``k = 0, 1, ...`` (see :func:`_t_end`; two samples per halving: RK4's delta_E falls by 16-32
+    per halving, so a tree whose error is small at ``rho_h0`` reaches round-off in 3 halvings),
+    until ``delta_E`` is below ``guard``, after ``halvings``, or once two halvings have cut it by
+    less than 2 (slower than order 1/2: a defect, not truncation)."""
+    su = _setup_with(spec, problem)
+    t_end, rho = _t_end(su, t_end)
+    hs, ds = [], []
+    for k in range(2 * halvings + 1):
+        h = t_end / math.ceil(t_end * rho * 2 ** (k / 2) / rho_h0)
+        hs.append(h)
+        ds.append(run(CASE, solver, h=h, t_end=t_end, setup=su, breakpoint_aware=True).delta_E)
+        if not ds[-1] >= guard or (k >= 4 and not ds[-1] < ds[-5] / 2):
             break
-        h *= 2
-    return math.log2(d[0] / d[1]), h, d
+    return np.array(hs), np.array(ds)
 
 
-def check_convergence(spec):
-    order, h, d = observed_order(spec)
-    assert order > RK4_ORDER - ORDER_SLACK, (f"{spec}: delta_E {d[0]:.3e} -> {d[1]:.3e} from h = {h:.3g} "
-                                             f"to h/2: observed order {order:.2f} < {RK4_ORDER - ORDER_SLACK}")
-    return order
+def roundoff_floor(spec, problem=None, t_end=0.5) -> float:
+    """The tree's round-off floor of ``delta_E``: ``max(ROUNDOFF_FLOOR, FLOOR_SOLVER's delta_E)``."""
+    su = _setup_with(spec, problem)
+    r = run(CASE, FLOOR_SOLVER, t_end=_t_end(su, t_end)[0], setup=su)
+    return max(ROUNDOFF_FLOOR, r.delta_E)
+
+
+def observed_order(spec, problem=None, solver="rk4"):
+    """``(fit, h, delta_E, floor)``: the order of RK4's ``delta_E`` from the two-term expansion fit
+    (:func:`harness.orders.fit_expansion_order`) over the ladder's samples between the round-off
+    guard (``FLOOR_FACTOR`` times :func:`roundoff_floor`) and ``PRE_ASYMPTOTIC``; a ladder that
+    reached the guard with fewer than 4 such samples is run again over 2 s (the error grows with
+    the run's length, the round-off floor hardly).
+
+    Why not the slope between two step sizes: on these trees ``delta_E ~ |a h^4 + b h^5|`` with the
+    two terms of opposite sign and comparable size over the usable range: the two-point orders swing
+    (seed 2, one body: 5.2, 5.9, 5.3, 2.6, 3.6, 3.8 from ``rho h = 0.1``; seed 137, six bodies: 2.6,
+    3.6, 3.8, 3.9; seed 107: 5.3, 6.7, 3.1, 3.2, 3.7, 3.8) and a straight-line fit over any fixed
+    range reads 3.3-3.5 on a few trees in 65.  The two-term fit on this ladder reads 3.66-5.06,
+    median 4.0, over 87 trees (seeds 100-159, 200-219 and the earlier counterexamples).
+    """
+    for t_end in (0.5, 2.0):
+        floor = roundoff_floor(spec, problem, t_end)
+        if floor > MAX_FLOOR:
+            return None, None, None, floor
+        h, d = delta_E_ladder(spec, problem, t_end=t_end, guard=FLOOR_FACTOR * floor, solver=solver)
+        use = d < PRE_ASYMPTOTIC
+        fit = fit_expansion_order(h[use], d[use], floor=floor, floor_factor=FLOOR_FACTOR)
+        if fit.n >= 4 or d[-1] >= FLOOR_FACTOR * floor:
+            break
+    return fit, h, d, floor
+
+
+def check_convergence(spec, problem=None, solver="rk4"):
+    fit, h, d, floor = observed_order(spec, problem, solver)
+    assert floor <= MAX_FLOOR, (f"{spec}: {FLOOR_SOLVER} reaches delta_E = {floor:.3e} > {MAX_FLOOR:g}: "
+                                f"not round-off, the equations do not keep C constant")
+    ladder = ", ".join(f"{x:.2e}" for x in d)
+    assert fit.n >= 4, (f"{spec}: only {fit.n} samples of delta_E between the round-off guard "
+                        f"{FLOOR_FACTOR * floor:.2g} and {PRE_ASYMPTOTIC:g} ({ladder})")
+    assert fit.order > RK4_ORDER - ORDER_SLACK, (
+        f"{spec}: delta_E {ladder} from h = {h[0]:.3g} s halved: fitted order {fit.order:.2f} "
+        f"< {RK4_ORDER - ORDER_SLACK} (rms {fit.rms:.2f})")
+    return fit.order
 
 
 # ---------------------------------------------------------------------------------------------
@@ -265,13 +325,39 @@ def test_twin_order_check_fails_on_positional_state():
     assert np.max(np.abs(ra.q[:, idx] - rb.q)) > 1e-3
 
 
+class StaleStageTimeRK4(RK4):
+    """RK4 with a real slip: the middle stages evaluated at the step's start time (the state is
+    advanced, the time laws are not).  Exact on autonomous models, first order on these trees."""
+
+    def step(self, ev, t, state, h):
+        y = state.y
+        k1 = ev.F(t, y)
+        k2 = ev.F(t, y + 0.5 * h * k1)
+        k3 = ev.F(t, y + 0.5 * h * k2)
+        k4 = ev.F(t + h, y + h * k3)
+        return StepState(y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4))
+
+
+def test_twin_convergence_fails_on_stale_stage_times():
+    """An integrator slip that keeps C consistent at every step size but costs order: the order
+    check rejects it on a tree with time laws (and passes the correct RK4 on the same tree)."""
+    spec = random_spec(2, bodies=3, base="no")
+    assert check_convergence(spec) > RK4_ORDER - ORDER_SLACK
+    h, d = delta_E_ladder(spec, solver=StaleStageTimeRK4(), halvings=3)
+    fit = fit_expansion_order(h, d)
+    assert fit.order == pytest.approx(1.0, abs=0.2), fit
+
+
 def test_twin_convergence_fails_on_mutated_eom():
     """A mutated EOM's delta_E converges to the defect, not to zero: the order check rejects it."""
     spec = random_spec(2, bodies=3, base="no")
     su = _setup(spec)
     eq = mutate_equations(su.problem.eq, su.problem.model, "gravity_sign")
-    order, _, _ = observed_order(spec, compile_equations(su.problem.model, eq, share=su.problem))
-    assert order < RK4_ORDER - ORDER_SLACK
+    bad = compile_equations(su.problem.model, eq, share=su.problem)
+    with pytest.raises(AssertionError, match="delta_E"):
+        check_convergence(spec, bad)
+    h, d = delta_E_ladder(spec, bad)  # RK4 alone: delta_E stalls at the defect, it does not converge
+    assert len(d) == 5 and fit_expansion_order(h, d).order < 0.5
 
 
 # ---------------------------------------------------------------------------------------------
@@ -307,7 +393,11 @@ def test_slow_C_invariant_to_body_order(spec):
 @pytest.mark.slow
 @slow(max(SLOW_N // 10, 10))
 @given(tree_specs(base="no"))
-@example(random_spec(7701, 1, "no"))  # order 3.31 at rho h = 0.05 (the first slow run's failure)
+@example(random_spec(7701, 1, "no"))  # two-point order 3.31 at rho h = 0.05 (the first slow run)
+@example(random_spec(2, 1, "no"))  # two-point orders 5.0, 2.7, 3.7, 3.0 (later slow runs' failures)
+@example(random_spec(44, 6, "no"))
+@example(random_spec(139226, 6, "no"))
+@example(random_spec(910558, 1, "no"))  # the pair at rho h = 0.0125 ended at 1.7e-13 (round-off)
 def test_slow_delta_E_falls_at_rk4_order(spec):
     _record("convergence", spec, check_convergence(spec))
 
