@@ -189,6 +189,17 @@ def test_compiled_kernel_in_solve_ivp_reproduces_interpreted():
     assert CompiledEvaluator.stop_values is not Evaluator.stop_values
 
 
+def test_compiled_newmark_loop_on_the_pendulum():
+    """The default suite's guard on the compiled generalized-alpha loop (the smallest module:
+    ~5-10 s to compile cold): ``auto`` picks it only for long runs, so nothing else in the default
+    suite would notice a loop that no longer compiles (an edit to the RK4 loop once broke it)."""
+    pytest.importorskip("numba")
+    a = run("pendulum", "hht", h=0.01, backend="python")
+    b = run("pendulum", "hht", h=0.01, backend="numba")
+    assert b.stats["backend"] == "numba"
+    assert _same_run(a, b) <= 1e-12
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("solver", ["hht:alpha=-0.1", "genalpha:rho_inf=0.6", "newmark-avg"])
 @pytest.mark.parametrize("aware", [False, True])

@@ -518,8 +518,6 @@ def ga_loop(y0, h, N, bps, split, am, af, beta, gamma, tol, max_iter, ts, ys, G,
                 h_prev = hh
                 has_prev = True
                 y[:] = ynew
-                if comp:
-                    carry[:] = cnew
                 sub_t = sub_t + hh
                 ts[nrec] = sub_t
                 ys[nrec, :] = y
