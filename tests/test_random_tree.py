@@ -7,8 +7,9 @@ Each property is checked against something independent of the generator under te
 * for constant-mass trees, ``M`` and ``r`` agree with ``sympy.physics.mechanics`` (tests/tree_mechanics.py,
   built from the tree's numbers only);
 * ``C`` and the trajectory do not depend on the order in which bodies and coordinates are listed;
-* ``delta_E`` falls with the step size at RK4's order 4 (step sizes scaled by the tree's spectral radius;
-  the order from a two-term expansion fit, see :func:`observed_order`).
+* ``delta_E`` falls with the step size at the solver's declared order: RK4's 4 and the Newmark
+  family's 2 (1 for ``newmark-damped``); step sizes scaled by the tree's spectral radius, the order
+  from a two-term expansion fit (see :func:`observed_order`).
 
 Each has a seeded-failure twin (a mutated equation, model or listing that the same check rejects).
 Profiles: the default (fast) runs a few trees per property inside the default suite; the
@@ -26,6 +27,7 @@ import sys
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, example, given, settings
+from hypothesis import strategies as st
 
 sys.path.insert(0, os.path.dirname(__file__))
 
@@ -36,15 +38,19 @@ from harness.nielsen import derive  # noqa: E402
 from harness.orders import FLOOR_FACTOR, fit_expansion_order  # noqa: E402
 from harness.problem import compile_model  # noqa: E402
 from harness.simulate import run  # noqa: E402
-from solvers.base import StepState  # noqa: E402
+from solvers.base import StepState, make_solver  # noqa: E402
 from solvers.rk4 import RK4  # noqa: E402
 
 #: the bound on delta_E of a correct tree under TIGHT_SOLVER (the issue's 1e-7)
 DELTA_E_BOUND = 1e-7
 #: relative agreement of two formulations' M and r (round-off of the generated code)
 FORM_TOL = 1e-9
-#: RK4's order and the shortfall allowed for the fitted order of delta_E
+#: RK4's order and the shortfall allowed for the fitted order of delta_E (any solver)
 RK4_ORDER, ORDER_SLACK = 4.0, 0.5
+#: fixed-step second-order schemes whose delta_E order is checked like RK4's (declared orders 2, 2,
+#: 2, 2, 1); their ladder stops after NEWMARK_HALVINGS (order 2 reaches round-off only after ~20)
+NEWMARK_FAMILY = ("newmark-avg", "newmark-linear", "hht", "genalpha", "newmark-damped")
+NEWMARK_HALVINGS = 4
 #: the smallest round-off floor of delta_E assumed under compensated RK4 (measured 1.5e-15..5e-15
 #: over up to 3e4 steps on most trees); a tree's floor is the larger of it and FLOOR_SOLVER's
 #: delta_E on the same run (1.2e-14 on seed 314598, where RK4's ladder levels off at 2.3e-14);
@@ -170,7 +176,7 @@ def roundoff_floor(spec, problem=None, t_end=0.5) -> float:
     return max(ROUNDOFF_FLOOR, r.delta_E)
 
 
-def observed_order(spec, problem=None, solver="rk4"):
+def observed_order(spec, problem=None, solver="rk4", halvings=8):
     """``(fit, h, delta_E, floor)``: the order of RK4's ``delta_E`` from the two-term expansion fit
     (:func:`harness.orders.fit_expansion_order`) over the ladder's samples between the round-off
     guard (``FLOOR_FACTOR`` times :func:`roundoff_floor`) and ``PRE_ASYMPTOTIC``; a ladder that
@@ -188,7 +194,8 @@ def observed_order(spec, problem=None, solver="rk4"):
         floor = roundoff_floor(spec, problem, t_end)
         if floor > MAX_FLOOR:
             return None, None, None, floor
-        h, d = delta_E_ladder(spec, problem, t_end=t_end, guard=FLOOR_FACTOR * floor, solver=solver)
+        h, d = delta_E_ladder(spec, problem, t_end=t_end, guard=FLOOR_FACTOR * floor, solver=solver,
+                              halvings=halvings)
         use = d < PRE_ASYMPTOTIC
         fit = fit_expansion_order(h[use], d[use], floor=floor, floor_factor=FLOOR_FACTOR)
         if fit.n >= 4 or d[-1] >= FLOOR_FACTOR * floor:
@@ -196,16 +203,18 @@ def observed_order(spec, problem=None, solver="rk4"):
     return fit, h, d, floor
 
 
-def check_convergence(spec, problem=None, solver="rk4"):
-    fit, h, d, floor = observed_order(spec, problem, solver)
+def check_convergence(spec, problem=None, solver="rk4", halvings=8):
+    """The fitted order of ``solver``'s ``delta_E`` exceeds its declared order less ``ORDER_SLACK``."""
+    slv = make_solver(solver) if isinstance(solver, str) else solver
+    fit, h, d, floor = observed_order(spec, problem, slv, halvings)
     assert floor <= MAX_FLOOR, (f"{spec}: {FLOOR_SOLVER} reaches delta_E = {floor:.3e} > {MAX_FLOOR:g}: "
                                 f"not round-off, the equations do not keep C constant")
     ladder = ", ".join(f"{x:.2e}" for x in d)
     assert fit.n >= 4, (f"{spec}: only {fit.n} samples of delta_E between the round-off guard "
                         f"{FLOOR_FACTOR * floor:.2g} and {PRE_ASYMPTOTIC:g} ({ladder})")
-    assert fit.order > RK4_ORDER - ORDER_SLACK, (
-        f"{spec}: delta_E {ladder} from h = {h[0]:.3g} s halved: fitted order {fit.order:.2f} "
-        f"< {RK4_ORDER - ORDER_SLACK} (rms {fit.rms:.2f})")
+    assert fit.order > slv.order - ORDER_SLACK, (
+        f"{spec}: {slv.spec} delta_E {ladder} from h = {h[0]:.3g} s by sqrt(2): fitted order "
+        f"{fit.order:.2f} < {slv.order - ORDER_SLACK} (rms {fit.rms:.2f})")
     return fit.order
 
 
@@ -278,6 +287,12 @@ def test_delta_E_falls_at_rk4_order(spec):
     check_convergence(spec)
 
 
+@settings(FAST, max_examples=2)
+@given(tree_specs(max_bodies=3, base="no"), st.sampled_from(NEWMARK_FAMILY))
+def test_delta_E_falls_at_newmark_order(spec, solver):
+    check_convergence(spec, solver=solver, halvings=NEWMARK_HALVINGS)
+
+
 # ---------------------------------------------------------------------------------------------
 # seeded-failure twins: the same checks reject a wrong equation, model or listing
 TWIN = random_spec(5, bodies=3)
@@ -348,6 +363,17 @@ def test_twin_convergence_fails_on_stale_stage_times():
     assert fit.order == pytest.approx(1.0, abs=0.2), fit
 
 
+def test_twin_newmark_order_fails_on_rederived_acceleration():
+    """The generalized-alpha pitfall (acceleration re-derived from the EOM each step, see
+    tests/test_newmark.py) costs an order on a tree too; the same check rejects it."""
+    from test_newmark import RederivedAcceleration
+
+    spec = random_spec(2, bodies=3, base="no")
+    assert check_convergence(spec, solver="genalpha:rho_inf=0", halvings=NEWMARK_HALVINGS) > 1.9
+    with pytest.raises(AssertionError, match=r"fitted order (0\.9|1\.0)\d < 1\.5"):
+        check_convergence(spec, solver=RederivedAcceleration(rho_inf=0.0), halvings=NEWMARK_HALVINGS)
+
+
 def test_twin_convergence_fails_on_mutated_eom():
     """A mutated EOM's delta_E converges to the defect, not to zero: the order check rejects it."""
     spec = random_spec(2, bodies=3, base="no")
@@ -388,6 +414,13 @@ def test_slow_constant_mass_matches_sympy_mechanics(spec):
 @given(tree_specs())
 def test_slow_C_invariant_to_body_order(spec):
     _record("order", spec, check_order_invariance(spec)[1])
+
+
+@pytest.mark.slow
+@slow(max(SLOW_N // 25, 10))
+@given(tree_specs(base="no"), st.sampled_from(NEWMARK_FAMILY))
+def test_slow_delta_E_falls_at_newmark_order(spec, solver):
+    _record(f"convergence-{solver}", spec, check_convergence(spec, solver=solver, halvings=NEWMARK_HALVINGS))
 
 
 @pytest.mark.slow
