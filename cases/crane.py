@@ -94,6 +94,41 @@ class Crane(Case):
         "c_v": 2.0e7, "d_v": 2.0e4, "c_h": 1.0e7, "d_h": 2.0e4,
     }
     choices = {"load": ("variable", "constant"), "mass_flow": ("paper", "comoving")}
+    param_info = {
+        "load": ("", "variable | constant: the load's mass law (variable: m4 = m4_0 - m4_rate t, "
+                     "run V; constant: m4 = m4_0, run C)"),
+        "mass_flow": ("", "paper | comoving: the load's mass-flow law (paper: d(m4 v4)/dt = F, the "
+                          "shed mass leaves at rest; comoving: m4 dv4/dt = F)"),
+        "beta_deg": ("deg", "constant jib angle beta from the chassis y axis, counter-clockwise "
+                            "(used when beta_law is empty)"),
+        "beta_law": ("deg", "jib angle beta(t) as a sympy expression in t [s], e.g. 40+5*sin(2*t); "
+                            "empty: constant beta_deg"),
+        "gamma0_deg": ("deg", "initial cord angle from the downward vertical, counter-clockwise "
+                              "(< 0: load towards the crane)"),
+        "t_end": ("s", "end time of the run"),
+        "m1": ("kg", "chassis mass (body 1)"),
+        "j1": ("kg m^2", "chassis central moment of inertia"),
+        "m2": ("kg", "superstructure mass (body 2, rigid on the chassis)"),
+        "j2": ("kg m^2", "superstructure central moment of inertia"),
+        "m3": ("kg", "jib mass (body 3)"),
+        "j3": ("kg m^2", "jib central moment of inertia"),
+        "m4_0": ("kg", "load mass at t = 0 (load=constant: throughout)"),
+        "m4_rate": ("kg/s", "load mass loss rate, m4' = -m4_rate (load=variable only)"),
+        "d": ("m", "height of the chassis mass centre C1 above ground at q = 0 (pads at body-1 z = -d)"),
+        "b_L": ("m", "body-1 y of the left pad L (< 0, away from the load)"),
+        "b_R": ("m", "body-1 y of the right pad R (> 0, load side)"),
+        "c2_z": ("m", "body-1 z of the superstructure mass centre C2 (C2 = (0, c2_z))"),
+        "a_y": ("m", "body-1 y of the jib hinge A"),
+        "a_z": ("m", "body-1 z of the jib hinge A"),
+        "s3": ("m", "distance of the jib mass centre C3 from the hinge A along the jib"),
+        "e": ("m", "jib length, hinge A to tip B"),
+        "h_cord": ("m", "cord length, jib tip B to the load"),
+        "c_v": ("N/m", "vertical stiffness of each outrigger pad (unilateral: acts only in compression)"),
+        "d_v": ("N s/m", "vertical damping coefficient of each pad (acts while the pad is in contact)"),
+        "c_h": ("N/m", "horizontal stiffness of each pad (acts while the pad is in vertical contact)"),
+        "d_h": ("N s/m", "horizontal damping coefficient of each pad (acts while the pad is in "
+                         "vertical contact)"),
+    }
     state_params = ("gamma0_deg", "t_end")
     t_end = 8.0
     h = 0.01

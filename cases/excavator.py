@@ -81,6 +81,21 @@ class Excavator(Case):
     params = {"example": "A", "t_end": 6.0, "mL": 1400.0, "c_z": 1.0e7, "c_y": 3.0e7, "d_z": 1.0e4,
               "boom_scale": 1.0, "datum": 0.0, "shear": "V"}
     choices = {"example": ("A", "B"), "shear": ("V", "f")}
+    param_info = {
+        "example": ("", "A | B: the excitation (A: boom rate 0.2 rad/s, constant load; B: trapezoidal "
+                        "boom-rate profile, load discharged in [3.5, 4.5) s)"),
+        "t_end": ("s", "end time of the run"),
+        "mL": ("kg", "load in the bucket at t = 0 (A: constant; B: discharged linearly to 0 over "
+                     "[3.5, 4.5) s)"),
+        "c_z": ("N/m", "vertical stiffness of each track pad (unilateral: acts only in compression)"),
+        "c_y": ("N/m", "horizontal (shear) stiffness of each track pad (acts while the pad is in contact)"),
+        "d_z": ("N s/m", "vertical damping coefficient of each track pad (acts while the pad is in contact)"),
+        "boom_scale": ("", "factor on the boom's rate law (1 = the spec; e.g. 8 in B lifts the rear pad)"),
+        "datum": ("m", "height of the potential-energy datum above ground (C does not depend on it, "
+                       "delta_E does)"),
+        "shear": ("", "V | f: the pads' shear springs in V (the spec's form) or as gated forces in f "
+                      "(C continuous when a pad opens)"),
+    }
     state_params = ("t_end",)
     t_end = 6.0
     h = 0.005

@@ -46,6 +46,17 @@ class Oscillator(Case):
     params = {"m0": 1.0, "mu": 0.05, "k": 100.0, "x0": 0.1, "v0": 0.0, "t_end": 10.0,
               "law": "linear", "t_kink": 5.0, "mu2": 0.0}
     choices = {"law": ("linear", "kinked")}
+    param_info = {
+        "m0": ("kg", "initial mass m(0)"),
+        "mu": ("kg/s", "mass loss rate: m = m0 - mu t (law=kinked: until t_kink); 0 = constant mass"),
+        "k": ("N/m", "spring stiffness"),
+        "x0": ("m", "initial displacement x(0)"),
+        "v0": ("m/s", "initial velocity x'(0)"),
+        "t_end": ("s", "end time of the run"),
+        "law": ("", "linear | kinked: the mass law (kinked: the rate changes from -mu to -mu2 at t_kink)"),
+        "t_kink": ("s", "time of the jump in m' (law=kinked only)"),
+        "mu2": ("kg/s", "mass loss rate after t_kink (law=kinked only)"),
+    }
     state_params = ("x0", "v0", "t_end")
     t_end = 10.0
     h = 0.01

@@ -20,6 +20,16 @@ class Pendulum(Case):
     description = "particle of mass m0 - mu t on a rod, pivot driven a sin(Omega t); T0, T1, T2 and dV/dt all non-zero"
     params = {"m0": 10.0, "mu": 0.5, "l": 2.0, "a": 0.1, "Omega": 3.0, "theta0": 0.3,
               "theta0_dot": 0.0, "t_end": 10.0}
+    param_info = {
+        "m0": ("kg", "initial mass m(0) of the particle"),
+        "mu": ("kg/s", "mass loss rate: m = m0 - mu t"),
+        "l": ("m", "rod length, pivot to particle"),
+        "a": ("m", "amplitude of the horizontal pivot motion y_p = a sin(Omega t)"),
+        "Omega": ("rad/s", "angular frequency of the pivot motion"),
+        "theta0": ("rad", "initial rod angle from the downward vertical, counter-clockwise positive"),
+        "theta0_dot": ("rad/s", "initial angular velocity theta'(0)"),
+        "t_end": ("s", "end time of the run"),
+    }
     state_params = ("theta0", "theta0_dot", "t_end")
     t_end = 10.0
     h = 0.01

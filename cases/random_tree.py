@@ -384,6 +384,20 @@ class RandomTree(Case):
               "offset_frame": "body", "t_end": T_DESIGN}
     choices = {"base": ("random", "yes", "no"), "masses": ("random", "constant"),
                "offset_frame": ("body", "parent", "transposed")}
+    param_info = {
+        "seed": ("", "seed of the tree: every body, joint, law and initial value is drawn from it"),
+        "bodies": ("", "number of bodies including the floating base, 1..6; 0: drawn from the seed"),
+        "base": ("", "random | yes | no: a floating base on two pads as the root (random: 30 % of "
+                     "the trees)"),
+        "masses": ("", "random | constant: mass and inertia laws drawn, or all constant (mass "
+                       "centres may still move)"),
+        "order": ("", "0: bodies and coordinates listed as generated; other: seed of a permutation "
+                      "of the listing (same machine)"),
+        "offset_frame": ("", "body | parent | transposed: frame of the mass-centre offset; parent and "
+                             "transposed build deliberately wrong models (model-level mutations)"),
+        "t_end": ("s", f"end time of the run (<= {5 * T_DESIGN:g} s; the laws are designed for "
+                       f"[0, {T_DESIGN:g}] s)"),
+    }
     state_params = ("t_end",)
     t_end = T_DESIGN
     h = 0.002
