@@ -50,11 +50,27 @@ def positive_float(name):
     return conv
 
 
+def _with_unit(case, key) -> str:
+    """``key=default unit`` (``key=default`` for a string or a dimensionless or undeclared parameter)."""
+    v, unit = case.params[key], case.param_unit(key)
+    return f"{key}={v}" + (f" {unit}" if unit and not isinstance(v, str) else "")
+
+
 def cmd_cases(args):
+    if args.name:
+        c = get_case(args.name)
+        print(f"{c.name}: {c.description}")
+        rows = [("parameter", "default", "unit", "meaning")]
+        rows += [(k, str(v) if v != "" else "''", c.param_unit(k), c.param_meaning(k))
+                 for k, v in c.params.items()]
+        wk, wv, wu = (max(len(r[i]) for r in rows) for i in range(3))
+        for k, v, u, m in rows:
+            print(f"  {k:{wk}s}  {v:{wv}s}  {u:{wu}s}  {m}".rstrip())
+        return 0
     for name in case_names():
         c = get_case(name)
         print(f"{name:12s} {c.description}")
-        ps = ", ".join(f"{k}={v}" for k, v in c.params.items())
+        ps = ", ".join(_with_unit(c, k) for k in c.params)
         print(f"{'':12s} parameters: {ps}")
     return 0
 
@@ -98,7 +114,9 @@ def cmd_run(args):
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="python -m harness", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", parser_class=_Parser)
-    sub.add_parser("cases", help="list the cases")
+    cs = sub.add_parser("cases", help="list the cases; with NAME: its parameters, units and meanings")
+    cs.add_argument("name", nargs="?", metavar="NAME",
+                    help="one case: a line per parameter (name, default, unit, meaning)")
     sub.add_parser("solvers", help="list the solvers and their settings")
     r = sub.add_parser("run", help="run one case with one solver")
     r.add_argument("case")
