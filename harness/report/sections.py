@@ -100,14 +100,18 @@ def model_blocks(cc: CaseContext) -> list:
     setup = case.setup(p)
     model, problem = setup.problem.model, setup.problem
     blocks = []
-    par = pd.DataFrame({"parameter": list(setup.params), "value": list(setup.params.values())})
-    half = -(-len(par) // 2)
-    left, right = par.iloc[:half].reset_index(drop=True), par.iloc[half:].reset_index(drop=True)
-    shown = pd.concat([shown_frame(left), shown_frame(right)], axis=1).fillna("")
-    shown.columns = ["parameter", "value", "parameter ", "value "]
+    keys = list(setup.params)
+    par = pd.DataFrame({"parameter": keys, "value": list(setup.params.values()),
+                        "unit": [case.param_unit(k) for k in keys],
+                        "meaning": [case.param_meaning(k) for k in keys]})
+    # values as a user types them with --set (12 digits: no rounding of an input, no 1e+04 for 10000)
+    shown = pd.DataFrame({"parameter": keys, "value": [f"{v:.12g}" if isinstance(v, float) else str(v)
+                                                       for v in setup.params.values()],
+                          "unit": par["unit"], "meaning": par["meaning"]})
     blocks.append(_table(cc, "params", "Parameters", par.astype({"value": str}),
-                         caption=f"{case.description}. Defaults of <code>python -m harness cases</code>"
-                                 f"; this section uses {_pstr(p) or 'the defaults'}. SI units.",
+                         caption=f"{case.description}. Defaults, units and meanings of "
+                                 f"<code>python -m harness cases {cc.case}</code>; this section uses "
+                                 f"{_pstr(p) or 'the defaults'}.",
                          shown=shown))
     t_end = setup.t_end
     laws = pd.DataFrame([{"law": ls.name, "kind": ls.kind, "describe()": ls.law.describe(),
