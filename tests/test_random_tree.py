@@ -59,8 +59,10 @@ ROUNDOFF_FLOOR = 3e-15
 FLOOR_SOLVER = "DOP853:rtol=1e-13:atol=1e-15"
 #: a FLOOR_SOLVER delta_E above this is not round-off: the equations do not keep C constant
 MAX_FLOOR = 1e-12
-#: samples above this (1 % of the energy scale) are far from the asymptotic range and left out of the fit
-PRE_ASYMPTOTIC = 1e-2
+#: samples above this are left out of the fit: a run whose C reaches a quarter of the energy scale is
+#: in no asymptotic range (first-order newmark-damped reaches 0.1 at rho h = 0.1 and is already at
+#: order 1 there)
+PRE_ASYMPTOTIC = 0.25
 
 SLOW_N = int(os.environ.get("RANDOM_TREE_SLOW_EXAMPLES", "500"))
 _common = dict(deadline=None, database=None, print_blob=True,
