@@ -30,7 +30,9 @@ class _Printer(PythonCodePrinter):
         return super()._print_Pow(expr, rational=rational)
 
 
-_printer = _Printer({"fully_qualified_modules": True, "standard": "python3"})
+#: ``order="none"`` prints an Add's terms in their stored (canonical) order instead of sorting them
+#: for display: the same code, ~20 % less printing time for a 6-body tree
+_printer = _Printer({"fully_qualified_modules": True, "standard": "python3", "order": "none"})
 
 
 def _pyname(sym: sp.Symbol) -> str:

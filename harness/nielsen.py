@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import sympy as sp
 
 from .model import Model, t
-from .symdiff import Differentiator
+from .symdiff import Differentiator, Replacer
 
 #: one memoised differentiator shared by the derivations of a process (variants of one case share
 #: most sub-expressions); renewed when its memo grows past this many entries
@@ -180,8 +180,8 @@ class Equations:
 
 def _split_linear(exprs, xs):
     """``e = e0 + A x`` for expressions linear in ``xs``: returns ``(e0 list, A rows)``."""
-    zero = {x: 0 for x in xs}
-    e0 = [sp.sympify(e).xreplace(zero) for e in exprs]
+    at_zero = Replacer({x: 0 for x in xs}, _differentiator().free)
+    e0 = [at_zero(e) for e in exprs]
     A = [gradient(e, xs) for e in exprs]
     return e0, A
 

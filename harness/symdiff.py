@@ -84,3 +84,36 @@ class Differentiator:
 
     def gradient(self, e, xs):
         return [self.diff(e, x) for x in xs]
+
+
+class Replacer:
+    """``R(e)`` = ``e.xreplace(mapping)`` (symbols to values), memoised across calls: sub-expressions
+    shared by many expressions (the equations of one model) are rebuilt once, and one free of the
+    mapped symbols is returned as it is.  The result is the expression ``xreplace`` builds (the same
+    ``func(*args)`` rebuild), not only an equal one, except that a product with a factor mapped to 0
+    is 0 at once, its other factors unvisited (``xreplace`` gives ``nan`` if another factor becomes
+    infinite, e.g. ``x * (1/x)``; the generator's factors are finite).  ``free``: a memoised
+    free-symbols function to share (e.g. :meth:`Differentiator.free`)."""
+
+    def __init__(self, mapping: dict, free=None):
+        self.mapping = {sp.sympify(k): sp.sympify(v) for k, v in mapping.items()}
+        self.keys = frozenset(self.mapping)
+        self._zeros = frozenset(k for k, v in self.mapping.items() if v == 0)
+        self._free = free or Differentiator().free
+        self._memo: dict = {}
+
+    def __call__(self, e):
+        e = sp.sympify(e)
+        if not (self._free(e) & self.keys):
+            return e
+        try:
+            return self._memo[e]
+        except KeyError:
+            pass
+        out = self.mapping.get(e) if e.is_Symbol else None
+        if out is None and e.is_Mul and any(a in self._zeros for a in e.args):
+            out = _ZERO
+        if out is None:
+            out = e.func(*[self(a) for a in e.args])
+        self._memo[e] = out
+        return out

@@ -2,7 +2,7 @@
 import sympy as sp
 from hypothesis import given, strategies as st
 
-from harness.symdiff import Differentiator
+from harness.symdiff import Differentiator, Replacer
 
 X = sp.symbols("x y z")
 
@@ -31,3 +31,21 @@ def test_a_wrong_rule_would_be_seen():
     e = sp.sin(X[0]) * X[1]
     assert sp.simplify(sp.cos(X[0]) - sp.diff(e, X[0])) != 0   # the comparison can fail
     assert sp.simplify(Differentiator().diff(e, X[0]) - sp.cos(X[0]) * X[1]) == 0
+
+
+
+@given(exprs)
+def test_replacer_matches_xreplace(e):
+    """The memoised replacement (used to split Nielsen's equations into M q'' and the rest, and to
+    fold constant laws into the generated code) gives the very expression ``xreplace`` gives."""
+    for mapping in ({X[0]: 0}, {X[0]: 0, X[2]: 0}, {X[1]: sp.Float(1.5), X[2]: 0}):
+        assert Replacer(mapping)(e) == e.xreplace(mapping)
+
+
+def test_replacer_reuses_shared_subexpressions():
+    x, y = X[:2]
+    shared = sp.sin(y) * (x + y) ** 3
+    at_zero = Replacer({x: 0})
+    assert at_zero(shared + x) == sp.sin(y) * y ** 3 and at_zero(2 * shared) == 2 * sp.sin(y) * y ** 3
+    assert shared in at_zero._memo               # rebuilt once, for both expressions
+    assert at_zero(sp.cos(y)) is not None and sp.cos(y) not in at_zero._memo  # free of x: as it is

@@ -24,9 +24,10 @@ import sympy as sp
 
 from ..codegen import _printer, _pyname, emit_spd_solve
 from ..laws import BREAKPOINT_TOL, Constant, PiecewisePolynomial, Smooth
+from ..symdiff import Replacer
 
 #: bump when the generated text changes (part of the disk-cache key)
-GENERATOR_VERSION = 6
+GENERATOR_VERSION = 7
 
 
 class Unsupported(Exception):
@@ -37,8 +38,18 @@ def _lit(x: float) -> str:
     return repr(float(x))
 
 
-def law_lines(model, S, sel: str = "sel") -> list[str]:
-    """Statements assigning every law's value and rates from ``t`` and the selection time ``sel``."""
+def _smooth_lines(law, x, d1, d2) -> list[str]:
+    tsym = sp.Symbol("t")
+    e = law.expr.xreplace({law.t_symbol: tsym})
+    return [f"{name} = float({_printer.doprint(ex)})" if ex.free_symbols else f"{name} = {_lit(float(ex))}"
+            for name, ex in ((x, e), (d1, sp.diff(e, tsym)), (d2, sp.diff(e, tsym, 2)))]
+
+
+def law_lines(model, S, sel: str = "sel", memo: dict | None = None) -> list[str]:
+    """Statements assigning every law's value and rates from ``t`` and the selection time ``sel``
+    (``memo``: a dict kept between calls for the same model, holding the smooth laws' lines, which
+    do not depend on ``sel``)."""
+    memo = {} if memo is None else memo
     lines = []
     for i, ls in enumerate(model.laws):
         x, d1, d2 = _pyname(S.law[i]), _pyname(S.law_d[i]), _pyname(S.law_dd[i])
@@ -67,11 +78,9 @@ def law_lines(model, S, sel: str = "sel") -> list[str]:
                 lines.append("else:")
                 lines += piece(len(breaks), "    ")
         elif isinstance(law, Smooth) and getattr(law, "expr", None) is not None:
-            tsym = sp.Symbol("t")
-            e = law.expr.xreplace({law.t_symbol: tsym})
-            for name, ex in ((x, e), (d1, sp.diff(e, tsym)), (d2, sp.diff(e, tsym, 2))):
-                lines.append(f"{name} = float({_printer.doprint(ex)})" if ex.free_symbols
-                             else f"{name} = {_lit(float(ex))}")
+            if i not in memo:
+                memo[i] = _smooth_lines(law, x, d1, d2)
+            lines += memo[i]
         else:
             raise Unsupported(f"law {ls.name!r} of type {type(law).__name__} has no generated form")
     return lines
@@ -134,9 +143,10 @@ class Blocks:
         self.ns = len(model.stops)
         syms = S.state + S.qdd + S.laws_all + S.J
         self.subs = {s: sp.Symbol(_pyname(s)) for s in syms}
-        self.laws = law_lines(model, S)
+        memo = {}
+        self.laws = law_lines(model, S, memo=memo)
         fold = folded_laws(model, S)
-        self.laws_loop = law_lines(model, S, "sel_")
+        self.laws_loop = law_lines(model, S, "sel_", memo)
         self.unpack_y = [f"{_pyname(s)} = y[{i}]" for i, s in enumerate(S.state)]
         self.unpack_q = self.unpack_y[:n]
         self.unpack_lv = [f"{_pyname(s)} = lv[{i}]" for i, s in enumerate(S.laws_all)]
@@ -145,13 +155,13 @@ class Blocks:
         self.J_names = [_pyname(s) for s in S.J]
         self.lv_names = [_pyname(s) for s in S.laws_all]
         # gaps (q and laws only)
-        self.gap_lines, self.gap_res = _cse_lines([sp.sympify(c.deformation).xreplace(fold)
-                                                   for c in model.contacts],
+        folded = Replacer(fold)
+        self.gap_lines, self.gap_res = _cse_lines([folded(c.deformation) for c in model.contacts],
                                                   self.subs, "g_") if self.nc else ([], [])
         self.J_from_gaps = [f"{j} = 1.0 if {g} > 0.0 else 0.0" for j, g in zip(self.J_names, self.gap_res)]
         # equations of motion and rates: M (row-major), r, Z_T0, Z_T coefficients, Z'
         ex = list(eq.M) + list(eq.r) + [eq.ZT0] + list(eq.ZT_coef) + [eq.Z_rate]
-        ex = [sp.sympify(e).xreplace(fold) for e in ex]
+        ex = [folded(e) for e in ex]
         self.eom_lines, res = _cse_lines(ex, self.subs, "c_")
         self.eom_res = res
         self.m_names, self.r_names = res[:n * n], res[n * n:n * n + n]
@@ -163,10 +173,10 @@ class Blocks:
         # post-processing: T, V, V_g, V_s, outputs, stops
         en = eq.en
         pex = [en.T, en.V, en.V_g, en.V_s] + list(model.outputs.values()) + [s.expr for s in model.stops]
-        pex = [sp.sympify(e).xreplace(fold) for e in pex]
+        pex = [folded(e) for e in pex]
         self.post_lines, self.post_res = _cse_lines(pex, self.subs, "p_")
         zero_qdd = {a: 0 for a in S.qdd}
-        sex = [sp.sympify(s.expr).xreplace(zero_qdd).xreplace(fold) for s in model.stops]
+        sex = [folded(sp.sympify(s.expr).xreplace(zero_qdd)) for s in model.stops]
         self.stop_lines, self.stop_res = _cse_lines(sex, self.subs, "z_") if sex else ([], [])
 
     def unpack(self, arr: str, k: int | None = None) -> list[str]:
