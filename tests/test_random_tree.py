@@ -421,6 +421,7 @@ def test_slow_C_invariant_to_body_order(spec):
 @pytest.mark.slow
 @slow(max(SLOW_N // 25, 10))
 @given(tree_specs(base="no"), st.sampled_from(NEWMARK_FAMILY))
+@example(random_spec(0, 2, "no"), "newmark-damped")  # delta_E 0.11 -> 6.9e-3: all above the first cut, 1e-2
 def test_slow_delta_E_falls_at_newmark_order(spec, solver):
     _record(f"convergence-{solver}", spec, check_convergence(spec, solver=solver, halvings=NEWMARK_HALVINGS))
 
