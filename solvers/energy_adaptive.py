@@ -16,6 +16,9 @@ integrated with the run; contact states and law pieces of the segment), and
   per step goes as ``h^5`` or faster), while the run's measure is below ``eps / 2``; an accepted step
   never shrinks the next one.
 
+The steps are :func:`solvers.rk4.rk4_increment` added with :func:`solvers.rk4.compensated_add` (as
+``rk4``'s default), so that a small ``eps`` is not met by round-off growing with the step count.
+
 The first trial step is automatic (``0.01 |y| / |y'|`` at the start, as scipy's first guess) unless
 ``h0`` is set: no a-priori step size is needed.  ``last_stats`` (merged into ``Run.stats``) reports the measure reached
 (``energy_measure``), ``eps``, the smallest and largest step used and the number of halvings; the
@@ -41,6 +44,7 @@ from harness import checking
 from harness.problem import SingularMassMatrix
 
 from .base import AdaptiveSolver, Param, SegmentResult, positive, register
+from .rk4 import compensated_add, rk4_increment
 
 
 def _hermite(t0, y0, f0, t1, y1, f1, s):
@@ -166,6 +170,7 @@ class RK4Energy(AdaptiveSolver):
         r = self._run
         h = r["h"] or self.settings["h0"] or self._initial_step(y, f, n, t1 - t0)
         ts, ys, fs = [t], [y], [f]
+        carry = np.zeros_like(y)  # the compensated sum's rounding error (as rk4's default)
         g_prev = [e(t, y) for e in events]
         n_steps = n_rej = 0
         status, message = "ok", ""
@@ -174,11 +179,7 @@ class RK4Energy(AdaptiveSolver):
         while t < t1 - 1e-12 * max(1.0, abs(t1)):
             hs = h if t + h < t1 - 1e-9 * h else t1 - t
             try:
-                k1 = f
-                k2 = ev.F(t + 0.5 * hs, y + 0.5 * hs * k1)
-                k3 = ev.F(t + 0.5 * hs, y + 0.5 * hs * k2)
-                k4 = ev.F(t + hs, y + hs * k3)
-                y_new = y + (hs / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+                y_new, carry_new = compensated_add(y, rk4_increment(ev.F, t, y, hs, f), carry)
                 f_new = ev.F(t + hs, y_new) if np.all(np.isfinite(y_new)) else None
                 sample = self._sample(ev, t + hs, y_new, f_new[n:2 * n]) if f_new is not None else None
             except (SingularMassMatrix, OverflowError, ZeroDivisionError, FloatingPointError, ValueError):
@@ -225,7 +226,7 @@ class RK4Energy(AdaptiveSolver):
                 # grow towards the budget (RK4's energy error per step ~ h^5), at most doubling
                 ratio = budget / growth if growth > 0 else math.inf
                 h = h * min(2.0, max(1.0, 0.9 * ratio ** 0.2))
-            t, y, f = t_new, y_new, f_new
+            t, y, f, carry = t_new, y_new, f_new, carry_new
             ts.append(t)
             ys.append(y)
             fs.append(f)

@@ -12,6 +12,24 @@ def _summation_check(v):
     return None if v in SUMMATIONS else f"is not one of {', '.join(SUMMATIONS)}"
 
 
+def rk4_increment(F, t, y, h, k1=None):
+    """``y_{n+1} - y_n`` of one classical RK4 step of size ``h`` from ``(t, y)``; ``k1 = F(t, y)`` if
+    the caller has it."""
+    k1 = F(t, y) if k1 is None else k1
+    k2 = F(t + 0.5 * h, y + 0.5 * h * k1)
+    k3 = F(t + 0.5 * h, y + 0.5 * h * k2)
+    k4 = F(t + h, y + h * k3)
+    return (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def compensated_add(y, incr, carry):
+    """Kahan's compensated ``y + incr``: returns ``(y_new, carry_new)``; ``carry`` is the rounding
+    error of the previous addition (start with zeros)."""
+    d = incr - carry
+    y_new = y + d
+    return y_new, (y_new - y) - d
+
+
 @register
 class RK4(FixedStepSolver):
     """Classical RK4 on ``y' = F(t, y)``, ``y = [q, q', Z_T, Z]``; four RHS evaluations a step.
@@ -43,15 +61,8 @@ class RK4(FixedStepSolver):
         return StepState(y, {"carry": np.zeros_like(y)} if self.compensated else {})
 
     def step(self, ev, t, state, h):
-        y = state.y
-        F = ev.F
-        k1 = F(t, y)
-        k2 = F(t + 0.5 * h, y + 0.5 * h * k1)
-        k3 = F(t + 0.5 * h, y + 0.5 * h * k2)
-        k4 = F(t + h, y + h * k3)
-        incr = (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        incr = rk4_increment(ev.F, t, state.y, h)
         if not self.compensated:
-            return StepState(y + incr)
-        d = incr - state.extra["carry"]
-        y_new = y + d
-        return StepState(y_new, {"carry": (y_new - y) - d})
+            return StepState(state.y + incr)
+        y_new, carry = compensated_add(state.y, incr, state.extra["carry"])
+        return StepState(y_new, {"carry": carry})
