@@ -13,29 +13,30 @@ that the loop calls the model's kernels directly and both are compiled and cache
 """
 from __future__ import annotations
 
+from string import Template
+
 import numpy as np
 
-#: numba source of the loops.  ``@RHS@`` is replaced by the model's right-hand side written out in
-#: place (stage time ``t``, state ``tmp``, law pieces at ``sel_``, contacts from the state, output
-#: ``K[st, :]``, ``bad_`` set on a non-positive pivot) and ``@POST@`` by the post-processing of one
-#: sample: writing the kernels in place instead of calling them compiles the large straight-line
-#: code once instead of once per calling function (numba links a copy of each callee).
-LOOPS = r'''
+
+#: The scaffolding of every compiled fixed-step loop, written once: the step grid ``t_n = n h``,
+#: the breakpoint edges of each step, the sub-step loop, the divergence guard (a non-finite
+#: ``ynew``: status 1), recording ``ts``/``ys`` (the last sub-step of a step lands on ``t_n``
+#: exactly), the gaps ``G`` and the stop conditions at the step points (status 3) and ``info[0:6]``.
+#: A loop fills the ``${...}`` slots (:func:`fixed_step_loop`).
+_FIXED_STEP = r'''
 @njit(cache=True, error_model='numpy')
-def rk4_loop(y0, h, N, bps, split, comp, ts, ys, G, info):
-    """info <- [n_rec, n_steps, status (0 ok, 1 non-finite, 2 singular, 3 stop), t_bad, stop index,
-    full steps done, n_rhs].  The stages and the (compensated if ``comp``) update follow
-    solvers/rk4.py operation by operation."""
+def ${name}(y0, h, N, bps, split, ${args}ts, ys, G, info):
+    """info <- [n_rec, n_steps, status (0 ok, 1 non-finite, 2 singular, 3 stop${codes}),
+    t_bad, stop index, full steps done, ${info_doc}].
+    ${doc}"""
     m = y0.shape[0]
     y = y0.copy()
     ynew = np.empty(m)
-    carry = np.zeros(m)
-    cnew = np.empty(m)
-    K = np.empty((4, m))
-    tmp = np.empty(m)
+    status = 0
+    t_bad = 0.0
+${init}
     g = np.empty(max(N_C, 1))
     sv = np.empty(max(N_S, 1))
-    n_rhs = 0
     edges = np.empty(bps.shape[0] + 2)
     ts[0] = 0.0
     ys[0, :] = y
@@ -44,11 +45,11 @@ def rk4_loop(y0, h, N, bps, split, comp, ts, ys, G, info):
         gaps_nb(0.0, y, 0.0, g)
         G[0, :] = g[:N_C]
     nsteps = 0
-    status = 0
-    t_bad = 0.0
     stop_i = -1
     kfull = 0
     for k in range(N):
+        if status != 0:
+            break
         ta = k * h
         tb = (k + 1) * h
         ne = 0
@@ -68,35 +69,7 @@ def rk4_loop(y0, h, N, bps, split, comp, ts, ys, G, info):
             while sub_t < eb - 1e-13:
                 hh = eb - sub_t
                 sel_mid = sub_t + 0.5 * hh
-                bad_ = False
-                for st in range(4):
-                    if st == 0:
-                        t = sub_t
-                        for i in range(m):
-                            tmp[i] = y[i]
-                    else:
-                        cst = hh if st == 3 else 0.5 * hh
-                        t = sub_t + cst
-                        for i in range(m):
-                            tmp[i] = y[i] + cst * K[st - 1, i]
-                    sel_ = sel_mid if split else t
-                    n_rhs += 1
-@RHS@
-                    if bad_:
-                        break
-                if bad_:
-                    status = 2
-                    t_bad = ta
-                    break
-                c6 = hh / 6.0
-                for i in range(m):
-                    inc = c6 * (((K[0, i] + 2.0 * K[1, i]) + 2.0 * K[2, i]) + K[3, i])
-                    if comp:
-                        d = inc - carry[i]
-                        ynew[i] = y[i] + d
-                        cnew[i] = (ynew[i] - y[i]) - d
-                    else:
-                        ynew[i] = y[i] + inc
+${step}
                 nsteps += 1
                 fin = True
                 for i in range(m):
@@ -107,8 +80,7 @@ def rk4_loop(y0, h, N, bps, split, comp, ts, ys, G, info):
                     t_bad = sub_t + hh
                     break
                 y[:] = ynew
-                if comp:
-                    carry[:] = cnew
+${commit}
                 sub_t = sub_t + hh
                 ts[nrec] = sub_t
                 ys[nrec, :] = y
@@ -138,8 +110,106 @@ def rk4_loop(y0, h, N, bps, split, comp, ts, ys, G, info):
     info[3] = t_bad
     info[4] = stop_i
     info[5] = kfull
-    info[6] = n_rhs
+${info}
+'''
 
+#: length of the common part ``info[0:6]`` (read by :func:`_outcome`)
+N_INFO_BASE = 6
+
+
+def _indent(block: str, k: int) -> str:
+    """``block`` (written at indentation 0) indented by ``k`` spaces; a line that is only a
+    placeholder (``@RHS@``) stays at column 0: :func:`harness.fast.source.numba_module` indents
+    what replaces it."""
+    lines = block.strip("\n").splitlines()
+    return "\n".join(ln if not ln.strip() or (ln.startswith("@") and ln.endswith("@")) else " " * k + ln
+                     for ln in lines)
+
+
+def fixed_step_loop(name: str, args: str, doc: str, init: str, step: str, commit: str,
+                    info: list, codes: str = "") -> str:
+    """numba source of one compiled fixed-step loop: :data:`_FIXED_STEP` with its slots filled.
+
+    The slots are written at indentation 0.  Besides their own names they may use the
+    scaffolding's: ``m`` (state length), ``y`` (the state), ``ynew``, ``status`` and ``t_bad``, the
+    step ``k``, ``ta``, ``tb``, the sub-step ``sub_t``, ``hh`` and its midpoint ``sel_mid`` (where
+    the breakpoint-aware split takes the law pieces) and the flag ``split``.
+
+    Parameters
+    ----------
+    name : the function's name.
+    args : its arguments between ``split`` and ``ts``, with a trailing ``", "``.
+    doc : the docstring's last part (what the loop integrates, and how).
+    init : run once before the first step (allocations, the method's start); may set ``status``.
+    step : one sub-step of size ``hh`` from ``(sub_t, y)``: fills ``ynew``, or sets ``status``
+        and ``t_bad`` and ``break``s.  A ``@RHS@`` line stays at column 0 (its replacement is
+        indented to column 20, one level inside the step's top level).
+    commit : after an accepted sub-step, ``y`` already ``ynew``: the method's own state.
+    info : ``(description, expression)`` pairs of ``info[6:]``, in order.
+    codes : the loop's further status codes, for the docstring (``", 4 Newton failed"``).
+    """
+    fill = "\n".join(f"    info[{N_INFO_BASE + i}] = {expr}" for i, (_, expr) in enumerate(info))
+    return Template(_FIXED_STEP).substitute(
+        name=name, args=args, doc=doc, codes=codes, info_doc=", ".join(d for d, _ in info),
+        init=_indent(init, 4), step=_indent(step, 16), commit=_indent(commit, 16), info=fill)
+
+
+_RK4_INIT = """
+carry = np.zeros(m)
+cnew = np.empty(m)
+K = np.empty((4, m))
+tmp = np.empty(m)
+n_rhs = 0
+"""
+
+_RK4_STEP = """
+bad_ = False
+for st in range(4):
+    if st == 0:
+        t = sub_t
+        for i in range(m):
+            tmp[i] = y[i]
+    else:
+        cst = hh if st == 3 else 0.5 * hh
+        t = sub_t + cst
+        for i in range(m):
+            tmp[i] = y[i] + cst * K[st - 1, i]
+    sel_ = sel_mid if split else t
+    n_rhs += 1
+@RHS@
+    if bad_:
+        break
+if bad_:
+    status = 2
+    t_bad = ta
+    break
+c6 = hh / 6.0
+for i in range(m):
+    inc = c6 * (((K[0, i] + 2.0 * K[1, i]) + 2.0 * K[2, i]) + K[3, i])
+    if comp:
+        d = inc - carry[i]
+        ynew[i] = y[i] + d
+        cnew[i] = (ynew[i] - y[i]) - d
+    else:
+        ynew[i] = y[i] + inc
+"""
+
+_RK4_COMMIT = """
+if comp:
+    carry[:] = cnew
+"""
+
+_RK4_INFO = [("n_rhs", "n_rhs")]
+
+#: numba source of the loops.  ``@RHS@`` is replaced by the model's right-hand side written out in
+#: place (stage time ``t``, state ``tmp``, law pieces at ``sel_``, contacts from the state, output
+#: ``K[st, :]``, ``bad_`` set on a non-positive pivot) and ``@POST@`` by the post-processing of one
+#: sample: writing the kernels in place instead of calling them compiles the large straight-line
+#: code once instead of once per calling function (numba links a copy of each callee).
+LOOPS = fixed_step_loop(
+    "rk4_loop", "comp, ",
+    "The stages and the (compensated if ``comp``) update follow solvers/rk4.py operation by operation.",
+    _RK4_INIT, _RK4_STEP, _RK4_COMMIT, _RK4_INFO) + r'''
 
 @njit(cache=True, error_model='numpy')
 def post_all(ts, ys, out):
@@ -169,22 +239,22 @@ def events_from_gaps(G: np.ndarray, kfull: int, h: float, contact_names) -> list
     return events
 
 
-def rk4_compiled(mod, problem, y0, h: float, t_end: float, breakpoint_aware: bool,
-                 compensated: bool = True):
-    """The compiled RK4 loop; returns what ``_fixed_step_loop`` returns, plus ``n_rhs``."""
+def _buffers(problem, h: float, t_end: float, breakpoint_aware: bool, n_info: int):
+    """The arguments every loop takes: N, the breakpoints (if aware), the records ts, ys (room for
+    every sub-step), the gaps G at the step points and info."""
     n = problem.n
     N = int(round(t_end / h))
     bps = np.array(problem.breakpoints(0.0, N * h + 0.5 * h) if breakpoint_aware else [], float)
     cap = N + len(bps) + 1
-    ts = np.empty(cap)
-    ys = np.empty((cap, 2 * n + 2))
-    nc = len(problem.contact_names)
-    G = np.empty((N + 1, nc))
-    info = np.zeros(7)
-    mod.rk4_loop(np.asarray(y0, float), float(h), N, bps, bool(breakpoint_aware), bool(compensated),
-                 ts, ys, G, info)
-    nrec, nsteps, code, t_bad, stop_i, kfull, n_rhs = info
-    nrec, kfull, code, stop_i = int(nrec), int(kfull), int(code), int(stop_i)
+    return (N, bps, np.empty(cap), np.empty((cap, 2 * n + 2)),
+            np.empty((N + 1, len(problem.contact_names))), np.zeros(n_info))
+
+
+def _outcome(problem, h: float, ts, ys, G, info):
+    """What the scaffolding's ``info[0:6]`` says, as the driver says it: the records cut to length,
+    the events, status and message (codes 0-3; the caller words its own), code, t_bad, n_steps."""
+    nrec, nsteps, code, t_bad, stop_i, kfull = info[:N_INFO_BASE]
+    nrec, kfull, code, stop_i, nsteps = int(nrec), int(kfull), int(code), int(stop_i), int(nsteps)
     ts, ys = ts[:nrec].copy(), ys[:nrec].copy()
     events = events_from_gaps(G, kfull, h, problem.contact_names)
     status, message = "ok", ""
@@ -195,7 +265,17 @@ def rk4_compiled(mod, problem, y0, h: float, t_end: float, breakpoint_aware: boo
         status = problem.stop_status[stop_i]
         message = (f"{problem.stop_names[stop_i]} at t = {kfull * h:.6g} s (first step point past it); "
                    f"state {problem.describe_state(ys[-1])}")
-    return ts, ys, events, status, message, {"n_steps": int(nsteps), "n_rejected": 0}, None, int(n_rhs)
+    return ts, ys, events, status, message, code, float(t_bad), nsteps
+
+
+def rk4_compiled(mod, problem, y0, h: float, t_end: float, breakpoint_aware: bool,
+                 compensated: bool = True):
+    """The compiled RK4 loop; returns what ``_fixed_step_loop`` returns, plus ``n_rhs``."""
+    N, bps, ts, ys, G, info = _buffers(problem, h, t_end, breakpoint_aware, N_INFO_BASE + len(_RK4_INFO))
+    mod.rk4_loop(np.asarray(y0, float), float(h), N, bps, bool(breakpoint_aware), bool(compensated),
+                 ts, ys, G, info)
+    ts, ys, events, status, message, _, _, nsteps = _outcome(problem, h, ts, ys, G, info)
+    return ts, ys, events, status, message, {"n_steps": nsteps, "n_rejected": 0}, None, int(info[6])
 
 
 def postprocess_compiled(mod, problem, ts, ys):
@@ -222,7 +302,7 @@ def postprocess_compiled(mod, problem, ts, ys):
 
 #: numba source of the generalized-alpha loop (solvers/newmark.py, step by step); appended to the
 #: model's numba module together with its ``jac_nb`` kernel (:func:`harness.fast.source.jacobian_kernel`)
-GA_LOOP = r'''
+_GA_KERNELS = r'''
 @njit(cache=True, error_model='numpy')
 def ga_singular(A):
     """True if Gaussian elimination with partial pivoting meets an exactly zero pivot (where
@@ -277,6 +357,18 @@ def ga_eom(t, q, v, sel, J, jfree, yb, E, M, r):
             M[i, j] = E[i * n + j]
         r[i] = E[n * n + i]
     return E[n * n + n], E[E.shape[0] - 1]
+
+
+@njit(cache=True, error_model='numpy')
+def ga_accel(t, q, v, sel, J, cnt, yb, E, M, r, qdd):
+    """qdd <- q''(t) from M q'' = r (contacts from the state, law pieces at sel; one more
+    evaluation in cnt[0]); returns (solved, Z_T', Z'), Z_T' = Z_T0 + (Z_T coefficients) . q''."""
+    n = q.shape[0]
+    zt, z = ga_eom(t, q, v, sel, J, True, yb, E, M, r)
+    cnt[0] += 1
+    if not ga_solve(M, r, qdd):
+        return False, 0.0, z
+    return True, zt + np.dot(E[n * n + n + 1:n * n + 2 * n + 1], qdd), z
 
 
 @njit(cache=True, error_model='numpy')
@@ -351,238 +443,141 @@ def ga_newton(h, ta, sq, q, v, a, a1, q1, v1, J, jfree, am, af, beta, gamma, tol
                 v1[i] = v[i] + h * ((1.0 - gamma) * a[i] + gamma * a1[i])
             break
     return conv, iters
-
-
-@njit(cache=True, error_model='numpy')
-def ga_loop(y0, h, N, bps, split, am, af, beta, gamma, tol, max_iter, ts, ys, G, info):
-    """info <- [n_rec, n_steps, status (0 ok, 1 non-finite, 2 singular, 3 stop, 4 Newton failed),
-    t_bad, stop index, full steps done, n_rhs, n_jac, newton iterations, failed step size,
-    newton steps]."""
-    n = N_Q
-    m = 2 * n + 2
-    E = np.empty(n * n + 2 * n + 2)
-    Jo = np.empty(4 * n * n)
-    yb = np.empty(m)
-    M = np.empty((n, n))
-    r = np.empty(n)
-    K = np.empty((n, n))
-    a = np.empty(n)
-    a1 = np.empty(n)
-    aa = np.empty(n)
-    qdd0 = np.empty(n)
-    qdd1 = np.empty(n)
-    qdd_prev = np.empty(n)
-    jerk = np.zeros(n)
-    q1 = np.empty(n)
-    v1 = np.empty(n)
-    qa = np.empty(n)
-    va = np.empty(n)
-    Ma = np.empty(n)
-    R = np.empty(n)
-    mR = np.empty(n)
-    da = np.empty(n)
-    g = np.empty(max(N_C, 1))
-    sv = np.empty(max(N_S, 1))
-    edges = np.empty(bps.shape[0] + 2)
-    y = y0.copy()
-    ynew = np.empty(m)
-    cnt = np.zeros(2, np.int64)
-    Jt = np.zeros(max(N_C, 1))
-    n_it = 0
-    n_ns = 0
-    # start: a_0 = q''(t_0) (the driver's mode before the loop: laws at t, contacts from the state)
-    zt0, z0 = ga_eom(0.0, y[:n], y[n:2 * n], 0.0, Jt, True, yb, E, M, r)
-    cnt[0] += 1
-    status = 0
-    t_bad = 0.0
-    h_bad = 0.0
-    if not ga_solve(M, r, a):
-        status = 2
-    for i in range(n):
-        qdd_prev[i] = a[i]
-    h_prev = -1.0
-    has_prev = False
-    ts[0] = 0.0
-    ys[0, :] = y
-    nrec = 1
-    if N_C > 0:
-        gaps_nb(0.0, y, 0.0, g)
-        G[0, :] = g[:N_C]
-    nsteps = 0
-    stop_i = -1
-    kfull = 0
-    for k in range(N):
-        if status != 0:
-            break
-        ta = k * h
-        tb = (k + 1) * h
-        ne = 0
-        edges[ne] = ta
-        ne += 1
-        for j in range(bps.shape[0]):
-            bp = bps[j]
-            if ta + 1e-12 < bp and bp < tb - 1e-12:
-                edges[ne] = bp
-                ne += 1
-        edges[ne] = tb
-        ne += 1
-        for e in range(ne - 1):
-            ea = edges[e]
-            eb = edges[e + 1]
-            sub_t = ea
-            while sub_t < eb - 1e-13:
-                hh = eb - sub_t
-                sel_mid = sub_t + 0.5 * hh
-                q = y[:n]
-                v = y[n:2 * n]
-                # true acceleration at the step's start, under the step's mode
-                zt0, z0 = ga_eom(sub_t, q, v, sel_mid if split else sub_t, Jt, True, yb, E, M, r)
-                cnt[0] += 1
-                if not ga_solve(M, r, qdd0):
-                    status = 2
-                    t_bad = ta
-                    break
-                rz0 = zt0 + np.dot(E[n * n + n + 1:n * n + 2 * n + 1], qdd0)
-                for i in range(n):
-                    a[i] += qdd0[i] - qdd_prev[i]
-                if has_prev and hh != h_prev and am != af:
-                    for i in range(n):
-                        a[i] += (am - af) * (hh - h_prev) * jerk[i]
-                tq = sub_t + (1.0 - af) * hh
-                sq = sel_mid if split else tq
-                if N_C > 0:
-                    # contacts frozen across the Newton iterations (solvers/newmark.py): first the
-                    # states at the step's start, then once more with those at the balance point
-                    for i in range(m):
-                        yb[i] = y[i]
-                    gaps_nb(sub_t, yb, sel_mid if split else sub_t, g)
-                    for i in range(N_C):
-                        Jt[i] = 1.0 if g[i] > 0.0 else 0.0
-                    iters = 0
-                    conv = False
-                    for rep in range(2):
-                        conv, k_ = ga_newton(hh, tq, sq, q, v, a, a1, q1, v1, Jt, False, am, af, beta,
-                                             gamma, tol, max_iter, cnt, yb, E, Jo, M, r, K, aa, qa, va,
-                                             Ma, R, mR, da)
-                        iters += k_
-                        if not conv:
-                            break
-                        for i in range(n):
-                            yb[i] = (1.0 - af) * q1[i] + af * q[i]
-                        gaps_nb(tq, yb, sq, g)
-                        same = True
-                        for i in range(N_C):
-                            je = 1.0 if g[i] > 0.0 else 0.0
-                            if je != Jt[i]:
-                                same = False
-                            Jt[i] = je
-                        if same:
-                            break
-                else:
-                    conv, iters = ga_newton(hh, tq, sq, q, v, a, a1, q1, v1, Jt, True, am, af, beta,
-                                            gamma, tol, max_iter, cnt, yb, E, Jo, M, r, K, aa, qa, va,
-                                            Ma, R, mR, da)
-                n_it += iters
-                n_ns += 1
-                if not conv:
-                    status = 4
-                    t_bad = sub_t
-                    h_bad = hh
-                    break
-                t1 = sub_t + hh
-                zt1, z1 = ga_eom(t1, q1, v1, sel_mid if split else t1, Jt, True, yb, E, M, r)
-                cnt[0] += 1
-                if not ga_solve(M, r, qdd1):
-                    status = 2
-                    t_bad = ta
-                    break
-                rz1 = zt1 + np.dot(E[n * n + n + 1:n * n + 2 * n + 1], qdd1)
-                for i in range(n):
-                    ynew[i] = q1[i]
-                    ynew[n + i] = v1[i]
-                ynew[2 * n] = y[2 * n] + 0.5 * hh * (rz0 + rz1)
-                ynew[2 * n + 1] = y[2 * n + 1] + 0.5 * hh * (z0 + z1)
-                nsteps += 1
-                fin = True
-                for i in range(m):
-                    if not np.isfinite(ynew[i]):
-                        fin = False
-                if not fin:
-                    status = 1
-                    t_bad = sub_t + hh
-                    break
-                for i in range(n):
-                    a[i] = a1[i]
-                    qdd_prev[i] = qdd1[i]
-                    jerk[i] = (qdd1[i] - qdd0[i]) / hh
-                h_prev = hh
-                has_prev = True
-                y[:] = ynew
-                sub_t = sub_t + hh
-                ts[nrec] = sub_t
-                ys[nrec, :] = y
-                nrec += 1
-            if status != 0:
-                break
-        if status != 0:
-            break
-        ts[nrec - 1] = tb
-        kfull = k + 1
-        if N_C > 0:
-            gaps_nb(tb, y, tb, g)
-            G[k + 1, :] = g[:N_C]
-        if N_S > 0:
-            stops_nb(tb, y, tb, sv)
-            hit = -1
-            for i in range(N_S):
-                if sv[i] >= 0 and hit < 0:
-                    hit = i
-            if hit >= 0:
-                status = 3
-                stop_i = hit
-                break
-    info[0] = nrec
-    info[1] = nsteps
-    info[2] = status
-    info[3] = t_bad
-    info[4] = stop_i
-    info[5] = kfull
-    info[6] = cnt[0]
-    info[7] = cnt[1]
-    info[8] = n_it
-    info[9] = h_bad
-    info[10] = n_ns
 '''
+
+_GA_INIT = """
+n = N_Q
+E = np.empty(n * n + 2 * n + 2)
+Jo = np.empty(4 * n * n)
+yb = np.empty(m)
+M = np.empty((n, n))
+r = np.empty(n)
+K = np.empty((n, n))
+a = np.empty(n)
+a1 = np.empty(n)
+aa = np.empty(n)
+qdd0 = np.empty(n)
+qdd1 = np.empty(n)
+qdd_prev = np.empty(n)
+jerk = np.zeros(n)
+q1 = np.empty(n)
+v1 = np.empty(n)
+qa = np.empty(n)
+va = np.empty(n)
+Ma = np.empty(n)
+R = np.empty(n)
+mR = np.empty(n)
+da = np.empty(n)
+cnt = np.zeros(2, np.int64)
+Jt = np.zeros(max(N_C, 1))
+n_it = 0
+n_ns = 0
+h_bad = 0.0
+# start: a_0 = q''(t_0) (the driver's mode before the loop: laws at t, contacts from the state)
+if not ga_accel(0.0, y[:n], y[n:2 * n], 0.0, Jt, cnt, yb, E, M, r, a)[0]:
+    status = 2
+for i in range(n):
+    qdd_prev[i] = a[i]
+h_prev = -1.0
+has_prev = False
+"""
+
+_GA_STEP = """
+q = y[:n]
+v = y[n:2 * n]
+# true acceleration at the step's start, under the step's mode
+ok, rz0, z0 = ga_accel(sub_t, q, v, sel_mid if split else sub_t, Jt, cnt, yb, E, M, r, qdd0)
+if not ok:
+    status = 2
+    t_bad = ta
+    break
+for i in range(n):
+    a[i] += qdd0[i] - qdd_prev[i]
+if has_prev and hh != h_prev and am != af:
+    for i in range(n):
+        a[i] += (am - af) * (hh - h_prev) * jerk[i]
+tq = sub_t + (1.0 - af) * hh
+sq = sel_mid if split else tq
+if N_C > 0:
+    # contacts frozen across the Newton iterations (solvers/newmark.py): first the
+    # states at the step's start, then once more with those at the balance point
+    for i in range(m):
+        yb[i] = y[i]
+    gaps_nb(sub_t, yb, sel_mid if split else sub_t, g)
+    for i in range(N_C):
+        Jt[i] = 1.0 if g[i] > 0.0 else 0.0
+    iters = 0
+    conv = False
+    for rep in range(2):
+        conv, k_ = ga_newton(hh, tq, sq, q, v, a, a1, q1, v1, Jt, False, am, af, beta,
+                             gamma, tol, max_iter, cnt, yb, E, Jo, M, r, K, aa, qa, va,
+                             Ma, R, mR, da)
+        iters += k_
+        if not conv:
+            break
+        for i in range(n):
+            yb[i] = (1.0 - af) * q1[i] + af * q[i]
+        gaps_nb(tq, yb, sq, g)
+        same = True
+        for i in range(N_C):
+            je = 1.0 if g[i] > 0.0 else 0.0
+            if je != Jt[i]:
+                same = False
+            Jt[i] = je
+        if same:
+            break
+else:
+    conv, iters = ga_newton(hh, tq, sq, q, v, a, a1, q1, v1, Jt, True, am, af, beta,
+                            gamma, tol, max_iter, cnt, yb, E, Jo, M, r, K, aa, qa, va,
+                            Ma, R, mR, da)
+n_it += iters
+n_ns += 1
+if not conv:
+    status = 4
+    t_bad = sub_t
+    h_bad = hh
+    break
+t1 = sub_t + hh
+ok, rz1, z1 = ga_accel(t1, q1, v1, sel_mid if split else t1, Jt, cnt, yb, E, M, r, qdd1)
+if not ok:
+    status = 2
+    t_bad = ta
+    break
+for i in range(n):
+    ynew[i] = q1[i]
+    ynew[n + i] = v1[i]
+ynew[2 * n] = y[2 * n] + 0.5 * hh * (rz0 + rz1)
+ynew[2 * n + 1] = y[2 * n + 1] + 0.5 * hh * (z0 + z1)
+"""
+
+_GA_COMMIT = """
+for i in range(n):
+    a[i] = a1[i]
+    qdd_prev[i] = qdd1[i]
+    jerk[i] = (qdd1[i] - qdd0[i]) / hh
+h_prev = hh
+has_prev = True
+"""
+
+_GA_INFO = [("n_rhs", "cnt[0]"), ("n_jac", "cnt[1]"), ("newton iterations", "n_it"),
+            ("failed step size", "h_bad"), ("newton steps", "n_ns")]
+
+GA_LOOP = _GA_KERNELS + "\n" + fixed_step_loop(
+    "ga_loop", "am, af, beta, gamma, tol, max_iter, ",
+    "solvers/newmark.py step by step (Newton at the balance point; Z_T, Z by the trapezoidal rule).",
+    _GA_INIT, _GA_STEP, _GA_COMMIT, _GA_INFO, codes=", 4 Newton failed")
 
 
 def ga_compiled(mod, problem, solver, y0, h: float, t_end: float, breakpoint_aware: bool):
     """The compiled generalized-alpha loop; returns what ``_fixed_step_loop`` returns, plus
     ``n_rhs``, ``n_jac`` and the Newton statistics."""
-    n = problem.n
-    N = int(round(t_end / h))
-    bps = np.array(problem.breakpoints(0.0, N * h + 0.5 * h) if breakpoint_aware else [], float)
-    cap = N + len(bps) + 1
-    ts = np.empty(cap)
-    ys = np.empty((cap, 2 * n + 2))
-    G = np.empty((N + 1, len(problem.contact_names)))
-    info = np.zeros(11)
+    N, bps, ts, ys, G, info = _buffers(problem, h, t_end, breakpoint_aware, N_INFO_BASE + len(_GA_INFO))
     c = solver.coef
     mod.ga_loop(np.asarray(y0, float), float(h), N, bps, bool(breakpoint_aware), c.alpha_m, c.alpha_f,
                 c.beta, c.gamma, float(solver.settings["tol"]), int(solver.settings["max_iter"]),
                 ts, ys, G, info)
-    nrec, nsteps, code, t_bad, stop_i, kfull = info[:6]
-    nrec, kfull, code, stop_i, nsteps = int(nrec), int(kfull), int(code), int(stop_i), int(nsteps)
-    ts, ys = ts[:nrec].copy(), ys[:nrec].copy()
-    events = events_from_gaps(G, kfull, h, problem.contact_names)
-    status, message = "ok", ""
-    if code in (1, 2):
-        status = "diverged"
-        message = f"non-finite state or singular mass matrix at t = {t_bad:.6g} s"
-    elif code == 3:
-        status = problem.stop_status[stop_i]
-        message = (f"{problem.stop_names[stop_i]} at t = {kfull * h:.6g} s (first step point past it); "
-                   f"state {problem.describe_state(ys[-1])}")
-    elif code == 4:
+    ts, ys, events, status, message, code, t_bad, nsteps = _outcome(problem, h, ts, ys, G, info)
+    if code == 4:
         hb = float(info[9])
         status = "failed"
         message = (f"{solver.name}: Newton did not converge in {solver.settings['max_iter']} iterations "
