@@ -40,6 +40,10 @@ from solvers.base import ConvergenceError
 
 #: stop a run whose contacts switch more often than this (chattering)
 MAX_EVENTS = 20000
+#: interior points of each adaptive step at which the gaps are checked against the segment's contact
+#: states: a contact that opens and closes inside one step (a short lift-off) has the same sign at
+#: both step ends, and a sign test there, as ``solve_ivp``'s, misses it (0 disables the check)
+MISS_SAMPLES = 4
 
 
 class Evaluator:
@@ -246,6 +250,63 @@ def _deflated_gap(ev, i, t0, y0, n):
     return fn
 
 
+def _missed_switch(ev, J, res, t0, switched):
+    """``(t, i)``: the earliest time in an adaptive segment at which gap ``i`` contradicts the
+    segment's state ``J[i]`` (open while in contact, or closed while open) although no event was
+    located there, or None.
+
+    The gaps are evaluated on the dense output at ``MISS_SAMPLES`` interior points of every step and
+    at the segment's end; the first contradicting interval is bisected for the crossing.  The
+    contact the segment started on (``switched``) is judged by ``u - u(t0)``, as its deflated event
+    function is; at a located event the event's own contact is not judged.
+    """
+    if MISS_SAMPLES <= 0 or not len(J) or res.sol is None:
+        return None
+    t_hi = float(res.event_t) if res.status == "event" else float(res.t[-1])
+    tt = np.asarray(res.t, float)
+    a, b = tt[:-1], np.minimum(tt[1:], t_hi)
+    frac = np.arange(1, MISS_SAMPLES + 1) / MISS_SAMPLES
+    samples = (a[:, None] + (b - a)[:, None] * frac[None, :]).ravel()
+    samples = np.unique(np.append(samples[(samples > t0) & (samples <= t_hi)], t_hi))
+    if not len(samples):
+        return None
+    u_base = np.zeros(len(J))
+    if switched is not None and switched[1] == t0:
+        u_base[switched[0]] = ev.gaps(t0, res.y[0])[switched[0]]
+    skip = res.event_index if res.status == "event" else None
+    closed = np.asarray(J, float) > 0
+
+    def wrong(s, y):
+        u = np.asarray(ev.gaps(s, y), float) - u_base
+        bad = np.where(closed, u < 0.0, u > 0.0)
+        if skip is not None and skip < len(J) and s == t_hi:
+            bad[skip] = False
+        return bad, u
+
+    Y = np.asarray(res.sol(samples)).reshape(-1, len(samples))
+    prev = t0
+    for k, s in enumerate(samples):
+        bad, _ = wrong(s, Y[:, k])
+        if not bad.any():
+            prev = s
+            continue
+        best = None
+        for i in np.flatnonzero(bad):
+            lo, hi = prev, s
+            for _ in range(200):
+                mid = 0.5 * (lo + hi)
+                if wrong(mid, res.sol(mid))[0][i]:
+                    hi = mid
+                else:
+                    lo = mid
+                if hi - lo < 1e-14 * max(1.0, abs(hi)):
+                    break
+            if best is None or hi < best[0]:
+                best = (hi, int(i))
+        return best
+    return None
+
+
 def _state_J(problem, t, y, h):
     """Contact states at the start of a step; a gap at zero (just landed) takes the side it moves to."""
     n = problem.n
@@ -404,6 +465,27 @@ def _adaptive_loop(setup: Setup, solver, ev: Evaluator, t_end: float, progress):
             break
         n_steps += res.n_steps
         n_rej += res.n_rejected
+        miss = (_missed_switch(ev, J, res, t, switched)
+                if nc and res.status != "failed" and np.all(np.isfinite(res.y[-1])) else None)
+        if miss is not None:
+            # a switch inside a step that the step-end sign test did not see: end the segment
+            # there (the steps after it are discarded) and restart with the contact flipped
+            tm, k = miss
+            keep = res.t[1:] < tm
+            ts.extend(res.t[1:][keep].tolist())
+            ys.extend(list(res.y[1:][keep]))
+            ym = np.asarray(res.sol(tm), float)
+            ts.append(tm)
+            ys.append(ym.copy())
+            dense.append((t, tm, res.sol))
+            events.append(_event(tm, problem.contact_names[k], "opening" if J[k] > 0 else "closing"))
+            J[k] = 0.0 if J[k] > 0 else 1.0
+            if len(events) > MAX_EVENTS:
+                status, message = "diverged", f"more than {MAX_EVENTS} contact switches (chattering)"
+                break
+            t, y = tm, ym
+            switched = (k, tm)
+            continue
         ts.extend(res.t[1:].tolist())
         ys.extend(list(res.y[1:]))
         if res.sol is not None:
@@ -562,9 +644,10 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
         problem, slv, backend, land_on_events, h, t_end,
         np.concatenate([setup.q0, setup.qd0, [0.0, 0.0]]))
     ev = (dispatch.adaptive_evaluator(problem, backend) if slv.adaptive else None) or Evaluator(problem)
-    # an adaptive solver builds its dense output only when the output grid needs it (DOP853's
-    # interpolant costs 3 extra RHS evaluations a step); events are located without it
-    ev.dense = output_dt is not None
+    # an adaptive solver builds its dense output only when the output grid or the contacts need it
+    # (DOP853's interpolant costs 3 extra RHS evaluations a step): the check for switches inside a
+    # step (_missed_switch) evaluates the gaps on it
+    ev.dense = output_dt is not None or (bool(problem.contact_names) and MISS_SAMPLES > 0)
     wall0 = time.perf_counter()
     if runner is not None:
         ts, ys, events, status, message, st, dense, ev.n_rhs = runner(setup, h, t_end, breakpoint_aware)

@@ -393,6 +393,7 @@ def test_twin_convergence_fails_on_mutated_eom():
 @pytest.mark.slow
 @slow()
 @given(tree_specs())
+@example(random_spec(1751, 3))  # a 4.6 ms lift-off inside one DOP853 step (tests/test_events.py)
 def test_slow_delta_E_below_bound(spec):
     _record("delta_E", spec, check_delta_E(spec).delta_E)
 
