@@ -250,6 +250,16 @@ def _deflated_gap(ev, i, t0, y0, n):
     return fn
 
 
+_CHATTER = f"more than {MAX_EVENTS} contact switches (chattering)"
+
+
+def _flip(events, J, names, k, t) -> bool:
+    """Record the switch of contact ``k`` at ``t`` and flip its state; True if the run chatters."""
+    events.append(_event(t, names[k], "opening" if J[k] > 0 else "closing"))
+    J[k] = 0.0 if J[k] > 0 else 1.0
+    return len(events) > MAX_EVENTS
+
+
 def _missed_switch(ev, J, res, t0, switched):
     """``(t, i)``: the earliest time in an adaptive segment at which gap ``i`` contradicts the
     segment's state ``J[i]`` (open while in contact, or closed while open) although no event was
@@ -478,13 +488,10 @@ def _adaptive_loop(setup: Setup, solver, ev: Evaluator, t_end: float, progress):
             ts.append(tm)
             ys.append(ym.copy())
             dense.append((t, tm, res.sol))
-            events.append(_event(tm, problem.contact_names[k], "opening" if J[k] > 0 else "closing"))
-            J[k] = 0.0 if J[k] > 0 else 1.0
-            if len(events) > MAX_EVENTS:
-                status, message = "diverged", f"more than {MAX_EVENTS} contact switches (chattering)"
+            if _flip(events, J, problem.contact_names, k, tm):
+                status, message = "diverged", _CHATTER
                 break
-            t, y = tm, ym
-            switched = (k, tm)
+            t, y, switched = tm, ym, (k, tm)
             continue
         ts.extend(res.t[1:].tolist())
         ys.extend(list(res.y[1:]))
@@ -502,14 +509,10 @@ def _adaptive_loop(setup: Setup, solver, ev: Evaluator, t_end: float, progress):
                 ts.append(te)
                 ys.append(ye.copy())
             if k < nc:
-                kind = "opening" if J[k] > 0 else "closing"
-                events.append(_event(te, problem.contact_names[k], kind))
-                J[k] = 0.0 if J[k] > 0 else 1.0
-                if len(events) > MAX_EVENTS:
-                    status, message = "diverged", f"more than {MAX_EVENTS} contact switches (chattering)"
+                if _flip(events, J, problem.contact_names, k, te):
+                    status, message = "diverged", _CHATTER
                     break
-                t, y = te, ye
-                switched = (k, te)
+                t, y, switched = te, ye, (k, te)
                 continue
             s = k - nc
             status = problem.stop_status[s]
