@@ -136,10 +136,10 @@ class Crane(Case):
     def check_params(self, p):
         for key in ("m1", "j1", "m2", "j2", "m3", "j3", "m4_0", "d", "e", "h_cord", "c_v", "c_h"):
             if p[key] <= 0:
-                raise InputError(f"crane: {key}={p[key]:g} must be > 0 (SI units)")
+                raise InputError(f"crane: {key}={p[key]:g} {self.param_unit(key)} must be > 0")
         for key in ("d_v", "d_h", "s3"):
             if p[key] < 0:
-                raise InputError(f"crane: {key}={p[key]:g} must be >= 0")
+                raise InputError(f"crane: {key}={p[key]:g} {self.param_unit(key)} must be >= 0")
         if not p["b_L"] < 0 < p["b_R"]:
             raise InputError(f"crane: pads need b_L < 0 < b_R, got b_L={p['b_L']:g}, "
                              f"b_R={p['b_R']:g} m")
