@@ -238,3 +238,11 @@ def test_absent_case_says_so(tmp_path, monkeypatch):
     monkeypatch.setattr(R, "case_names", lambda: ["oscillator", "pendulum"])
     path = build_report(tmp_path / "out", quick=True, cases=["crane"], gate=False, progress=False)
     assert "<code>cases.crane</code> is not in this build" in path.read_text()
+
+
+@pytest.mark.parametrize("v, text", [(10000.0, "10000"), (55000.0, "55000"), (1.5, "1.5"), (0.001234, "0.001234"),
+                                     (99999.0, "99999"), (2e7, "2.000e+07"), (1e-4, "1.000e-04"), (-3.25, "-3.25"),
+                                     (0.1, "0.1"), (123.456, "123.5"), (0.0, "0"), (7, "7")])
+def test_table_numbers(v, text):
+    """Four significant digits, fixed notation in [1e-3, 1e5) (10000 is not 1e+04), else scientific."""
+    assert sections.fmt(v) == text

@@ -63,7 +63,10 @@ def fmt(v, digits=4):
         if v == 0:
             return "0"
         if 1e-3 <= abs(v) < 1e5:
-            return f"{v:.{digits}g}"
+            # fixed notation (``.4g`` would print 10000 as 1e+04); trailing zeros dropped
+            dec = max(digits - 1 - math.floor(math.log10(abs(v))), 0)
+            txt = f"{v:.{dec}f}"
+            return txt.rstrip("0").rstrip(".") if "." in txt else txt
         return f"{v:.{digits - 1}e}"
     return str(v)
 
