@@ -365,6 +365,25 @@ def test_twin_convergence_fails_on_stale_stage_times():
     assert fit.order == pytest.approx(1.0, abs=0.2), fit
 
 
+class Kutta3DeclaredRK4(RK4):
+    """A wrong tableau: Kutta's third-order method under RK4's name and declared order 4."""
+
+    def step(self, ev, t, state, h):
+        y = state.y
+        k1 = ev.F(t, y)
+        k2 = ev.F(t + 0.5 * h, y + 0.5 * h * k1)
+        k3 = ev.F(t + h, y - h * k1 + 2.0 * h * k2)
+        return StepState(y + (h / 6.0) * (k1 + 4.0 * k2 + k3))
+
+
+def test_twin_convergence_fails_one_order_short():
+    """The slack of 0.5 still tells 3 from 4: a third-order tableau declared as RK4 fits 2.98 on
+    the tree on which RK4 fits 4.0, and the check rejects it."""
+    spec = random_spec(2, bodies=3, base="no")
+    with pytest.raises(AssertionError, match=r"fitted order (2\.9|3\.0)\d < 3\.5"):
+        check_convergence(spec, solver=Kutta3DeclaredRK4(), halvings=NEWMARK_HALVINGS)
+
+
 def test_twin_newmark_order_fails_on_rederived_acceleration():
     """The generalized-alpha pitfall (acceleration re-derived from the EOM each step, see
     tests/test_newmark.py) costs an order on a tree too; the same check rejects it."""
