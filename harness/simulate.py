@@ -291,12 +291,12 @@ def _missed_switch(ev, J, res, t0, switched):
         bad = np.where(closed, u < 0.0, u > 0.0)
         if skip is not None and skip < len(J) and s == t_hi:
             bad[skip] = False
-        return bad, u
+        return bad
 
     Y = np.asarray(res.sol(samples)).reshape(-1, len(samples))
     prev = t0
     for k, s in enumerate(samples):
-        bad, _ = wrong(s, Y[:, k])
+        bad = wrong(s, Y[:, k])
         if not bad.any():
             prev = s
             continue
@@ -305,7 +305,7 @@ def _missed_switch(ev, J, res, t0, switched):
             lo, hi = prev, s
             for _ in range(200):
                 mid = 0.5 * (lo + hi)
-                if wrong(mid, res.sol(mid))[0][i]:
+                if wrong(mid, res.sol(mid))[i]:
                     hi = mid
                 else:
                     lo = mid
