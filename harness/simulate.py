@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from . import checking
+from .blind_spots import stepping_warnings
 from .case import Case, InputError, Setup, get_case
 from .problem import Problem, SingularMassMatrix
 from solvers.base import ConvergenceError
@@ -151,6 +152,8 @@ class Run:
     step_sizes: np.ndarray = field(default_factory=lambda: np.empty(0))
     warnings: list = field(default_factory=list)
     step_y: np.ndarray = field(default_factory=lambda: np.empty((0, 0)))
+    #: the reference-free estimate, when one was made (:func:`harness.error_estimate.estimate`)
+    error_estimate: Any = None
 
     @property
     def C(self):
@@ -178,6 +181,7 @@ class Run:
             "max_abs_C": self.max_abs_C, "max_scale": self.max_scale, "t_peak_C": self.t_peak_C,
             "datum_m": self.datum, **self.stats, "n_events": len(self.events),
             "warnings": list(self.warnings), "versions": versions(),
+            **(self.error_estimate.summary() if self.error_estimate is not None else {}),
         }
 
     def summary_line(self) -> str:
@@ -187,6 +191,8 @@ class Run:
              f"wall={self.stats['wall_s']:.3g}s")
         if self.status not in ("ok",):
             s += f" ({self.message})"
+        if self.error_estimate is not None:
+            s += " " + self.error_estimate.line()
         for w in self.warnings:
             s += f" WARNING: {w}"
         return s
@@ -694,7 +700,7 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
         # on the part computed before (a singular mass matrix at t = 0 leaves C = 0 on one sample)
         dE = dP = dK = max_C = float("inf")
     settings = dict(slv.settings)
-    return Run(warnings=_model_warnings(problem.model, events),
+    r = Run(warnings=_model_warnings(problem.model, events),
                case=case_obj.name, solver=slv.spec, settings=settings, params=setup.params,
                t=np.asarray(t_out), q=np.asarray(y_out)[:, :n], qd=np.asarray(y_out)[:, n:2 * n],
                names=list(problem.names), columns=cols, step_t=ts, step_C=sc["C"], events=events,
@@ -703,6 +709,8 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
                max_scale=checking.energy_scale(sc["E"], sc["Z_T"], sc["Z"]),
                t_peak_C=checking.peak_time(ts, np.nan_to_num(sc["C"], nan=np.inf)),
                datum=problem.model.datum, stats=stats, step_sizes=np.diff(ts), step_y=ys)
+    r.warnings += stepping_warnings(r, problem.breakpoints)
+    return r
 
 
 def _model_warnings(model, events) -> list:
