@@ -98,10 +98,15 @@ def cmd_run(args):
     from .simulate import run
 
     case = get_case(args.case)
-    r = run(case, args.solver, h=args.h, t_end=args.t_end, params=parse_sets(args.set),
-            output_dt=args.output_dt, rtol=args.rtol, atol=args.atol,
-            breakpoint_aware=args.breakpoint_aware, land_on_events=args.land_on_events,
-            progress=_progress if sys.stderr.isatty() else None, backend=args.backend)
+    kw = dict(h=args.h, t_end=args.t_end, params=parse_sets(args.set), output_dt=args.output_dt,
+              rtol=args.rtol, atol=args.atol, breakpoint_aware=args.breakpoint_aware,
+              land_on_events=args.land_on_events, backend=args.backend)
+    if args.error_estimate:
+        from .error_estimate import estimate
+
+        r = estimate(case, args.solver, **kw).run
+    else:
+        r = run(case, args.solver, progress=_progress if sys.stderr.isatty() else None, **kw)
     if sys.stderr.isatty():
         print(file=sys.stderr)
     out = args.out or f"runs/{case.name}"
@@ -131,6 +136,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="fixed step: split steps at law breakpoints (jumps of m', p'')")
     r.add_argument("--land-on-events", action="store_true",
                    help="fixed step: cut steps at breakpoints and located contact switches")
+    r.add_argument("--error-estimate", action="store_true",
+                   help="repeat the run at h/2 (adaptive: tolerances/100) and report err_est, "
+                        "events_agree and the delta_E ratio (docs/limits.md)")
     r.add_argument("--out", help="output folder (default runs/CASE)")
     r.add_argument("--backend", choices=("auto", "python", "numba"), default="auto",
                    help="fixed step: compiled (numba) time loop or the interpreted driver (default auto)")

@@ -42,6 +42,8 @@ TOL_FACTOR = 0.01
 TOLERANCE_SETTINGS = ("rtol", "atol", "eps")
 #: the smallest rtol ``solve_ivp`` honours (it raises a smaller one to this, with a warning)
 RTOL_FLOOR = 100 * np.finfo(float).eps
+#: a delta_E at or below this is at round-off: its ratio between two runs says nothing of the order
+ROUND_OFF_DELTA_E = 1e-12
 #: relative tolerance of "the same time" on two runs' grids
 SAME_TIME = 1e-9
 
@@ -127,12 +129,23 @@ class ErrorEstimate:
                 f"events_agree={self.events_agree} delta_E_ratio={self.delta_E_ratio:.3g}")
 
     def warnings(self) -> list[str]:
-        if self.events_agree:
-            return []
-        nf, nc = self.refined["n_events"], len(self.run.events)
-        return [f"the contact switches change with the refinement ({nc} against {nf} at "
-                f"{self.refined['what']}): the run has not converged in its switch sequence and "
-                f"err_est is no error bound (docs/limits.md)"]
+        """Why ``err_est`` may not bound the error: the switches change with the refinement, or
+        ``delta_E`` falls by less than ``2^(p-1)`` when a fixed step of a method of order ``p`` is
+        halved (not in the asymptotic range; runs at round-off, ``delta_E <= ROUND_OFF_DELTA_E``,
+        are not judged)."""
+        out = []
+        if not self.events_agree:
+            nf, nc = self.refined["n_events"], len(self.run.events)
+            out.append(f"the contact switches change with the refinement ({nc} against {nf} at "
+                       f"{self.refined['what']}): the run has not converged in its switch sequence "
+                       f"and err_est is no error bound (docs/limits.md)")
+        p = self.refined.get("order")
+        if (self.refined["h"] is not None and p and self.run.delta_E > ROUND_OFF_DELTA_E
+                and self.delta_E_ratio < (1 / H_FACTOR) ** (p - 1)):
+            out.append(f"delta_E falls only {self.delta_E_ratio:.3g}x at {self.refined['what']} "
+                       f"(order {p} expects about {(1 / H_FACTOR) ** p:g}x): h is not in the "
+                       f"asymptotic range and err_est may under-estimate the error (docs/limits.md)")
+        return out
 
 
 def refined_settings(solver, h, rtol=None, atol=None) -> dict:
@@ -148,7 +161,8 @@ def refined_settings(solver, h, rtol=None, atol=None) -> dict:
         if over and slv.adaptive:
             slv = make_solver(slv.spec, **over)
         if not slv.adaptive:
-            return {"solver": slv.spec, "h": h * H_FACTOR, "what": f"h = {h * H_FACTOR:g} s"}
+            return {"solver": slv.spec, "h": h * H_FACTOR, "what": f"h = {h * H_FACTOR:g} s",
+                    "order": slv.order}
         tight = {k: slv.settings[k] * TOL_FACTOR for k in TOLERANCE_SETTINGS
                  if isinstance(slv.settings.get(k), (int, float))}
         if not tight:
@@ -162,7 +176,7 @@ def refined_settings(solver, h, rtol=None, atol=None) -> dict:
     except SettingsError as exc:
         raise InputError(f"--error-estimate: {exc}") from None
     what = ", ".join(f"{k} = {v:.3g}" for k, v in tight.items())
-    return {"solver": fine.spec, "h": None, "what": what}
+    return {"solver": fine.spec, "h": None, "what": what, "order": slv.order}
 
 
 def estimate(case, solver="rk4", h=None, t_end=None, params=None, output_dt=None, rtol=None,
@@ -209,7 +223,8 @@ def estimate(case, solver="rk4", h=None, t_end=None, params=None, output_dt=None
     if coarse.status in ("diverged", "failed") or fine.status in ("diverged", "failed"):
         err = math.inf
     ratio = coarse.delta_E / fine.delta_E if fine.delta_E > 0 else math.inf
-    refined = {"what": ref["what"], "solver": fine.solver, "h": ref["h"], "status": fine.status,
+    refined = {"what": ref["what"], "solver": fine.solver, "h": ref["h"], "order": ref["order"],
+               "status": fine.status,
                "t_stop": fine.t_stop, "delta_E": fine.delta_E, "n_events": len(fine.events),
                "n_rhs": fine.stats["n_rhs"], "n_common_times": len(common_indices(coarse.t, fine.t)[0])}
     est = ErrorEstimate(err_est=err, err_est_by_coord=by, events_agree=events_agree(coarse, fine),

@@ -20,6 +20,7 @@ table or a plain file whose top level is the table.  Each check is one ``[[...ch
     delta_E_max = 1e-4           # bounds: measured <= bound (dimensionless) ...
     delta_K_max = 1e-4
     err_ref_max = 1e-6           # ... max error against the sweep's reference [m, rad]
+    err_est_max = 1e-6           # ... reference-free estimate, run at h/2 (harness.error_estimate)
     order_min = 3.8              # ... observed order >= bound (needs an h list)
     name = "free text"           # label in the tables (optional)
 
@@ -41,7 +42,8 @@ from .case import InputError, get_case
 
 #: bound keys -> (quantity measured, kind): "max" means measured <= bound, "min" measured >= bound
 BOUNDS = {"delta_E_max": ("delta_E", "max"), "delta_K_max": ("delta_K", "max"),
-          "err_ref_max": ("err_ref", "max"), "order_min": ("order", "min")}
+          "err_ref_max": ("err_ref", "max"), "order_min": ("order", "min"),
+          "err_est_max": ("err_est", "max")}
 OPTION_KEYS = {"case", "solver", "h", "params", "t_end", "breakpoint_aware", "land_on_events",
                "status", "name"}
 #: run statuses that count as a finished run when no ``status`` is given
@@ -231,6 +233,9 @@ def _parse_check(key: str, e) -> Check:
             raise InputError(f"{key}.t_end: case {case.name!r} has no t_end parameter for the sweep")
         if chk.land_on_events:
             raise InputError(f"{key}.land_on_events: not available with err_ref_max/order_min (sweep)")
+        if "err_est" in bounds:
+            raise InputError(f"{key}.err_est_max: give it in a check of its own, not with "
+                             f"err_ref_max/order_min (sweep)")
     return chk
 
 
@@ -276,7 +281,14 @@ def evaluate(checks: list[Check], progress=None) -> list[Result]:
             for h in c.hs:
                 r = run(c.case, c.solver, h=h, params=c.params or None, t_end=c.t_end,
                         breakpoint_aware=c.breakpoint_aware, land_on_events=c.land_on_events)
-                rows.append((h, r.status, {"delta_E": r.delta_E, "delta_K": r.delta_K}))
+                vals = {"delta_E": r.delta_E, "delta_K": r.delta_K}
+                if "err_est" in c.bounds:
+                    from .error_estimate import estimate
+
+                    vals["err_est"] = estimate(c.case, c.solver, h=h, params=c.params or None,
+                                               t_end=c.t_end, breakpoint_aware=c.breakpoint_aware,
+                                               land_on_events=c.land_on_events, coarse=r).err_est
+                rows.append((h, r.status, vals))
         for h, status, vals in rows:
             base = dict(check=c.label, case=c.case, solver=c.solver, setting=_setting(h), status=status)
             if c.status is not None:

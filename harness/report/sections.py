@@ -18,6 +18,7 @@ import sympy as sp
 from ..case import get_case
 from . import figures as F
 from .blocks import Figure, Note, Section, Table, run_command
+from .limits import switch_timing_blocks
 from .plans import MUTATION_SEED, MUTATION_TREES, PLANS, QUICK_HS, REFERENCE
 
 ANGLES = {"phi", "theta", "gamma", "beta", "eta", "psi", "alpha"}
@@ -589,6 +590,7 @@ def case_section(ctx, name: str) -> Section:
              ("Discontinuity instants", zoom_blocks)]
     if cc.plan.get("crane"):
         steps.append(("Crane: forces, lift-off, trajectories, mass contrast", crane_blocks))
+        steps.append(("Crane: what C cannot see (switch timing)", switch_timing_blocks))
     for title, fn in steps:
         ctx.progress(f"{name}: {title.lower()}")
         sub = Section(title, blocks=fn(cc))
