@@ -11,7 +11,7 @@ import re
 import numpy as np
 import pytest
 
-from test_readme import _close, _shown_runs
+from test_readme import _close, _shown_runs, assert_shown_output
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DOC = os.path.join(ROOT, "docs", "limits.md")
@@ -61,16 +61,8 @@ def test_the_page_shows_its_commands():
 
 @pytest.mark.parametrize("argv,shown", _shown_params())
 def test_shown_outputs_are_what_the_commands_print(tmp_path, monkeypatch, capsys, argv, shown):
-    from harness.cli import main
-
     monkeypatch.chdir(tmp_path)
-    assert main(argv) in (0, 1)
-    printed = capsys.readouterr().out.splitlines()[0]
-    got = dict(kv.split("=", 1) for kv in printed.split() if "=" in kv)
-    for kv in shown.split():
-        if "=" in kv:
-            key, val = kv.split("=", 1)
-            assert key in got and _close(val, got[key]), f"limits.md shows {kv}, the command prints {printed}"
+    printed = assert_shown_output(argv, shown, capsys, page="limits.md")
     if "WARNING:" in shown:
         head = shown.split("WARNING:", 1)[1].strip().rstrip(". ")
         assert head in printed, f"limits.md shows the warning {head!r}; printed: {printed}"

@@ -42,20 +42,27 @@ def _close(shown: str, actual: str) -> bool:
     return math.isclose(float(f"{w:.{digits - 1}e}"), v, rel_tol=1e-12)
 
 
-def test_readme_shown_outputs_are_what_the_commands_print(tmp_path, monkeypatch, capsys):
+def assert_shown_output(argv, shown, capsys, page="README", exits=(0,)) -> str:
+    """Run ``python -m harness`` with ``argv`` in-process; every ``key=value`` of ``shown`` is in
+    its first printed line (rounded as shown).  Returns that line."""
     from harness.cli import main
 
+    assert main(argv) in exits
+    printed = capsys.readouterr().out.splitlines()[0]
+    got = dict(kv.split("=", 1) for kv in printed.split() if "=" in kv)
+    for kv in shown.split():
+        if "=" in kv:
+            key, val = kv.split("=", 1)
+            assert key in got and _close(val, got[key]), f"{page} shows {kv}, the command prints {printed}"
+    return printed
+
+
+def test_readme_shown_outputs_are_what_the_commands_print(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     runs = _shown_runs(open(os.path.join(ROOT, "README.md")).read())
     assert len(runs) >= 2
     for argv, shown in runs:
-        assert main(argv) == 0
-        printed = capsys.readouterr().out.splitlines()[0]
-        got = dict(kv.split("=", 1) for kv in printed.split() if "=" in kv)
-        for kv in shown.split():
-            if "=" in kv:
-                key, val = kv.split("=", 1)
-                assert key in got and _close(val, got[key]), f"README shows {kv}, the command prints {printed}"
+        assert_shown_output(argv, shown, capsys)
 
 
 def test_twin_a_stale_shown_value_is_caught():
