@@ -10,14 +10,14 @@ with the step halved (fixed-step solvers: ``h * H_FACTOR``) or the tolerances di
   the model: :func:`coordinate_units`);
 * ``events_agree``: both runs have the same sequence of contact switches (contact and kind), each
   pair within one step of the coarser run;
-* ``delta_E_ratio``: ``delta_E`` of the run over ``delta_E`` of the finer run (``2^p`` for a method
-  of order ``p`` converging on a smooth problem).
+* ``delta_E_ratio``: ``delta_E`` of the run over ``delta_E`` of the finer run (about ``2^p`` or
+  more for a fixed-step method of order ``p`` converging on a smooth problem: RK4 16 to 32).
 
 When it under-estimates (``docs/limits.md``): on a smooth problem a method of order ``p`` has
 ``e(h) ~ K h^p``, so ``|q_h - q_{h/2}| ~ (1 - 2^-p) e(h)`` (RK4: 15/16 of the run's error; a
 second-order Newmark run: 3/4).  On a run that does not converge as ``h`` falls (a plain fixed step
 mistiming contact switches) the difference says nothing about the error; ``events_agree`` false and
-a ``delta_E_ratio`` far below ``2^p`` flag it.
+a ``delta_E_ratio`` below ``2^(p-1)`` flag it (:meth:`ErrorEstimate.warnings`).
 
 Common times: a fixed-step run's points ``t_n = n h`` (every one is also a point of the finer run;
 the extra points of a run that lands on switches are not compared); an adaptive run is compared on
@@ -148,18 +148,16 @@ class ErrorEstimate:
         return out
 
 
-def refined_settings(solver, h, rtol=None, atol=None) -> dict:
-    """The ``run`` arguments of the finer run: ``{"h": h * H_FACTOR}`` for a fixed-step solver,
-    ``{"solver": spec}`` with every tolerance setting times ``TOL_FACTOR`` for an adaptive one.
-    A tolerance the finer run could not honour is bad input."""
+def refined_settings(solver, h) -> dict:
+    """The finer run of a run with ``solver`` (its spec, tolerances included) and step ``h`` [s]:
+    ``solver``, ``h`` (``h * H_FACTOR`` for a fixed-step solver; None for an adaptive one, whose
+    tolerance settings are multiplied by ``TOL_FACTOR``), ``what`` (a phrase) and the solver's
+    ``order``.  A tolerance the finer run could not honour is bad input."""
     from solvers import make_solver
     from solvers.base import SettingsError
 
     try:
         slv = make_solver(solver)
-        over = {k: v for k, v in (("rtol", rtol), ("atol", atol)) if v is not None}
-        if over and slv.adaptive:
-            slv = make_solver(slv.spec, **over)
         if not slv.adaptive:
             return {"solver": slv.spec, "h": h * H_FACTOR, "what": f"h = {h * H_FACTOR:g} s",
                     "order": slv.order}
@@ -183,29 +181,36 @@ def estimate(case, solver="rk4", h=None, t_end=None, params=None, output_dt=None
              atol=None, breakpoint_aware=False, land_on_events=False, backend="auto",
              coarse=None) -> ErrorEstimate:
     """Run ``case`` (the arguments of :func:`harness.simulate.run`) and estimate its error by a
-    finer run; ``coarse``: the run already made with these arguments (not repeated).
+    finer run; ``coarse``: the run already made with these arguments (not repeated, except an
+    adaptive run without ``output_dt``, which is repeated on the comparison grid).
 
     The run gets the estimate in ``Run.error_estimate`` (summary line, ``summary.json``) and, when
-    the switch sequences differ, a warning.  Bad input (a refinement the solver cannot take, an
-    output grid the finer run cannot write) raises :class:`InputError`.
+    it may not bound the error, a warning (:meth:`ErrorEstimate.warnings`).  Bad input (a
+    refinement the solver cannot take, an output grid the finer run cannot write) raises
+    :class:`InputError`.
     """
+    from solvers import make_solver
+    from solvers.base import SettingsError
+
     from .simulate import run
 
     case_obj = get_case(case) if isinstance(case, str) else case
     if isinstance(case_obj, type) and issubclass(case_obj, Case):
         case_obj = case_obj()
-    setup = case_obj.setup(params)
-    from solvers import make_solver
-
-    adaptive = make_solver(solver).adaptive if isinstance(solver, str) else solver.adaptive
+    try:
+        adaptive = make_solver(solver).adaptive if isinstance(solver, str) else solver.adaptive
+    except SettingsError as exc:
+        raise InputError(str(exc)) from None
     if adaptive and output_dt is None:
-        output_dt = case_obj.h
+        # adaptive runs share no step points: compare them on an output grid
+        output_dt, coarse = case_obj.h, None
+    setup = case_obj.setup(params)
     kw = dict(params=params, output_dt=output_dt, breakpoint_aware=breakpoint_aware,
               land_on_events=land_on_events, backend=backend, setup=setup)
     if coarse is None:
         coarse = run(case_obj, solver, h=h, t_end=t_end, rtol=rtol, atol=atol, **kw)
     h_used = coarse.stats.get("h")
-    ref = refined_settings(coarse.solver, h_used, rtol, atol)
+    ref = refined_settings(coarse.solver, h_used)
     t_fine = coarse.t_end
     if h_used is not None:
         # the coarse grid ends at N h (N = round(t_end / h)); the finer run ends there too
@@ -216,19 +221,23 @@ def estimate(case, solver="rk4", h=None, t_end=None, params=None, output_dt=None
         raise InputError(f"--error-estimate: the finer run ({ref['what']}): {exc}") from None
     units = coordinate_units(setup.problem.model)
     diff = coordinate_difference(coarse, fine)
-    by = {k: {"value": v, "unit": units.get(k, "m")} for k, v in diff.items()}
+    n_common = len(common_indices(coarse.t, fine.t)[0])
     vals = list(diff.values())
-    err = math.inf if any(v == math.inf for v in vals) else (
-        max(vals) if vals and not all(math.isnan(v) for v in vals) else math.nan)
-    if coarse.status in ("diverged", "failed") or fine.status in ("diverged", "failed"):
+    if coarse.status in ("diverged", "failed") or fine.status in ("diverged", "failed") \
+            or any(v == math.inf for v in vals):
         err = math.inf
-    ratio = coarse.delta_E / fine.delta_E if fine.delta_E > 0 else math.inf
+    elif n_common < 2:
+        err = math.nan                    # only t = 0 in common: nothing was compared
+    else:
+        err = max(vals)
     refined = {"what": ref["what"], "solver": fine.solver, "h": ref["h"], "order": ref["order"],
-               "status": fine.status,
-               "t_stop": fine.t_stop, "delta_E": fine.delta_E, "n_events": len(fine.events),
-               "n_rhs": fine.stats["n_rhs"], "n_common_times": len(common_indices(coarse.t, fine.t)[0])}
-    est = ErrorEstimate(err_est=err, err_est_by_coord=by, events_agree=events_agree(coarse, fine),
-                        delta_E_ratio=ratio, refined=refined, run=coarse, fine=fine)
+               "status": fine.status, "t_stop": fine.t_stop, "delta_E": fine.delta_E,
+               "n_events": len(fine.events), "n_rhs": fine.stats["n_rhs"], "n_common_times": n_common}
+    est = ErrorEstimate(err_est=err, err_est_by_coord={k: {"value": v, "unit": units.get(k, "m")}
+                                                       for k, v in diff.items()},
+                        events_agree=events_agree(coarse, fine),
+                        delta_E_ratio=coarse.delta_E / fine.delta_E if fine.delta_E > 0 else math.inf,
+                        refined=refined, run=coarse, fine=fine)
     coarse.error_estimate = est
     coarse.warnings = list(coarse.warnings) + est.warnings()
     return est

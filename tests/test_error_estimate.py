@@ -120,6 +120,12 @@ def test_oscillator_estimate_is_step_doubling_theory():
     assert np.allclose(ratios, 15 / 16, rtol=0.01), ratios
 
 
+def test_second_order_estimate_is_three_quarters():
+    """Newmark average acceleration (order 2): the estimate is (1 - 2^-2) of the error."""
+    ratios = oscillator_ratios([0.01, 0.005], "newmark-avg")
+    assert np.allclose(ratios, 3 / 4, rtol=0.01), ratios
+
+
 def test_twin_an_estimate_at_the_same_h_fails_on_the_oscillator(monkeypatch):
     monkeypatch.setattr(error_estimate, "H_FACTOR", 1.0)
     ratios = oscillator_ratios([0.02, 0.01, 0.005])
@@ -229,6 +235,16 @@ def test_gate_err_est_max(tmp_path):
     assert r.passed and r.measured == pytest.approx(2.167e-5, rel=1e-3)
     res = gate.evaluate(gate.load_config(_gate_file(tmp_path, 1e-5)))       # twin: a bound below it
     assert not [x for x in res if x.quantity == "err_est"][0].passed
+
+
+def test_gate_err_est_max_adaptive(tmp_path):
+    """An adaptive check: compared on the case's grid (the gate's run has none), tolerances / 100."""
+    from harness import gate
+
+    f = tmp_path / "gate.toml"
+    f.write_text('[[check]]\ncase = "oscillator"\nsolver = "DOP853:rtol=1e-6:atol=1e-8"\nerr_est_max = 1e-5\n')
+    (r,) = [x for x in gate.evaluate(gate.load_config(f)) if x.quantity == "err_est"]
+    assert r.passed and r.measured == pytest.approx(1.507e-6, rel=1e-2)
 
 
 @pytest.mark.parametrize("bound,extra,needle", [(-1, "", "must be > 0"),
