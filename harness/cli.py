@@ -94,17 +94,18 @@ def _progress(t, t_end):
 
 
 def cmd_run(args):
-    from .io import write_run
+    from .io import check_run_out, write_run
     from .simulate import run
 
     case = get_case(args.case)
+    out = args.out or f"runs/{case.name}"
+    check_run_out(out)
     r = run(case, args.solver, h=args.h, t_end=args.t_end, params=parse_sets(args.set),
             output_dt=args.output_dt, rtol=args.rtol, atol=args.atol,
             breakpoint_aware=args.breakpoint_aware, land_on_events=args.land_on_events,
             progress=_progress if sys.stderr.isatty() else None, backend=args.backend)
     if sys.stderr.isatty():
         print(file=sys.stderr)
-    out = args.out or f"runs/{case.name}"
     write_run(r, out)
     print(r.summary_line())
     print(f"wrote {out}/trajectory.csv, summary.json, events.csv")

@@ -1,5 +1,6 @@
-"""Writing runs to disk, atomically: every file goes to a temporary name and is renamed at the end,
-so an interrupted write leaves the previous files (or none), never half a file."""
+"""Writing runs to disk: a run's files as one output set (:mod:`harness.outputs`: replaced as a whole,
+never over a folder the harness did not write), single files atomically (a temporary sibling renamed
+at the end), so an interrupted write leaves the previous files, never half a file or a mixed set."""
 from __future__ import annotations
 
 import json
@@ -33,10 +34,14 @@ def _clean(o):
 
 
 def atomic_write_text(path: str | Path, text: str):
+    """Write one file atomically (a temporary sibling renamed over it), mode 0666 less the umask."""
+    from .outputs import file_mode
+
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.chmod(tmp, file_mode())
         with os.fdopen(fd, "w") as fh:
             fh.write(text)
         os.replace(tmp, path)
@@ -50,25 +55,30 @@ def summary_json(summary: dict) -> str:
     return json.dumps(_clean(summary), indent=2, default=_json_default) + "\n"
 
 
-def write_files_atomically(out_dir: str | Path, files: dict) -> list:
-    """Write ``{name: text}`` into ``out_dir``: every file to a temporary name first, then all renamed,
-    so an interrupted write replaces none of the previous files."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    tmps = []
-    try:
-        for name, text in files.items():
-            fd, tmp = tempfile.mkstemp(dir=out, prefix=f".{name}.", suffix=".tmp")
-            with os.fdopen(fd, "w") as fh:
-                fh.write(text)
-            tmps.append((tmp, out / name))
-        for tmp, dest in tmps:
-            os.replace(tmp, dest)
-    finally:
-        for tmp, _ in tmps:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+def _legacy(names):
+    """An entry an earlier version of the command wrote: one of ``names`` or its temporary."""
+    names = frozenset(names)
+    return lambda e: e in names or (e.startswith(".") and e.endswith(".tmp"))
+
+
+#: the files of a run's output set (``python -m harness run --out DIR``)
+RUN_FILES = ("trajectory.csv", "events.csv", "summary.json")
+
+
+def write_files_atomically(out_dir: str | Path, files: dict, kind: str) -> list:
+    """Write ``{name: text}`` as the output set ``out_dir`` of command ``kind``, replaced as a whole
+    (:func:`harness.outputs.write_set`): an interrupted write leaves the previous set."""
+    from .outputs import write_set, write_text_files
+
+    out = write_set(out_dir, kind, lambda d: write_text_files(d, files), own=_legacy(files))
     return [out / name for name in files]
+
+
+def check_run_out(out_dir) -> Path:
+    """``run --out`` checked before the work (:func:`harness.outputs.check_target`)."""
+    from .outputs import check_target
+
+    return check_target(out_dir, own=_legacy(RUN_FILES))
 
 
 def write_run(run, out_dir: str | Path):
@@ -77,5 +87,5 @@ def write_run(run, out_dir: str | Path):
 
     traj = run.to_dataframe().to_csv(index=False, float_format="%.12g")
     ev = pd.DataFrame(run.events, columns=["t", "contact", "kind", "located"]).to_csv(index=False)
-    return write_files_atomically(out_dir, {"trajectory.csv": traj, "events.csv": ev,
-                                            "summary.json": summary_json(run.summary())})
+    texts = dict(zip(RUN_FILES, (traj, ev, summary_json(run.summary()))))
+    return write_files_atomically(out_dir, texts, "run")

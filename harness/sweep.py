@@ -607,7 +607,19 @@ class Sweep:
             "reference.json": summary_json(self.reference),
             "sweep.json": summary_json(self.meta),
         }
-        return write_files_atomically(out, files)
+        return write_files_atomically(out, files, "sweep")
+
+
+#: the files of a sweep's output set
+SWEEP_FILES = ("convergence.csv", "orders.csv", "work_precision.csv", "reference.json", "sweep.json")
+
+
+def check_out(out) -> Path:
+    """``sweep --out`` checked before the work (:func:`harness.outputs.check_target`)."""
+    from .io import _legacy
+    from .outputs import check_target
+
+    return check_target(out, own=_legacy(SWEEP_FILES))
 
 
 def _validate(solvers, jobs, executor, scheduler):
@@ -668,6 +680,8 @@ def sweep(case, solvers=None, hs=None, params: dict | None = None, tols=None, jo
     land_on_events : fixed-step runs also cut their steps at located contact switches (``err_ref``
         and the damping are then measured on the points ``t_n = n h`` of the run).
     """
+    if out is not None:
+        check_out(out)
     plan = plan_sweep(case, solvers, hs, params=params, tols=tols, jobs=jobs, executor=executor,
                       scheduler=scheduler, cache=cache, check=check,
                       breakpoint_aware=breakpoint_aware, land_on_events=land_on_events)
@@ -1028,6 +1042,7 @@ def main(args) -> int:
     params = parse_sets(args.set)
     cache = False if args.no_cache else (args.cache or True)
     out = args.out or f"runs/sweep-{args.case}"
+    check_out(out)
     sw = sweep(args.case, solvers=args.solvers, hs=args.h, params=params, tols=args.tols,
                jobs=args.jobs, out=None, progress=not args.quiet, executor=args.executor,
                scheduler=args.scheduler, cache=cache, check=not args.no_check,

@@ -22,8 +22,6 @@ from __future__ import annotations
 import datetime as _dt
 import os
 import platform
-import shutil
-import tempfile
 import time
 from pathlib import Path
 
@@ -85,6 +83,7 @@ def build_report(out="reports", quick=False, cases=None, jobs=None, gate=True, p
         raise InputError(f"--jobs {jobs} must be >= 1")
     if jobs is None:
         jobs = os.cpu_count() or 1
+    check_out(out)
     ctx = Context(quick=quick, jobs=jobs, progress=progress)
     t0 = time.perf_counter()
     secs: list[Section] = []
@@ -202,24 +201,29 @@ def _header(ctx, quick, cases, gate_html, wall) -> str:
     return f'{gate_html}<table class="meta">{meta}</table>'
 
 
+def _own(entry: str) -> bool:
+    """An entry of a report folder written by an earlier version (before the ownership marker)."""
+    return entry in ("index.html", "data") or (entry.startswith(".") and entry.endswith(".tmp"))
+
+
+def check_out(out) -> Path:
+    """``report --out`` checked before the work (:func:`harness.outputs.check_target`)."""
+    from ..outputs import check_target
+
+    return check_target(out, own=_own)
+
+
 def _write_atomic(out: Path, text: str, csvs: dict) -> Path:
-    """Write ``index.html`` and the CSVs to a temporary sibling folder, then swap it in for ``out``."""
-    out = out.resolve()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
-    try:
-        (tmp / "data").mkdir()
-        for name, df in csvs.items():
-            df.to_csv(tmp / name, index=False, float_format="%.10g")
-        (tmp / "index.html").write_text(text, encoding="utf-8")
-        old = None
-        if out.exists():
-            old = out.parent / f".{out.name}.old-{os.getpid()}"
-            os.rename(out, old)
-        os.rename(tmp, out)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return out / "index.html"
+    """Write ``index.html`` and the CSVs as the output set ``out``, swapped in as a whole."""
+    from ..outputs import fault_point, write_set
+
+    def write(folder: Path) -> list:
+        (folder / "data").mkdir()
+        for i, (name, df) in enumerate(csvs.items()):
+            df.to_csv(folder / name, index=False, float_format="%.10g")
+            if i == 0:
+                fault_point("mid-write")
+        (folder / "index.html").write_text(text, encoding="utf-8")
+        return ["index.html", *csvs]
+
+    return write_set(out, "report", write, own=_own) / "index.html"
