@@ -10,6 +10,7 @@ import importlib
 import json
 import math
 import sys
+import threading
 
 from .case import InputError, case_names, get_case
 
@@ -153,7 +154,11 @@ def main(argv=None) -> int:
     from solvers.base import SettingsError
 
     from .model import ModelError
+    from .outputs import OutputError
+    from .processes import exit_code, handle_termination
 
+    if threading.current_thread() is threading.main_thread():
+        handle_termination()
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
@@ -168,6 +173,9 @@ def main(argv=None) -> int:
     except (InputError, SettingsError, ModelError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+    except OutputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt as exc:
+        print(f"interrupted ({exc or 'SIGINT'}); no partial output left", file=sys.stderr)
+        return exit_code(exc)

@@ -487,11 +487,11 @@ def _map_local(tasks, jobs, progress):
             results[t["index"]] = run_task(t)
             progress.update(t["label"])
         return results
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import as_completed
 
-    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+    from .processes import worker_pool
+
+    with worker_pool(min(jobs, len(tasks))) as pool:
         futs = {pool.submit(run_task, t): t for t in sorted(tasks, key=_expected_cost, reverse=True)}
         for f in as_completed(futs):
             t = futs[f]
@@ -783,14 +783,14 @@ def task_cost(task: dict, setup=None) -> float:
 def _map_local_with_refs(plan: SweepPlan, progress):
     """The reference's tight runs and the grid's runs in one local process pool (the tight runs
     first: the longest), so that no core waits while the reference is computed."""
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import as_completed
 
-    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+    from .processes import worker_pool
+
     results, ref_runs = {}, {}
     jobs = plan.ref_jobs()
     progress.total = len(plan.tasks) + len(jobs)
-    with ProcessPoolExecutor(max_workers=plan.jobs, mp_context=ctx) as pool:
+    with worker_pool(min(plan.jobs, len(plan.tasks) + len(jobs))) as pool:
         futs = {}
         for key, args in jobs:
             progress.log(f"reference: {args[1]} on {plan.case.name} (t_end = {args[3]:g} s, grid "

@@ -90,9 +90,9 @@ def build_report(out="reports", quick=False, cases=None, jobs=None, gate=True, p
     pool = None
     if "mutation" in cases and jobs > 1:
         # the mutation trees run in the background (one worker) while the case sections are built
-        from concurrent.futures import ProcessPoolExecutor
+        from ..processes import new_pool
 
-        pool = ProcessPoolExecutor(max_workers=max(1, jobs - 1))
+        pool = new_pool(max(1, jobs - 1))
         S.start_mutation(ctx, pool)
     try:
         if jobs > 1:
@@ -107,10 +107,16 @@ def build_report(out="reports", quick=False, cases=None, jobs=None, gate=True, p
             else:
                 secs.append(S.case_section(ctx, c))
             ctx.timings[c] = time.perf_counter() - tc
-    finally:
-        ctx.close()
+    except BaseException:
+        from ..processes import kill_pool
+
+        ctx.close(kill=True)
         if pool is not None:
-            pool.shutdown(wait=False, cancel_futures=True)
+            kill_pool(pool)
+        raise
+    ctx.close()
+    if pool is not None:
+        pool.shutdown(wait=False, cancel_futures=True)
     gate_html, gate_table = _gate(ctx, gate, gate_config)
     header = _header(ctx, quick, cases, gate_html, time.perf_counter() - t0)
     if gate_table is not None:

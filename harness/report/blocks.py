@@ -115,10 +115,8 @@ class Context:
         and every run the sections will ask for, the longest first, so that both cores stay busy
         while the main process builds the figures.  A section run that is also a sweep task is
         run once.  The models are compiled here first, so the forked workers inherit them."""
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor
-
         from ..case import get_case
+        from ..processes import new_pool
 
         try:
             from .. import sweep as S
@@ -134,8 +132,6 @@ class Context:
                 plan = S.plan_sweep(a["case"], a["solvers"], a["hs"], params=a["params"],
                                     tols=a["tols"], jobs=a["jobs"], **a["kw"])
                 sweeps.append((a, plan))
-        ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
-        self.pool = ProcessPoolExecutor(max_workers=self.jobs, mp_context=ctx)
         jobs = []                                   # (cost, kind, key, fn, args)
         for a, plan in sweeps:
             ref_f = {}
@@ -157,6 +153,9 @@ class Context:
             task = {"h": h, "tol": 1e-10 if h is None else None}
             jobs.append((S.task_cost(task, setup), "run", self.run_key(c, solver, h, params, kw),
                          _pool_run, (c, solver, h, params, kw)))
+        if not jobs:
+            return
+        self.pool = new_pool(min(self.jobs, len(jobs)))
         for cost, kind, key, fn, args in sorted(jobs, key=lambda j: -j[0]):
             if kind == "ref":
                 store, k = key
@@ -199,9 +198,15 @@ class Context:
             results[t["index"]] = mod.task_result(t, r)
         return plan.finish(results, ref_runs)
 
-    def close(self):
+    def close(self, kill: bool = False):
+        """Shut the pool down (``kill``: now, its workers killed, after an error or a signal)."""
         if self.pool is not None:
-            self.pool.shutdown(wait=False, cancel_futures=True)
+            from ..processes import kill_pool
+
+            if kill:
+                kill_pool(self.pool)
+            else:
+                self.pool.shutdown(wait=False, cancel_futures=True)
             self.pool = None
 
 
