@@ -116,9 +116,25 @@ def find_pyproject(start: str | Path | None = None) -> Path | None:
     return None
 
 
+def _read_toml(path: Path) -> dict:
+    """The TOML document at ``path``; anything unreadable or malformed is bad input (one line)."""
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"--config {path}: no such file") from None
+    except IsADirectoryError:
+        raise InputError(f"--config {path}: is a folder; name a TOML file") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a text file (not UTF-8); name a TOML file") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot be read ({exc.strerror})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: not valid TOML ({exc})") from None
+
+
 def _default_config_path() -> Path:
     f = find_pyproject()
-    if f is None or "gate" not in tomllib.loads(f.read_text()).get("tool", {}).get("harness", {}):
+    if f is None or "gate" not in _read_toml(f).get("tool", {}).get("harness", {}):
         # run from elsewhere: the project's own pyproject (beside the package)
         f = Path(__file__).resolve().parent.parent / "pyproject.toml"
     return f
@@ -131,12 +147,7 @@ def _is_number(v) -> bool:
 def load_config(path: str | Path | None = None) -> list[Check]:
     """Parse and validate a gate configuration; bad input raises :class:`InputError` naming the key."""
     path = Path(path) if path else _default_config_path()
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"--config {path}: no such file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML ({exc})") from None
+    data = _read_toml(path)
     prefix = "tool.harness.gate"
     table = data.get("tool", {}).get("harness", {}).get("gate")
     if table is None:
@@ -205,8 +216,11 @@ def _parse_check(key: str, e) -> Check:
     if t_end is not None and (not _is_number(t_end) or t_end <= 0):
         raise InputError(f"{key}.t_end: {t_end!r} is not a time > 0 [s]")
     status = e.get("status")
-    if status is not None and not isinstance(status, str):
-        raise InputError(f"{key}.status: must be a string such as 'ok' or 'tipped'")
+    if status is not None:
+        valid = run_statuses(case, params)
+        if status not in valid:
+            raise InputError(f"{key}.status: {status!r} is not a status of case {case.name!r} "
+                             f"(valid: {', '.join(valid)})")
     bounds = {}
     for bk, (qty, kind) in BOUNDS.items():
         if bk in e:
@@ -232,6 +246,13 @@ def _parse_check(key: str, e) -> Check:
         if chk.land_on_events:
             raise InputError(f"{key}.land_on_events: not available with err_ref_max/order_min (sweep)")
     return chk
+
+
+def run_statuses(case, params=None) -> list[str]:
+    """The statuses a run of ``case`` can end with: ``ok``, ``diverged``, ``failed`` and those of
+    the model's stop conditions."""
+    stops = [st.status for st in case.setup(params or None).problem.model.stops]
+    return list(dict.fromkeys(["ok", "diverged", "failed", *stops]))
 
 
 def _sweep_module():

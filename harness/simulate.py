@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from . import checking
+from . import budget
 from .case import Case, InputError, Setup, get_case
 from .problem import Problem, SingularMassMatrix
 from solvers.base import ConvergenceError
@@ -619,10 +620,12 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
         _check_positive("h", h)
         if h > t_end:
             raise InputError(f"h = {h:g} s is larger than t_end = {t_end:g} s")
+        budget.check_fixed_step(h, t_end, problem)
     elif h is not None:
         raise InputError(f"{slv.name} is adaptive: give --rtol/--atol (or a solver setting), not --h")
     if output_dt is not None:
         _check_positive("output_dt", output_dt)
+        budget.check_output_grid(output_dt, t_end, problem)
         if not slv.adaptive:
             ratio = output_dt / h
             if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
@@ -635,11 +638,7 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
         raise InputError(f"{slv.name} is adaptive: it always restarts at breakpoints and locates "
                          f"contact switches; --breakpoint-aware/--land-on-events are for fixed-step solvers")
     t_span_end = t_end if slv.adaptive else round(t_end / h) * h
-    bad = problem.first_nonpositive_mass(0.0, max(t_end, t_span_end))
-    if bad is not None:
-        what, when = bad
-        raise InputError(f"{case_obj.name}: the {what} reaches zero at t = {when:.6g} s, inside "
-                         f"[0, {t_end:g}] s; choose t_end < {when:.6g} s or a law that stays positive")
+    budget.check_masses(case_obj.name, problem, max(t_end, t_span_end))
 
     from .fast import dispatch
 

@@ -40,6 +40,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from . import budget
 from .case import InputError, get_case
 from .damping import DampingSpec, measure
 from .orders import fit_order, observed_orders
@@ -835,6 +836,7 @@ def plan_sweep(case, solvers=None, hs=None, params: dict | None = None, tols=Non
     for h in hs:
         if h > t_end:
             raise InputError(f"--h {h:g} is larger than t_end = {t_end:g} s")
+        budget.check_fixed_step(h, t_end, setup.problem)
     jobs = jobs or os.cpu_count() or 1
     damp = dflt.damping_for(p)
     if damp is not None and damp.coordinate not in setup.problem.names:
@@ -848,6 +850,9 @@ def plan_sweep(case, solvers=None, hs=None, params: dict | None = None, tols=Non
         groups = {float(case_obj.h): []}
     t_last = {h: round(t_end / h) * h for h in hs}
     t_ref_end = max([t_end] + list(t_last.values()))
+    budget.check_masses(case_obj.name, setup.problem, t_ref_end)
+    for g in groups:
+        budget.check_output_grid(g, t_ref_end, setup.problem)
     refs = {g: prepare_reference(case_obj, params, t_ref_end, g, cache=cache, check=check)
             for g in groups}
     adaptive_grid = next(iter(groups))

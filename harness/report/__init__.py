@@ -84,6 +84,7 @@ def build_report(out="reports", quick=False, cases=None, jobs=None, gate=True, p
     if jobs is None:
         jobs = os.cpu_count() or 1
     check_out(out)
+    checks = _gate_checks(gate_config) if gate else None
     ctx = Context(quick=quick, jobs=jobs, progress=progress)
     t0 = time.perf_counter()
     secs: list[Section] = []
@@ -117,7 +118,7 @@ def build_report(out="reports", quick=False, cases=None, jobs=None, gate=True, p
     ctx.close()
     if pool is not None:
         pool.shutdown(wait=False, cancel_futures=True)
-    gate_html, gate_table = _gate(ctx, gate, gate_config)
+    gate_html, gate_table = _gate(ctx, gate, checks)
     header = _header(ctx, quick, cases, gate_html, time.perf_counter() - t0)
     if gate_table is not None:
         secs.insert(0, Section("Gate", blocks=[gate_table]))
@@ -144,21 +145,29 @@ def _collect(secs) -> dict:
     return out
 
 
-def _gate(ctx, enabled, config=None):
-    """The gate's verdict per threshold (``harness.gate``) as header HTML and a table."""
-    from .html import esc
-
-    if not enabled:
-        return "<p>Gate: not run (<code>--no-gate</code>).</p>", None
+def _gate_checks(config=None):
+    """The gate's checks, loaded before the work: a configuration that cannot be used is bad input
+    (``None``: this build has no ``harness.gate``)."""
     try:
         from .. import gate
     except ModuleNotFoundError:
-        return '<p class="note missing">Source module <code>harness.gate</code> is not in this build.</p>', None
-    ctx.progress("gate")
+        return None
     try:
-        checks = gate.load_config(config)
+        return gate.load_config(config)
     except InputError as exc:
-        return f'<p class="note missing">Gate configuration not usable: {esc(exc)}</p>', None
+        raise InputError(f"{exc} (the report's header runs the gate; --no-gate leaves it out)") from None
+
+
+def _gate(ctx, enabled, checks):
+    """The gate's verdict per threshold (``harness.gate``) as header HTML and a table."""
+    if not enabled:
+        return "<p>Gate: not run (<code>--no-gate</code>).</p>", None
+    if checks is None:
+        return '<p class="note missing">Source module <code>harness.gate</code> is not in this build.</p>', None
+    from .. import gate
+    from .html import esc
+
+    ctx.progress("gate")
     res = gate.evaluate(checks)
     df = gate.results_frame(res)
     from .sections import shown_frame
