@@ -121,8 +121,39 @@ def key_of(text: str) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:32]
 
 
+_warned: set = set()
+
+
+def warn(text: str):
+    """One warning line on stderr (each text once per process)."""
+    import sys
+
+    if text not in _warned:
+        _warned.add(text)
+        print(f"warning: {text}", file=sys.stderr)
+
+
+def payload_digest(payload: dict) -> str:
+    """SHA-256 of an entry's payload (canonical JSON): verified on every load."""
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
+
+
+def discard(path: Path, why: str):
+    """A corrupt cache file: say so in one line and remove it (it is recomputed)."""
+    warn(f"cache entry {path} {why}; recomputed")
+    try:
+        path.unlink()
+    except OSError:
+        pass
+
+
 def load(text: str | None, kind: str = "problem") -> dict | None:
-    """The stored entry for ``text``, verified against it, or None (missing, stale, unreadable)."""
+    """The stored payload for ``text``, verified, or None (missing, stale or corrupt).
+
+    An entry whose key text differs (a hash collision) is left alone; one that cannot be read, is
+    not a JSON object or whose payload does not match its stored digest is removed with one warning
+    line and recomputed by the caller.
+    """
     d = cache_dir()
     if d is None or text is None:
         return None
@@ -130,32 +161,49 @@ def load(text: str | None, kind: str = "problem") -> dict | None:
     try:
         with open(path, encoding="utf-8") as fh:
             entry = json.load(fh)
-    except (OSError, ValueError):
+    except (FileNotFoundError, NotADirectoryError):
+        return None  # no entry (or no cache folder: store() says so)
+    except (OSError, ValueError) as exc:
+        discard(path, f"unreadable ({type(exc).__name__})")
+        return None
+    if not isinstance(entry, dict):
+        discard(path, "is not a JSON object")
         return None
     if entry.get("key_text") != text:
+        return None
+    payload = {k: v for k, v in entry.items() if k not in ("key_text", "sha256")}
+    if entry.get("sha256") != payload_digest(payload):
+        discard(path, "does not match its digest (edited or damaged)")
         return None
     try:
         os.utime(path)  # recently used: kept by the pruning
     except OSError:
         pass
-    return entry
+    return payload
 
 
 def store(text: str | None, payload: dict, kind: str = "problem") -> Path | None:
-    """Write an entry for ``text`` atomically; returns its path (None if caching is off or fails)."""
+    """Write an entry for ``text`` atomically, with the digest of its payload; returns its path
+    (None if caching is off; an unwritable cache gives one warning line and no caching)."""
     d = cache_dir()
     if d is None or text is None:
         return None
+    payload = {k: v for k, v in payload.items() if k not in ("key_text", "sha256")}
+    path = d / f"{kind}_{key_of(text)}.json"
+    tmp = path.with_suffix(f".tmp{os.getpid()}")
     try:
         d.mkdir(parents=True, exist_ok=True)
-        path = d / f"{kind}_{key_of(text)}.json"
-        tmp = path.with_suffix(f".tmp{os.getpid()}")
         with open(tmp, "w", encoding="utf-8") as fh:
-            json.dump({"key_text": text, **payload}, fh)
+            json.dump({"key_text": text, "sha256": payload_digest(payload), **payload}, fh)
         os.replace(tmp, path)
         _prune(d, f"{kind}_*.json")
         return path
-    except OSError:
+    except OSError as exc:
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+        warn(f"code cache {d} is not writable ({exc.strerror}); continuing without caching")
         return None
 
 
@@ -179,5 +227,6 @@ def module_file(text: str, source: str, prefix: str = "nb") -> Path | None:
         os.replace(tmp, path)
         _prune(d, f"{prefix}_*.py", keep=MAX_ENTRIES // 8)
         return path
-    except OSError:
+    except OSError as exc:
+        warn(f"code cache {d} is not writable ({exc.strerror}); continuing without caching")
         return None

@@ -381,13 +381,7 @@ class PreparedReference:
         ref = Reference("solver", dt, np.asarray(r.t, float), np.asarray(r.q, float),
                         float(r.t_stop), r.status, info)
         if path is not None and r.status in FINISHED:
-            from .io import _clean
-
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_name(path.name + f".{os.getpid()}.tmp.npz")
-            np.savez(tmp, t=ref.t, q=ref.q, key=json.dumps(key, sort_keys=True),
-                     info=json.dumps(_clean(info)))
-            os.replace(tmp, path)
+            _store_reference(path, ref, key, info)
         info["cache"] = {"path": str(path) if path else None, "hit": False, "key": key}
         return ref
 
@@ -419,20 +413,69 @@ def prepare_reference(case, params: dict, t_end: float, dt: float, cache=True,
         digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
         path = folder / f"ref-{case.name}-{digest}.npz"
         prep.path = path
-        if path.exists():
-            try:
-                with np.load(path, allow_pickle=False) as z:
-                    stored = json.loads(str(z["key"]))
-                    if stored == key:
-                        info = json.loads(str(z["info"]))
-                        info["cache"] = {"path": str(path), "hit": True, "key": key}
-                        prep.ready = Reference("solver", dt, z["t"], z["q"], float(info["t_stop"]),
-                                               info["status"], info)
-                        return prep
-            except (OSError, ValueError, KeyError):
-                pass  # unreadable or stale: recompute and overwrite
+        hit = _load_reference(path, key)
+        if hit is not None:
+            t, q, info = hit
+            info["cache"] = {"path": str(path), "hit": True, "key": key}
+            prep.ready = Reference("solver", dt, t, q, float(info["t_stop"]), info["status"], info)
+            return prep
     prep.needed = [("reference", REFERENCE_SOLVER)] + ([("check", CHECK_SOLVER)] if check else [])
     return prep
+
+
+def _reference_digest(t, q, key_text: str, info_text: str) -> str:
+    h = hashlib.sha256()
+    for a in (t, q):
+        h.update(str((a.dtype.str, a.shape)).encode())
+        h.update(np.ascontiguousarray(a).tobytes())
+    h.update(key_text.encode())
+    h.update(info_text.encode())
+    return h.hexdigest()
+
+
+def _store_reference(path: Path, ref, key: dict, info: dict):
+    """Write a reference to the cache atomically, with the digest of its arrays and texts; an
+    unwritable cache gives one warning line and no caching."""
+    from .cache import warn
+    from .io import _clean
+
+    key_text, info_text = json.dumps(key, sort_keys=True), json.dumps(_clean(info))
+    tmp = path.with_name(path.name + f".{os.getpid()}.tmp.npz")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(tmp, t=ref.t, q=ref.q, key=key_text, info=info_text,
+                 sha256=_reference_digest(ref.t, ref.q, key_text, info_text))
+        os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        warn(f"reference cache {path.parent} is not writable ({exc.strerror}); continuing without "
+             f"caching")
+
+
+def _load_reference(path: Path, key: dict):
+    """``(t, q, info)`` of a cached reference, verified against its digest; None when missing or
+    stale (another key).  A corrupt entry (truncated, empty, wrong shape, tampered) is removed with
+    one warning line and recomputed."""
+    from .cache import discard
+
+    if not path.exists():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            key_text, info_text = str(z["key"]), str(z["info"])
+            if json.loads(key_text) != key:
+                return None
+            t, q = np.array(z["t"]), np.array(z["q"])
+            ok = (str(z["sha256"]) == _reference_digest(t, q, key_text, info_text)
+                  and t.ndim == 1 and q.ndim == 2 and len(t) == len(q))
+            info = json.loads(info_text)
+    except Exception as exc:  # noqa: BLE001  (zipfile, EOF, pickle, JSON, key errors: all corrupt)
+        discard(path, f"unreadable ({type(exc).__name__})")
+        return None
+    if not ok:
+        discard(path, "does not match its digest (edited or damaged)")
+        return None
+    return t, q, info
 
 
 def tight_task(case: str, spec: str, params, t_end: float, dt: float):

@@ -105,7 +105,19 @@ def warm(mod, problem, kind: str = "rk4"):
         return 0.0
     t0 = time.perf_counter()
     with _jit_lock(mod):
-        _warm_calls(mod, problem, kind)
+        try:
+            _warm_calls(mod, problem, kind)
+        except Exception as exc:  # noqa: BLE001  (numba raises pickle/EOF errors on damaged files)
+            damaged = _numba_cache_files(mod)
+            if not damaged:
+                raise
+            from .. import cache
+
+            cache.warn(f"cache entry {damaged[0].parent / Path(mod.__file__).stem}.* (numba) "
+                       f"unreadable ({type(exc).__name__}); recomputed")
+            for f in damaged:
+                f.unlink(missing_ok=True)
+            _warm_calls(mod, problem, kind)  # an empty index: numba compiles and caches anew
     setattr(mod, "jit_" + kind, time.perf_counter() - t0)
     return getattr(mod, "jit_" + kind)
 
@@ -136,6 +148,15 @@ class _jit_lock:
             fcntl.flock(self.fh, fcntl.LOCK_UN)
             self.fh.close()
         return False
+
+
+def _numba_cache_files(mod) -> list:
+    """numba's index and data files of module ``mod`` (in ``__pycache__`` beside it)."""
+    path = Path(getattr(mod, "__file__", "") or "")
+    pyc = path.parent / "__pycache__"
+    if not path.name or not pyc.is_dir():
+        return []
+    return sorted(f for f in pyc.glob(f"{path.stem}.*") if f.suffix in (".nbi", ".nbc"))
 
 
 def _warm_calls(mod, problem, kind):
