@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable
 
 import numpy as np
+from solvers.base import parse_number
 
 
 class InputError(ValueError):
@@ -70,7 +71,7 @@ class Case:
                     raise InputError(f"{self.name}: {key}={val!r} is not one of {', '.join(allowed)}")
             else:
                 try:
-                    val = float(val)
+                    val = parse_number(val) if isinstance(val, str) else float(val)
                 except (TypeError, ValueError):
                     raise InputError(f"{self.name}: {key}={val!r} is not a number") from None
                 if not math.isfinite(val):

@@ -12,6 +12,8 @@ import math
 import sys
 import threading
 
+from solvers.base import parse_number
+
 from .case import InputError, case_names, get_case
 
 #: subcommands implemented in their own modules: name -> (module, help)
@@ -42,7 +44,7 @@ def positive_float(name):
     """argparse type: a finite number > 0."""
     def conv(text):
         try:
-            v = float(text)
+            v = parse_number(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
         if not math.isfinite(v) or v <= 0:

@@ -25,6 +25,7 @@ The contract, written once (as scipy's ``OdeSolver`` does):
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from typing import Any, Callable, ClassVar
 
@@ -93,9 +94,11 @@ class Solver:
         for key, par in self.params.items():
             val = settings.get(key, par.default)
             if val is not None and par.kind in (float, int):
+                if par.kind is int and isinstance(val, float) and val != int(val):
+                    raise SettingsError(f"{self.name}: setting {key}={val:g} must be an integer")
                 try:
-                    val = par.kind(val)
-                except (TypeError, ValueError):
+                    val = par.kind(parse_number(val) if isinstance(val, str) else val)
+                except (TypeError, ValueError, OverflowError):
                     raise SettingsError(f"{self.name}: setting {key}={val!r} is not a number") from None
                 if isinstance(val, float) and not math.isfinite(val) and val != par.default:
                     raise SettingsError(f"{self.name}: setting {key}={val!r} must be finite")
@@ -174,13 +177,25 @@ def register(cls):
     return cls
 
 
+#: a number as users type it: ASCII digits, optional sign, point and exponent, or inf/nan
+#: (Python's float() would also take full-width digits and underscores: '１００', '1_000')
+_NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?|[+-]?(inf|infinity|nan)", re.I | re.ASCII)
+
+
+def parse_number(text: str) -> float:
+    """``text`` as a float; ValueError unless it is written in plain ASCII (``1e-3``, ``-2.5``)."""
+    if not _NUMBER.fullmatch(str(text).strip()):
+        raise ValueError(f"{text!r} is not a number")
+    return float(text)
+
+
 def parse_value(text: str):
-    try:
+    """A setting's text: an int, a float (ASCII numbers only), else the text."""
+    text = text.strip()
+    if re.fullmatch(r"[+-]?[0-9]+", text):
         return int(text)
-    except ValueError:
-        pass
     try:
-        return float(text)
+        return parse_number(text)
     except ValueError:
         return text
 
@@ -201,6 +216,8 @@ def make_solver(spec: str | Solver, **overrides) -> Solver:
         if "=" not in p:
             raise SettingsError(f"solver setting {p!r} in {spec!r} is not KEY=VALUE")
         k, v = p.split("=", 1)
+        if k.strip() in settings:
+            raise SettingsError(f"solver setting {k.strip()!r} appears twice in {spec!r}; give it once")
         settings[k.strip()] = parse_value(v.strip())
     settings.update(overrides)
     return registry[name](**settings)

@@ -18,6 +18,10 @@ class ScipyIVP(AdaptiveSolver):
               "atol": Param(1e-10, positive, "absolute tolerance"),
               "max_step": Param(np.inf, positive, "largest step [s]")}
 
+    def _validate(self):
+        # solve_ivp raises rtol to 100 eps: record the tolerance it really uses
+        self.settings["rtol"] = max(self.settings["rtol"], 100 * np.finfo(float).eps)
+
     def integrate(self, ev, t0, y0, t1, events):
         kw = dict(method=self.method, rtol=self.settings["rtol"], atol=self.settings["atol"],
                   dense_output=getattr(ev, "dense", True), events=events or None, max_step=self.settings["max_step"])

@@ -252,3 +252,14 @@ def test_full_disk_one_line_old_set_intact(tmp_path):
         assert not temporaries(mnt)
     finally:
         subprocess.run(["umount", str(mnt)], capture_output=True)
+
+
+def test_twin_a_mixed_set_is_caught(old_run, tmp_path_factory):
+    """The consistency check above can fail: the summary of one run beside the trajectory of
+    another (what replacing the files one by one left) is rejected."""
+    other = tmp_path_factory.mktemp("other")
+    r = harness(RUN + ["--h", "0.005", "--out", "out"], other)
+    assert r.returncode == 0, r.stderr
+    shutil.copy(other / "out" / "summary.json", old_run / "out" / "summary.json")
+    with pytest.raises(AssertionError, match="different runs"):
+        run_set(old_run / "out")
