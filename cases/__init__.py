@@ -1,9 +1,4 @@
-"""Built-in cases: the exact test systems and the machine models; each module registers itself."""
-from . import oscillator, pendulum  # noqa: F401
+"""Built-in cases: the exact test systems and the machine models, one module each.
 
-for _optional in ("crane", "excavator", "random_tree"):
-    try:
-        __import__(f"{__name__}.{_optional}")
-    except ModuleNotFoundError as _exc:
-        if _exc.name != f"{__name__}.{_optional}":
-            raise
+Every module of this package is imported by :func:`harness.case.get_case` (nothing lists them) and
+registers its case with :func:`harness.case.register_case`."""

@@ -33,7 +33,8 @@ import math
 import numpy as np
 import sympy as sp
 
-from harness.case import Case, InputError, register_case
+from harness.case import Case, InputError, SweepDefaults, register_case
+from harness.damping import DampingSpec
 from harness.laws import Constant, Linear, Smooth
 from harness.model import Model, t
 from harness.nielsen import make_symbols, total_derivative
@@ -130,6 +131,25 @@ class Crane(Case):
                          "vertical contact)"),
     }
     state_params = ("gamma0_deg", "t_end")
+    order = 30
+    sweep = SweepDefaults(
+        solvers=("rk4", "newmark-avg", "hht", "DOP853"),
+        hs=(0.03, 0.02, 0.01, 0.005, 0.0025),
+        tols=(1e-6, 1e-8, 1e-10),
+        damping=DampingSpec("y", window=(0.0, 0.5), detrend=2, method="peak"))
+    report = dict(
+        title="Mobile crane on unilateral outrigger pads, load of decreasing mass",
+        params={"load": "variable"}, h_good=0.005, h_bad=0.03,
+        units={"y": "m", "z": "m", "phi": "rad", "gamma": "rad"},
+        points=("rB", "P_L", "P_R"), pads=("P_L", "P_R"),
+        response_window=(1.6, 3.0),
+        response_what="the base vibration excited by the lift-off cluster of pad L (base modes "
+                      "3.6-8.0 Hz)",
+        chains=[["P_L", "chassis", "P_R"], ["chassis", "superstructure", "jib", "rB", "load"]],
+        zoom=dict(params={"load": "variable"}, h=0.005, window=(1.6, 2.2), events=True,
+                  what="the contact switches of pad L (lift-off cluster, spec: 1.70-2.09 s)"),
+        crane=True,
+    )
     t_end = 8.0
     h = 0.01
 

@@ -30,7 +30,8 @@ import math
 import numpy as np
 import sympy as sp
 
-from harness.case import Case, InputError, register_case
+from harness.case import Case, InputError, SweepDefaults, register_case
+from harness.damping import DampingSpec
 from harness.laws import Constant, Linear, PiecewiseLinear, Trapezoidal
 from harness.model import Model
 
@@ -97,6 +98,26 @@ class Excavator(Case):
                       "(C continuous when a pad opens)"),
     }
     state_params = ("t_end",)
+    order = 40
+    sweep = SweepDefaults(
+        solvers=("rk4", "newmark-avg", "hht", "genalpha", "DOP853"),
+        hs=(0.03, 0.02, 0.01, 0.005, 0.0025),
+        tols=(1e-6, 1e-8, 1e-10),
+        damping=lambda p: DampingSpec("y", window=(0.5, 1.5) if p["example"] == "A" else (5.0, 6.0),
+                                      detrend=2, method="peak"))
+    report = dict(
+        title="Hydraulic excavator on elastic track pads",
+        params={"example": "A"}, h_good=0.005, h_bad=0.03,
+        units={"y": "m", "z": "m", "phi": "rad"},
+        points=("P1", "P2", "A", "B", "C"), pads=("P1", "P2"),
+        response_window=(0.5, 1.5),
+        response_what="the base ripple excited by the moving front (spec: its 8.9 Hz horizontal "
+                      "component decays by RK4's |R| = 0.89 per step at h = 0.03 s)",
+        chains=[["undercarriage", "A", "boom", "B", "arm", "C", "bucket"],
+                ["undercarriage", "superstructure"]],
+        zoom=dict(params={"example": "B"}, h=0.005, window=(1.5, 5.5), aware=True,
+                  what="excavator B: breakpoints 2, 3, 3.5, 4.5, 5 s (jumps of beta'' and m5')"),
+    )
     t_end = 6.0
     h = 0.005
 

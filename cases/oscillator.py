@@ -13,7 +13,8 @@ import math
 import numpy as np
 from scipy.special import j0, j1, y0, y1
 
-from harness.case import Case, InputError, register_case
+from harness.case import Case, InputError, SweepDefaults, register_case
+from harness.damping import DampingSpec
 from harness.laws import Linear, PiecewisePolynomial
 from harness.model import Model
 
@@ -60,6 +61,29 @@ class Oscillator(Case):
     state_params = ("x0", "v0", "t_end")
     t_end = 10.0
     h = 0.01
+    order = 10
+    sweep = SweepDefaults(
+        solvers=("rk4", "newmark-avg", "newmark-linear", "newmark-damped", "hht", "genalpha",
+                 "DOP853"),
+        hs=(0.08, 0.04, 0.02, 0.01, 0.005),
+        tols=(1e-5, 1e-6, 1e-7, 1e-8, 1e-9),
+        damping=DampingSpec("x", window=("last", 0.3), method="fit"),
+        linear_omega=lambda p: (math.sqrt(p["k"] / p["m0"]) if p["mu"] == 0 and
+                                (p["law"] == "linear" or p["mu2"] == 0) else None),
+        # 2 s, not the case's 10 s: a damped scheme's error saturates once the amplitude is gone,
+        # so its asymptotic range needs (gamma - 1/2) w^2 h t_end << 1 (newmark-damped: h << 0.02 s
+        # at 10 s)
+        params={"t_end": 2.0})
+    report = dict(
+        title="Oscillator with decreasing mass (exact Bessel solution)",
+        params={}, h_good=0.01, h_bad=0.06, units={"x": "m"},
+        exact=True,
+        sweeps=[dict(params={}),
+                dict(params={"mu": 0.0}, show=("damping",))],
+        zoom=dict(params={"law": "kinked", "t_kink": 5.0, "mu2": 0.1}, h=0.05, window=(4.0, 6.0),
+                  what="the jump of m' at t = 5 s (law=kinked: the mass rate changes from -0.05 to "
+                       "-0.1 kg/s)"),
+    )
 
     def check_params(self, p):
         if p["m0"] <= 0:

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import sympy as sp
 
-from harness.case import Case, InputError, register_case
+from harness.case import Case, InputError, SweepDefaults, register_case
+from harness.damping import DampingSpec
 from harness.laws import Linear, Smooth
 from harness.model import Model, t
 
@@ -33,6 +34,17 @@ class Pendulum(Case):
     state_params = ("theta0", "theta0_dot", "t_end")
     t_end = 10.0
     h = 0.01
+    order = 20
+    sweep = SweepDefaults(
+        solvers=("rk4", "newmark-avg", "hht", "DOP853"),
+        hs=(0.04, 0.02, 0.01, 0.005),
+        damping=DampingSpec("theta", window=("last", 0.3), detrend=None, method="peak"))
+    report = dict(
+        title="Pendulum of decreasing mass on a moving pivot",
+        params={}, h_good=0.01, h_bad=0.3, units={"theta": "rad"},
+        zoom=dict(params={}, h=0.3, window=(0.0, 3.0),
+                  what="the solver's steps (the laws are smooth: no discontinuity instant)"),
+    )
 
     def check_params(self, p):
         if p["m0"] <= 0 or p["l"] <= 0:

@@ -378,6 +378,8 @@ def build_model(spec: TreeSpec, order: int = 0, offset_frame: str = "body") -> M
 @register_case
 class RandomTree(Case):
     name = "random-tree"
+    order = 90
+    in_report = False  # a generator of models: the mutation matrix reports on its trees
     description = ("random planar body tree from a seed: 1-6 bodies, revolute/prismatic joints free or "
                    "prescribed, varying masses, moving mass centres, optional floating base on pads")
     params = {"seed": 0, "bodies": 0, "base": "random", "masses": "random", "order": 0,

@@ -171,6 +171,8 @@ def load(text: str | None, kind: str = "problem") -> dict | None:
         return None
     if entry.get("key_text") != text:
         return None
+    if "sha256" not in entry and "python" in entry:
+        return None  # written before entries carried digests: recomputed and rewritten, silently
     payload = {k: v for k, v in entry.items() if k not in ("key_text", "sha256")}
     if entry.get("sha256") != payload_digest(payload):
         discard(path, "does not match its digest (edited or damaged)")

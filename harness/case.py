@@ -30,6 +30,31 @@ class Setup:
     info: dict = field(default_factory=dict)
 
 
+@dataclass(frozen=True)
+class SweepDefaults:
+    """The default sweep of a case (:attr:`Case.sweep`): solvers, step sizes [s], tolerances, the
+    damping measurement.
+
+    ``damping``: a :class:`harness.damping.DampingSpec` or a function of the resolved parameters
+    returning one (None: no damping columns); ``linear_omega``: function of the parameters
+    returning the natural circular frequency ``w`` [rad/s] where the case is the linear
+    constant-coefficient oscillator (theory columns), else None; ``atol_ratio``: ``atol =
+    atol_ratio * tol`` for the adaptive solvers; ``params``: case parameters of the default sweep
+    (under the user's ``--set``).
+    """
+
+    solvers: tuple
+    hs: tuple
+    tols: tuple = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
+    damping: Any = None
+    linear_omega: Callable | None = None
+    atol_ratio: float = 1e-3
+    params: dict = field(default_factory=dict)
+
+    def damping_for(self, p: dict):
+        return self.damping(p) if callable(self.damping) else self.damping
+
+
 class Case:
     """Base class of a case.  Subclasses set ``name``, ``description``, ``params`` (name -> default;
     numbers or strings, ``choices`` for the strings), ``t_end``, ``h`` (default step) and implement
@@ -55,6 +80,35 @@ class Case:
     h: float = 0.01
     #: parameters that change only the initial state or the interval, not the equations
     state_params: tuple = ()
+    #: position in listings and in the report (smaller first; user cases after the built-in ones)
+    order: float = 100.0
+    #: the default sweep (``python -m harness sweep CASE``, the report); None: :meth:`sweep_defaults`
+    sweep: SweepDefaults | None = None
+    #: the report plan (docs/extending.md lists its keys); None: :meth:`report_plan`'s generic one
+    report: dict | None = None
+    #: False: the report leaves the case out (a generator of models rather than one machine)
+    in_report: bool = True
+
+    def __init_subclass__(cls, **kw):
+        super().__init_subclass__(**kw)
+        if not cls.__dict__.get("name"):
+            cls.name = cls.__name__  # a user case that declares no name is named by its class
+
+    def sweep_defaults(self) -> SweepDefaults:
+        """The declared :attr:`sweep`, else RK4 and DOP853 over ``4h, 2h, h, h/2``."""
+        if self.sweep is not None:
+            return self.sweep
+        h = float(self.h)
+        return SweepDefaults(solvers=("rk4", "DOP853"), hs=(4 * h, 2 * h, h, h / 2))
+
+    def report_plan(self) -> dict:
+        """The declared :attr:`report` over the generic plan: the model tables and schematic, C(t)
+        at a good and a too-large step (``h`` and ``6 h``), the runs, the default sweep's
+        convergence table and work-precision figure."""
+        plan = dict(title=self.description or self.name, params={}, h_good=float(self.h),
+                    h_bad=6 * float(self.h), units={}, points=(), pads=())
+        plan.update(self.report or {})
+        return plan
 
     def resolve(self, overrides: dict | None) -> dict:
         """Defaults updated with ``overrides`` (strings from ``--set`` converted), validated."""
@@ -118,9 +172,20 @@ class Case:
         if key not in cache:
             cache[key] = compile_model(self.build_model(p), form=form, mutate=mutate)
         problem = cache[key]
-        q0, qd0 = self.initial_state(problem, p)
-        return Setup(problem, np.asarray(q0, float), np.asarray(qd0, float),
-                     self.default_t_end(p), p)
+        state = self.initial_state(problem, p)
+        names = ", ".join(problem.names)
+        try:
+            q0, qd0 = (np.asarray(x, float) for x in state)
+        except (TypeError, ValueError):
+            raise InputError(f"{self.name}.initial_state must return (q0, qd0): two sequences of "
+                             f"{problem.n} numbers ({names}); got {type(state).__name__}") from None
+        for what, x in (("q0", q0), ("qd0", qd0)):
+            if x.shape != (problem.n,):
+                raise InputError(f"{self.name}.initial_state: {what} has shape {x.shape}; expected "
+                                 f"({problem.n},), one value per coordinate ({names})")
+            if not np.all(np.isfinite(x)):
+                raise InputError(f"{self.name}.initial_state: {what} = {x.tolist()} is not finite")
+        return Setup(problem, q0, qd0, self.default_t_end(p), p)
 
 
 def param_info_problems(case, units=None) -> list[str]:
@@ -151,26 +216,200 @@ def param_info_problems(case, units=None) -> list[str]:
     return out
 
 
+# --- finding cases ------------------------------------------------------------------------------
+#: the cases found so far: key (a name, or the spec a user case was named by) -> instance
 _registry: dict[str, Case] = {}
+#: where each registered name comes from ("built-in", "plugin DIST (entry point NAME = VALUE)")
+_origin: dict[str, str] = {}
+_loaded = False
+
+#: entry-point group of plugin packages' cases (``[project.entry-points."harness.cases"]``)
+ENTRY_POINT_GROUP = "harness.cases"
 
 
 def register_case(case_cls):
-    """Class decorator: register an instance of a Case subclass under its name."""
+    """Class decorator: register an instance of a Case subclass under its name (built-in cases and
+    scripts; plugin packages use the ``harness.cases`` entry point instead)."""
     _registry[case_cls.name] = case_cls()
+    _origin.setdefault(case_cls.name, "built-in" if case_cls.__module__.startswith("cases.")
+                       else f"registered by {case_cls.__module__}")
     return case_cls
 
 
 def _load():
-    import cases  # noqa: F401  (registers the built-in cases)
+    """Import the built-in cases (every module of the ``cases`` package) and the plugins, once."""
+    global _loaded
+    if _loaded:
+        return
+    _loaded = True
+    import importlib
+    import pkgutil
+
+    import cases
+
+    for m in pkgutil.iter_modules(cases.__path__):
+        try:
+            importlib.import_module(f"cases.{m.name}")
+        except ModuleNotFoundError as exc:  # a module left out of this build
+            if exc.name != f"cases.{m.name}":
+                raise
+    _load_plugins()
 
 
-def get_case(name: str) -> Case:
+def _load_plugins():
+    from importlib.metadata import entry_points
+
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        dist = getattr(getattr(ep, "dist", None), "name", None) or "?"
+        origin = f"plugin {dist} (entry point {ep.name} = {ep.value})"
+        if ep.name in _registry:
+            raise InputError(f"case name clash: {origin} and {_origin.get(ep.name, 'built-in')} "
+                             f"both define {ep.name!r}; rename one of them")
+        try:
+            obj = ep.load()
+        except Exception as exc:  # noqa: BLE001  (the plugin's own error, in one line)
+            raise InputError(f"{origin}: cannot be loaded ({type(exc).__name__}: {exc})") from None
+        case = _instance(obj, origin)
+        case.name = ep.name
+        _registry[ep.name] = case
+        _origin[ep.name] = origin
+
+
+def _instance(obj, where: str) -> Case:
+    """A Case instance from a Case instance or subclass; anything else is bad input."""
+    if isinstance(obj, Case):
+        return obj
+    if isinstance(obj, type) and issubclass(obj, Case):
+        try:
+            return obj()
+        except TypeError as exc:
+            raise InputError(f"{where}: {obj.__name__}() cannot be made without arguments "
+                             f"({exc})") from None
+    what = obj.__name__ if isinstance(obj, type) else type(obj).__name__
+    raise InputError(f"{where}: {what} is not a harness.case.Case subclass (a case subclasses "
+                     f"harness.case.Case and defines build_model and initial_state)")
+
+
+def _from_file(path_text: str, cls_name: str, spec: str) -> Case:
+    import importlib.util
+    import os
+    import sys
+    import traceback
+    from pathlib import Path
+
+    path = Path(path_text).expanduser()
+    if not path.is_file():
+        raise InputError(f"case {spec!r}: no file {path_text} (relative to {os.getcwd()})")
+    mod_name = "harness_user_" + re.sub(r"\W", "_", str(path.resolve()))
+    try:
+        module = sys.modules.get(mod_name)
+        if module is None:
+            spec_ = importlib.util.spec_from_file_location(mod_name, path)
+            module = importlib.util.module_from_spec(spec_)
+            sys.modules[mod_name] = module
+            try:
+                spec_.loader.exec_module(module)
+            except BaseException:
+                del sys.modules[mod_name]
+                raise
+    except SyntaxError as exc:
+        raise InputError(f"case {spec!r}: {path}:{exc.lineno}: {exc.msg}") from None
+    except Exception as exc:  # noqa: BLE001  (the user's error, with its line, not our traceback)
+        frames = [f for f in traceback.extract_tb(exc.__traceback__)
+                  if Path(f.filename).resolve() == path.resolve()]
+        where = f"{path}:{frames[-1].lineno}" if frames else str(path)
+        raise InputError(f"case {spec!r}: importing {where} failed: {type(exc).__name__}: "
+                         f"{exc}") from None
+    return _attribute(module, cls_name, spec, str(path))
+
+
+def _from_module(mod_name: str, cls_name: str, spec: str) -> Case:
+    import importlib
+
+    try:
+        module = importlib.import_module(mod_name)
+    except ModuleNotFoundError as exc:
+        if exc.name and mod_name.startswith(exc.name):
+            raise InputError(f"case {spec!r}: no module {mod_name!r} (neither a file path.py:Class "
+                             f"nor an importable module:Class)") from None
+        raise InputError(f"case {spec!r}: importing {mod_name} failed: {exc}") from None
+    except SyntaxError as exc:
+        raise InputError(f"case {spec!r}: {exc.filename}:{exc.lineno}: {exc.msg}") from None
+    except Exception as exc:  # noqa: BLE001
+        raise InputError(f"case {spec!r}: importing {mod_name} failed: {type(exc).__name__}: "
+                         f"{exc}") from None
+    return _attribute(module, cls_name, spec, mod_name)
+
+
+def _attribute(module, cls_name: str, spec: str, where: str) -> Case:
+    obj = getattr(module, cls_name, None)
+    if obj is None:
+        found = sorted(k for k, v in vars(module).items()
+                       if isinstance(v, type) and issubclass(v, Case) and v is not Case)
+        raise InputError(f"case {spec!r}: {where} has no {cls_name!r} (Case subclasses there: "
+                         f"{', '.join(found) or 'none'})")
+    return _instance(obj, f"case {spec!r}")
+
+
+def case_key(case: "Case") -> str:
+    """A string that :func:`get_case` turns back into ``case`` in this process and in processes
+    forked from it (the case's name when it is the registered one, else its own key)."""
+    if _registry.get(case.name) is case:
+        return case.name
+    for k, v in _registry.items():
+        if v is case:
+            return k
+    key = f"{case.name}@{id(case):x}"
+    _registry[key] = case
+    _origin[key] = "Python object"
+    return key
+
+
+def get_case(spec) -> Case:
+    """The case named by ``spec``:
+
+    * a registered name (``python -m harness cases``: the built-in cases and plugins);
+    * ``path/to/file.py:ClassName``, a file anywhere (relative to the working directory), imported
+      by path;
+    * ``package.module:ClassName``, an importable module;
+    * a :class:`Case` instance, or a Case subclass (instantiated without arguments).
+
+    The same spec gives the same instance within a process.  Anything else is :class:`InputError`
+    with one line (no such file, no such class, not a Case, the user file's own error and line).
+    """
+    if isinstance(spec, Case):
+        return spec
+    if isinstance(spec, type):
+        return _instance(spec, f"case {spec.__name__}")
+    if not isinstance(spec, str):
+        raise InputError(f"a case is a name, 'file.py:Class', 'module:Class' or a Case; got "
+                         f"{type(spec).__name__}")
     _load()
-    if name not in _registry:
-        raise InputError(f"unknown case {name!r} (valid: {', '.join(sorted(_registry))})")
-    return _registry[name]
+    if spec in _registry:
+        return _registry[spec]
+    if ":" in spec:
+        target, _, cls_name = spec.rpartition(":")
+        if not cls_name.isidentifier() or not target:
+            raise InputError(f"case {spec!r}: give 'path/to/file.py:ClassName' or "
+                             f"'package.module:ClassName'")
+        case = (_from_file(target, cls_name, spec) if target.endswith(".py") or "/" in target
+                or "\\" in target else _from_module(target, cls_name, spec))
+        _registry[spec] = case
+        _origin[spec] = f"file {target}" if target.endswith(".py") else f"module {target}"
+        return case
+    names = [k for k, v in _registry.items() if _registry.get(v.name) is v and k == v.name]
+    raise InputError(f"unknown case {spec!r} (valid: {', '.join(sorted(names))}; or a model file "
+                     f"'path/to/file.py:ClassName' or 'package.module:ClassName')")
+
+
+def case_origin(name: str) -> str:
+    """Where a registered case comes from: ``built-in``, ``plugin DIST (...)``, ``file ...``."""
+    _load()
+    return _origin.get(name, "")
 
 
 def case_names() -> list[str]:
+    """The registered cases' names: the built-in ones and the plugins' (not the user files)."""
     _load()
-    return list(_registry)
+    return [k for k, v in _registry.items() if k == v.name and not _origin.get(k, "").startswith(
+        ("file ", "module ", "Python"))]

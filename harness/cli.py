@@ -14,7 +14,7 @@ import threading
 
 from solvers.base import parse_number
 
-from .case import InputError, case_names, get_case
+from .case import InputError, case_names, case_origin, get_case
 
 #: subcommands implemented in their own modules: name -> (module, help)
 EXTERNAL = {
@@ -62,7 +62,8 @@ def _with_unit(case, key) -> str:
 def cmd_cases(args):
     if args.name:
         c = get_case(args.name)
-        print(f"{c.name}: {c.description}")
+        origin = case_origin(args.name) or case_origin(c.name)
+        print(f"{c.name}: {c.description}" + ("" if origin in ("", "built-in") else f" [{origin}]"))
         rows = [("parameter", "default", "unit", "meaning")]
         rows += [(k, str(v) if v != "" else "''", c.param_unit(k), c.param_meaning(k))
                  for k, v in c.params.items()]
@@ -70,16 +71,17 @@ def cmd_cases(args):
         for k, v, u, m in rows:
             print(f"  {k:{wk}s}  {v:{wv}s}  {u:{wu}s}  {m}".rstrip())
         return 0
-    for name in case_names():
+    for name in sorted(case_names(), key=lambda n: get_case(n).order):
         c = get_case(name)
-        print(f"{name:12s} {c.description}")
+        origin = case_origin(name)
+        print(f"{name:12s} {c.description}" + ("" if origin == "built-in" else f" [{origin}]"))
         ps = ", ".join(_with_unit(c, k) for k in c.params)
         print(f"{'':12s} parameters: {ps}")
     return 0
 
 
 def cmd_solvers(args):
-    from solvers import load_all, registry
+    from solvers import load_all, origin, registry
 
     load_all()
     for name, cls in registry.items():
@@ -87,7 +89,8 @@ def cmd_solvers(args):
         if cls.implicit:
             kind += ", implicit"
         sets = ", ".join(f"{k}={p.default}" for k, p in cls.params.items()) or "-"
-        print(f"{name:16s} order {cls.order:<2d} {kind:22s} {cls.description}")
+        where = "" if origin.get(name, "built-in") == "built-in" else f" [{origin[name]}]"
+        print(f"{name:16s} order {cls.order:<2d} {kind:22s} {cls.description}{where}")
         print(f"{'':16s} settings: {sets}")
     return 0
 
@@ -112,7 +115,7 @@ def cmd_run(args):
     write_run(r, out)
     print(r.summary_line())
     print(f"wrote {out}/trajectory.csv, summary.json, events.csv")
-    return 0 if r.status in ("ok", "tipped", "stopped") else 1
+    return 0 if r.finished else 1
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -37,15 +37,13 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .case import InputError, get_case
+from .case import InputError, case_key, get_case
 
 #: bound keys -> (quantity measured, kind): "max" means measured <= bound, "min" measured >= bound
 BOUNDS = {"delta_E_max": ("delta_E", "max"), "delta_K_max": ("delta_K", "max"),
           "err_ref_max": ("err_ref", "max"), "order_min": ("order", "min")}
 OPTION_KEYS = {"case", "solver", "h", "params", "t_end", "breakpoint_aware", "land_on_events",
                "status", "name"}
-#: run statuses that count as a finished run when no ``status`` is given
-FINISHED = ("ok", "tipped", "stopped")
 
 
 @dataclass
@@ -234,7 +232,7 @@ def _parse_check(key: str, e) -> Check:
         raise InputError(f"{key}: no bound (give one of {', '.join(BOUNDS)})")
     if "order" in bounds and len(hs) < 2:
         raise InputError(f"{key}.order_min: an observed order needs a list of at least two h")
-    chk = Check(key=key, case=case.name, solver=e["solver"], hs=hs, params=dict(params),
+    chk = Check(key=key, case=case_key(case), solver=e["solver"], hs=hs, params=dict(params),
                 t_end=t_end, breakpoint_aware=e.get("breakpoint_aware", False),
                 land_on_events=e.get("land_on_events", False), status=status,
                 name=str(e.get("name", "")), bounds=bounds)
@@ -298,6 +296,8 @@ def evaluate(checks: list[Check], progress=None) -> list[Result]:
                 r = run(c.case, c.solver, h=h, params=c.params or None, t_end=c.t_end,
                         breakpoint_aware=c.breakpoint_aware, land_on_events=c.land_on_events)
                 rows.append((h, r.status, {"delta_E": r.delta_E, "delta_K": r.delta_K}))
+        # a run without an expected status must end as the case intends (ok, or a declared stop)
+        finished = get_case(c.case).setup(c.params or None).problem.finished_statuses
         for h, status, vals in rows:
             base = dict(check=c.label, case=c.case, solver=c.solver, setting=_setting(h), status=status)
             if c.status is not None:
@@ -305,7 +305,7 @@ def evaluate(checks: list[Check], progress=None) -> list[Result]:
                 out.append(Result(**base, quantity="status", kind="eq", bound=math.nan,
                                   measured=math.nan, passed=ok,
                                   note="" if ok else f"status {status!r}, expected {c.status!r}"))
-            elif status not in FINISHED:
+            elif status not in finished:
                 out.append(Result(**base, quantity="status", kind="eq", bound=math.nan,
                                   measured=math.nan, passed=False, note=f"run {status}"))
             for qty, (kind, bound) in c.bounds.items():

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from typing import Sequence
 
 import sympy as sp
+from sympy.core.function import AppliedUndef
 
 from .laws import TimeLaw, as_law
 
@@ -105,11 +106,16 @@ class PointForce:
 
 @dataclass
 class StopCondition:
-    """A terminal event: the run stops when ``expr(q, p, t)`` reaches 0 from below; status ``status``."""
+    """A terminal event: the run stops when ``expr(q, p, t)`` reaches 0 from below; status ``status``.
+
+    ``finished``: the stop is an end the case intends (the crane tips: ``tipped``), so the run counts
+    as finished (exit 0, judged by the gate and the sweep); False: the stop is a failure of the run.
+    """
 
     name: str
     expr: object
     status: str = "stopped"
+    finished: bool = True
 
 
 @dataclass
@@ -181,6 +187,25 @@ class Model:
     def _names(self):
         return {s.name for s in self.q} | {ls.name for ls in self.laws}
 
+    def _expr(self, e, where: str):
+        """``e`` as a sympy expression in the model's own symbols.
+
+        A symbol that has the name of a coordinate, a velocity, a law or ``t`` but other assumptions
+        (``sp.Symbol("th1")`` without ``real=True``, sympy's ``dynamicsymbols._t``) is replaced by the
+        model's; an undefined function (``sp.Function("m2")(t)``) is refused with the fix.
+        """
+        e = sp.sympify(e)
+        undef = sorted(map(str, e.atoms(AppliedUndef)))
+        if undef:
+            raise ModelError(f"{where}: {undef[0]} is an undefined function of time; declare a "
+                             f"coordinate with Model.coordinates and a mass or excitation as a law "
+                             f"(harness.laws, e.g. add_body(..., mass=Linear(2.0, -0.1)) or "
+                             f"Model.law(name, law))")
+        canon = {s.name: s for s in [*self.q, *self.qd, *(ls.symbol for ls in self.laws), t]}
+        subs = {s: canon[s.name] for s in e.free_symbols
+                if s.name in canon and s != canon[s.name]}
+        return e.xreplace(subs) if subs else e
+
     # -- elements ------------------------------------------------------------------------------
     def add_body(self, name, mass, position, inertia=0, angle=0, mass_flow=None) -> Body:
         """Add a body; a :class:`TimeLaw` given as mass or inertia becomes a law ``m_<name>``/``j_<name>``."""
@@ -191,18 +216,21 @@ class Model:
         if mass_flow is not None and mass_flow not in MASS_FLOW_LAWS:
             raise ModelError(f"mass_flow of body {name!r} must be one of "
                              f"{', '.join(MASS_FLOW_LAWS)}, got {mass_flow!r}")
-        body = Body(name, sp.sympify(mass), tuple(sp.sympify(c) for c in position),
-                    sp.sympify(inertia), sp.sympify(angle), mass_flow)
+        w = f"body {name!r}"
+        body = Body(name, self._expr(mass, w), tuple(self._expr(c, w) for c in position),
+                    self._expr(inertia, w), self._expr(angle, w), mass_flow)
         self.bodies.append(body)
         return body
 
     def add_spring(self, name, deformation, stiffness, unilateral=False, gate=None) -> Spring:
-        s = Spring(name, sp.sympify(deformation), float(stiffness), unilateral, gate)
+        s = Spring(name, self._expr(deformation, f"spring {name!r}"), float(stiffness), unilateral,
+                   gate)
         self.springs.append(s)
         return s
 
     def add_force_element(self, name, deformation, stiffness=0.0, damping=0.0, gate=None):
-        e = ForceElement(name, sp.sympify(deformation), float(stiffness), float(damping), gate)
+        e = ForceElement(name, self._expr(deformation, f"force element {name!r}"), float(stiffness),
+                         float(damping), gate)
         self.force_elements.append(e)
         return e
 
@@ -211,8 +239,9 @@ class Model:
         return self.add_force_element(name, deformation, 0.0, damping, gate)
 
     def add_point_force(self, name, point, force, gate=None):
-        pf = PointForce(name, tuple(sp.sympify(c) for c in point),
-                        tuple(sp.sympify(c) for c in force), gate)
+        w = f"point force {name!r}"
+        pf = PointForce(name, tuple(self._expr(c, w) for c in point),
+                        tuple(self._expr(c, w) for c in force), gate)
         self.point_forces.append(pf)
         return pf
 
@@ -220,19 +249,24 @@ class Model:
         """An applied generalized force vector (one entry per coordinate) in ``q, q', laws, t``."""
         if len(f) != len(self.q):
             raise ModelError(f"a generalized force needs {len(self.q)} components, got {len(f)}")
-        self.generalized_forces.append([sp.sympify(c) for c in f])
+        self.generalized_forces.append([self._expr(c, "generalized force") for c in f])
 
     def add_potential(self, expr):
         """An extra potential-energy term ``V += expr`` [J]."""
-        self.potentials.append(sp.sympify(expr))
+        self.potentials.append(self._expr(expr, "potential"))
 
-    def stop_when(self, name, expr, status="stopped"):
-        """Stop the run when ``expr`` (in ``q``, laws, ``t``) crosses 0 upwards."""
-        self.stops.append(StopCondition(name, sp.sympify(expr), status))
+    def stop_when(self, name, expr, status="stopped", finished=True):
+        """Stop the run when ``expr`` (in ``q``, laws, ``t``) crosses 0 upwards, with ``status``;
+        ``finished=False`` if that stop means the run failed (see :class:`StopCondition`)."""
+        if status in ("ok", "diverged", "failed", "error"):
+            raise ModelError(f"stop condition {name!r}: status {status!r} is reserved; name the "
+                             f"stop (e.g. 'capsized')")
+        self.stops.append(StopCondition(name, self._expr(expr, f"stop condition {name!r}"), status,
+                                        bool(finished)))
 
     def add_output(self, name, expr):
         """An extra trajectory column, an expression in ``q, q', q''``, laws, law rates, contacts, t."""
-        self.outputs[name] = sp.sympify(expr)
+        self.outputs[name] = self._expr(expr, f"output {name!r}")
 
     # -- derived views -------------------------------------------------------------------------
     @property

@@ -56,7 +56,15 @@ class Problem:
     _cache_text: object = field(repr=False, default=None)
     cache_hit: bool = False
 
+    @property
+    def finished_statuses(self) -> tuple:
+        """The statuses of a run that ended as the case intends: ``ok`` and those of the stop
+        conditions declared ``finished`` (:class:`harness.model.StopCondition`)."""
+        stops = [s.status for s in self.model.stops if getattr(s, "finished", True)]
+        return tuple(dict.fromkeys(["ok", *stops]))
+
     # -- laws and contacts ---------------------------------------------------------------------
+
     def law_values(self, t: float, select: float | None = None) -> list:
         """``[L..., L'..., L''...]`` of every law at ``t`` (pieces chosen at ``select``)."""
         if self._fast is not None:

@@ -152,10 +152,17 @@ class Run:
     step_sizes: np.ndarray = field(default_factory=lambda: np.empty(0))
     warnings: list = field(default_factory=list)
     step_y: np.ndarray = field(default_factory=lambda: np.empty((0, 0)))
+    #: the statuses that mean the run ended as the case intends (``Problem.finished_statuses``)
+    finished_statuses: tuple = ("ok",)
 
     @property
     def C(self):
         return self.columns["C"]
+
+    @property
+    def finished(self) -> bool:
+        """True if the run ended as the case intends (``ok`` or a stop declared finished)."""
+        return self.status in self.finished_statuses
 
     def to_dataframe(self):
         import pandas as pd
@@ -174,7 +181,7 @@ class Run:
         return {
             "case": self.case, "solver": self.solver, "settings": self.settings,
             "params": self.params, "t_end": self.t_end, "t_stop": self.t_stop,
-            "status": self.status, "message": self.message,
+            "status": self.status, "finished": self.finished, "message": self.message,
             "delta_E": self.delta_E, "delta_K": self.delta_K, "delta_P": self.delta_P,
             "max_abs_C": self.max_abs_C, "max_scale": self.max_scale, "t_peak_C": self.t_peak_C,
             "datum_m": self.datum, **self.stats, "n_events": len(self.events),
@@ -575,7 +582,8 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
 
     Parameters
     ----------
-    case : a case name (``python -m harness cases``) or a :class:`harness.case.Case`.
+    case : a case name (``python -m harness cases``), ``path/to/file.py:Class``, ``module:Class``,
+        or a :class:`harness.case.Case` instance or subclass (:func:`harness.case.get_case`).
     solver : a spec string ``NAME[:KEY=VALUE]...`` or a solver object.
     h : step size [s] for fixed-step solvers (default: the case's).
     t_end : end of the interval [s] (default: the case's); the run covers ``[0, t_end]``.
@@ -596,7 +604,7 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
     from solvers import make_solver
     from solvers.base import SettingsError
 
-    case_obj = get_case(case) if isinstance(case, str) else case
+    case_obj = get_case(case)
     try:
         overrides = {}
         if rtol is not None:
@@ -694,6 +702,7 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
         dE = dP = dK = max_C = float("inf")
     settings = dict(slv.settings)
     return Run(warnings=_model_warnings(problem.model, events),
+               finished_statuses=problem.finished_statuses,
                case=case_obj.name, solver=slv.spec, settings=settings, params=setup.params,
                t=np.asarray(t_out), q=np.asarray(y_out)[:, :n], qd=np.asarray(y_out)[:, n:2 * n],
                names=list(problem.names), columns=cols, step_t=ts, step_C=sc["C"], events=events,

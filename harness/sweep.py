@@ -41,7 +41,7 @@ from typing import Any, Callable
 import numpy as np
 
 from . import budget
-from .case import InputError, get_case
+from .case import InputError, SweepDefaults, case_key, get_case
 from .damping import DampingSpec, measure
 from .orders import fit_order, observed_orders
 
@@ -53,79 +53,12 @@ from .orders import fit_order, observed_orders
 REFERENCE_SOLVER = "DOP853:rtol=1e-12:atol=1e-13"
 CHECK_SOLVER = "LSODA:rtol=1e-12:atol=1e-14"
 _EPS = float(np.finfo(float).eps)
-#: the statuses of a run that ended as the case intends (not a numerical failure)
-FINISHED = ("ok", "tipped", "stopped")
 
 
 # ---------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class SweepDefaults:
-    """The default sweep of a case: solvers, step sizes [s], tolerances, the damping measurement.
-
-    ``damping``: a :class:`DampingSpec` or a function of the resolved parameters returning one;
-    ``linear_omega``: function of the parameters returning the natural circular frequency
-    ``w`` [rad/s] where the case is the linear constant-coefficient oscillator (theory columns),
-    else None; ``atol_ratio``: ``atol = atol_ratio * tol`` for the adaptive solvers; ``params``: case
-    parameters of the default sweep (under the user's ``--set``).
-    """
-
-    solvers: tuple
-    hs: tuple
-    tols: tuple = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
-    damping: Any = None
-    linear_omega: Callable | None = None
-    atol_ratio: float = 1e-3
-    params: dict = field(default_factory=dict)
-
-    def damping_for(self, p: dict) -> DampingSpec | None:
-        return self.damping(p) if callable(self.damping) else self.damping
-
-
-_NEWMARK = ("newmark-avg", "newmark-linear", "newmark-damped", "hht", "genalpha")
-
-
-def _oscillator_omega(p):
-    const = p["mu"] == 0 and (p["law"] == "linear" or p["mu2"] == 0)
-    return math.sqrt(p["k"] / p["m0"]) if const else None
-
-
-#: the default sweep of each case, in one visible place
-DEFAULT_SWEEPS: dict[str, SweepDefaults] = {
-    "oscillator": SweepDefaults(
-        solvers=("rk4",) + _NEWMARK + ("DOP853",),
-        hs=(0.08, 0.04, 0.02, 0.01, 0.005),
-        tols=(1e-5, 1e-6, 1e-7, 1e-8, 1e-9),
-        damping=DampingSpec("x", window=("last", 0.3), method="fit"),
-        linear_omega=_oscillator_omega,
-        # 2 s, not the case's 10 s: a damped scheme's error saturates once the amplitude is gone,
-        # so its asymptotic range needs (gamma - 1/2) w^2 h t_end << 1 (newmark-damped: h << 0.02 s
-        # at 10 s)
-        params={"t_end": 2.0}),
-    "pendulum": SweepDefaults(
-        solvers=("rk4", "newmark-avg", "hht", "DOP853"),
-        hs=(0.04, 0.02, 0.01, 0.005),
-        damping=DampingSpec("theta", window=("last", 0.3), detrend=None, method="peak")),
-    "excavator": SweepDefaults(
-        solvers=("rk4", "newmark-avg", "hht", "genalpha", "DOP853"),
-        hs=(0.03, 0.02, 0.01, 0.005, 0.0025),
-        tols=(1e-6, 1e-8, 1e-10),
-        damping=lambda p: DampingSpec("y", window=(0.5, 1.5) if p["example"] == "A" else (5.0, 6.0),
-                                      detrend=2, method="peak")),
-    "crane": SweepDefaults(
-        solvers=("rk4", "newmark-avg", "hht", "DOP853"),
-        hs=(0.03, 0.02, 0.01, 0.005, 0.0025),
-        tols=(1e-6, 1e-8, 1e-10),
-        damping=DampingSpec("y", window=(0.0, 0.5), detrend=2, method="peak")),
-}
-
-
 def defaults_for(case) -> SweepDefaults:
-    """The case's entry of :data:`DEFAULT_SWEEPS`, or a generic one (rk4 and DOP853 around ``case.h``)."""
-    if case.name in DEFAULT_SWEEPS:
-        return DEFAULT_SWEEPS[case.name]
-    h = float(case.h)
-    return SweepDefaults(solvers=("rk4", "DOP853"), hs=(4 * h, 2 * h, h, h / 2),
-                         damping=None)
+    """The default sweep ``case`` declares (:meth:`harness.case.Case.sweep_defaults`)."""
+    return case.sweep_defaults()
 
 
 # ---------------------------------------------------------------------------------------------
@@ -380,7 +313,7 @@ class PreparedReference:
             info["agreement"] = info["check"]["agreement"]
         ref = Reference("solver", dt, np.asarray(r.t, float), np.asarray(r.q, float),
                         float(r.t_stop), r.status, info)
-        if path is not None and r.status in FINISHED:
+        if path is not None and r.finished:
             _store_reference(path, ref, key, info)
         info["cache"] = {"path": str(path) if path else None, "hit": False, "key": key}
         return ref
@@ -621,6 +554,8 @@ class Sweep:
     orders: Any
     reference: dict
     meta: dict
+    #: statuses that mean a run ended as the case intends (``Problem.finished_statuses``)
+    finished: tuple = ("ok",)
 
     def order(self, solver: str, quantity: str = "err_ref") -> float:
         """The fitted order of ``quantity`` for ``solver`` (NaN if it could not be fitted)."""
@@ -706,7 +641,8 @@ def sweep(case, solvers=None, hs=None, params: dict | None = None, tols=None, jo
 
     Parameters
     ----------
-    case : case name or :class:`harness.case.Case`.
+    case : anything :func:`harness.case.get_case` accepts (a name, ``file.py:Class``,
+        ``module:Class``, a Case instance or subclass).
     solvers : solver specs ``NAME[:KEY=VALUE]...`` (list or comma string); default: the case's
         entry of :data:`DEFAULT_SWEEPS`.
     hs : step sizes [s] of the fixed-step solvers (default: the case's).
@@ -781,7 +717,7 @@ class SweepPlan:
 
     def ref_jobs(self) -> list:
         """``((grid, which), (case name, spec, params, t_end, dt))`` of every tight run still needed."""
-        return [((g, which), (self.case.name, spec, prep.params, prep.t_end, prep.dt))
+        return [((g, which), (case_key(self.case), spec, prep.params, prep.t_end, prep.dt))
                 for g, prep in self.refs.items() for which, spec in prep.needed]
 
     def finish(self, results: dict, ref_runs: dict) -> "Sweep":
@@ -814,7 +750,8 @@ class SweepPlan:
                 "damping": None if self.damp is None else self.damp.__dict__,
                 "linear_omega": self.omega, "reference_solver": REFERENCE_SOLVER,
                 "check_solver": CHECK_SOLVER if self.check else None, "versions": versions()}
-        return Sweep(case_obj.name, p, table, orders, ref_info, meta)
+        return Sweep(case_obj.name, p, table, orders, ref_info, meta,
+                     finished=setup.problem.finished_statuses)
 
 
 def task_cost(task: dict, setup=None) -> float:
@@ -863,7 +800,7 @@ def plan_sweep(case, solvers=None, hs=None, params: dict | None = None, tols=Non
     references (exact, cached or still to run) and list the run tasks."""
     from solvers import make_solver
 
-    case_obj = get_case(case) if isinstance(case, str) else case
+    case_obj = get_case(case)
     dflt = defaults_for(case_obj)
     solvers = list(dflt.solvers) if solvers is None else solvers
     objs = _validate(solvers, jobs, executor, scheduler)
@@ -900,19 +837,19 @@ def plan_sweep(case, solvers=None, hs=None, params: dict | None = None, tols=Non
             for g in groups}
     adaptive_grid = next(iter(groups))
 
-    tasks = []
+    tasks, key = [], case_key(case_obj)
     for o in objs:
         if o.adaptive:
             # a spec that sets its own rtol is one run; otherwise the tolerances are swept
             own_tol = o.settings["rtol"] != o.params["rtol"].default
             for tol in ([o.settings["rtol"]] if own_tol else tols):
                 spec = o.spec if own_tol else make_solver(o.spec, rtol=tol, atol=dflt.atol_ratio * tol).spec
-                tasks.append(dict(case=case_obj.name, params=params, spec=spec, solver=o.spec, h=None,
+                tasks.append(dict(case=key, params=params, spec=spec, solver=o.spec, h=None,
                                   tol=tol, output_dt=adaptive_grid, breakpoint_aware=False,
                                   land_on_events=False, label=f"{o.spec} tol={tol:g}"))
         else:
             for h in sorted(hs, reverse=True):
-                tasks.append(dict(case=case_obj.name, params=params, spec=o.spec, solver=o.spec, h=h,
+                tasks.append(dict(case=key, params=params, spec=o.spec, solver=o.spec, h=h,
                                   tol=None, output_dt=None, breakpoint_aware=breakpoint_aware,
                                   land_on_events=land_on_events, label=f"{o.spec} h={h:g}"))
     for i, t in enumerate(tasks):
@@ -952,8 +889,9 @@ def _row(case, p, task, res, ref, damp, omega, setup, dflt) -> dict:
         row["rtol"], row["atol"] = s.get("rtol", nan), s.get("atol", nan)
     row["message"] = res.get("message", "")
     t, q = res.get("t"), res.get("q")
-    ok_ref = ref.status in FINISHED
-    if t is not None and len(t) and ok_ref and row["status"] in FINISHED + ("diverged", "failed"):
+    finished = setup.problem.finished_statuses
+    ok_ref = ref.status in finished
+    if t is not None and len(t) and ok_ref and row["status"] in finished + ("diverged", "failed"):
         t_common = min(float(t[-1]), ref.t_stop)
         m = t <= t_common + 1e-9
         tc, qc = t[m], q[m]
@@ -961,9 +899,9 @@ def _row(case, p, task, res, ref, damp, omega, setup, dflt) -> dict:
         with np.errstate(invalid="ignore"):
             err = np.abs(qc - qr)
         row["err_ref"] = float(np.max(err)) if np.all(np.isfinite(err)) else math.inf
-        if row["status"] not in FINISHED:
+        if row["status"] not in finished:
             row["err_ref"] = math.inf
-        if damp is not None and row["status"] in FINISHED:
+        if damp is not None and row["status"] in finished:
             i = setup.problem.names.index(damp.coordinate)
             row.update(measure(damp, tc, qc[:, i], qr[:, i], float(tc[-1])))
         row["t_common"] = float(t_common)
@@ -1005,7 +943,7 @@ def _orders(table, objs, refs, setup):
         x = table[var].values[sel].astype(float)
         for qty, fl, col in (("err_ref", f_err, "order"), ("delta_E", f_dE, "order_dE")):
             e = table[qty].values[sel].astype(float)
-            fin = np.array([s in FINISHED for s in table["status"].values[sel]])
+            fin = np.array([s in setup.problem.finished_statuses for s in table["status"].values[sel]])
             e = np.where(fin, e, math.nan)
             ords, notes = observed_orders(x, e, fl[sel])
             table.loc[table.index[sel], col] = ords
@@ -1089,7 +1027,7 @@ def main(args) -> int:
 
     params = parse_sets(args.set)
     cache = False if args.no_cache else (args.cache or True)
-    out = args.out or f"runs/sweep-{args.case}"
+    out = args.out or f"runs/sweep-{get_case(args.case).name}"
     check_out(out)
     sw = sweep(args.case, solvers=args.solvers, hs=args.h, params=params, tols=args.tols,
                jobs=args.jobs, out=None, progress=not args.quiet, executor=args.executor,
@@ -1098,4 +1036,4 @@ def main(args) -> int:
     sw.write(out)
     print(format_table(sw))
     print(f"wrote {out}/convergence.csv, orders.csv, work_precision.csv, reference.json, sweep.json")
-    return 0 if sw.reference.get("kind") == "exact" or sw.reference.get("status") in FINISHED else 1
+    return 0 if sw.reference.get("kind") == "exact" or sw.reference.get("status") in sw.finished else 1

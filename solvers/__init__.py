@@ -5,8 +5,15 @@ from .base import (AdaptiveSolver, FixedStepSolver, Param, SegmentResult, Settin
 _FAMILIES = ("rk4", "scipy_ivp", "newmark", "energy_adaptive")
 
 
+#: where each registered solver comes from: "built-in" or "plugin DIST (entry point NAME = VALUE)"
+origin: dict = {}
+#: entry-point group of plugin packages' solvers (``[project.entry-points."harness.solvers"]``)
+ENTRY_POINT_GROUP = "harness.solvers"
+_plugins_loaded = False
+
+
 def load_all():
-    """Import every solver family so that it registers itself."""
+    """Import every solver family so that it registers itself, then the plugins' solvers."""
     import importlib
 
     for fam in _FAMILIES:
@@ -15,6 +22,35 @@ def load_all():
         except ModuleNotFoundError as exc:
             if exc.name != f"{__name__}.{fam}":
                 raise
+    for name in registry:
+        origin.setdefault(name, "built-in")
+    _load_plugins()
+
+
+def _load_plugins():
+    """Solver classes of installed plugin packages, written against :mod:`solvers.base`; a name that
+    clashes with a registered solver is an error naming both."""
+    global _plugins_loaded
+    if _plugins_loaded:
+        return
+    _plugins_loaded = True
+    from importlib.metadata import entry_points
+
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        dist = getattr(getattr(ep, "dist", None), "name", None) or "?"
+        where = f"plugin {dist} (entry point {ep.name} = {ep.value})"
+        if ep.name in registry:
+            raise SettingsError(f"solver name clash: {where} and {origin.get(ep.name, 'built-in')} "
+                                f"both define {ep.name!r}; rename one of them")
+        try:
+            cls = ep.load()
+        except Exception as exc:  # noqa: BLE001  (the plugin's own error, in one line)
+            raise SettingsError(f"{where}: cannot be loaded ({type(exc).__name__}: {exc})") from None
+        if not (isinstance(cls, type) and issubclass(cls, Solver)):
+            raise SettingsError(f"{where}: {cls!r} is not a solvers.base.Solver subclass")
+        cls.name = ep.name
+        registry[ep.name] = cls
+        origin[ep.name] = where
 
 
 __all__ = ["AdaptiveSolver", "FixedStepSolver", "Param", "SegmentResult", "SettingsError", "Solver",

@@ -95,7 +95,10 @@ def compiled_runner(problem, solver, backend: str, land_on_events: bool, h: floa
         n_lines = problem._numba_src.count("\n")
         if y0 is None:
             return None
-        est = _interpreted_estimate_s(problem, y0, int(round(t_end / h)), kind)
+        try:
+            est = _interpreted_estimate_s(problem, y0, int(round(t_end / h)), kind)
+        except ArithmeticError:  # singular mass matrix at t = 0: the driver reports "diverged"
+            return None
         jit = (JIT_BASE_S + JIT_PER_LINE_S * n_lines) * (JIT_GA_FACTOR if kind == "ga" else 1.0)
         if est < jit:
             return None

@@ -27,18 +27,15 @@ from pathlib import Path
 
 import pandas as pd
 
-from ..case import InputError, case_names
+from ..case import InputError, case_names, get_case
 from .blocks import Context, Figure, Section, Table, slug
-
-#: report order: the exact test systems first, then the machines
-ORDER = ("oscillator", "pendulum", "crane", "excavator")
-
 
 def add_arguments(parser):
     parser.add_argument("--out", default="reports", help="output folder (default reports/)")
     parser.add_argument("--quick", action="store_true",
                         help="fewer step sizes in the sweeps (a fast look; same page)")
-    parser.add_argument("--cases", help="comma list of sections (case names, 'mutation'); default all")
+    parser.add_argument("--cases", help="comma list of sections: case names, model files "
+                        "(path.py:Class), module:Class, 'mutation'; default all registered")
     parser.add_argument("--jobs", type=int, default=None, help="worker processes of the sweeps")
     parser.add_argument("--no-gate", action="store_true", help="leave the gate out of the header")
 
@@ -53,11 +50,10 @@ def main(args) -> int:
 
 
 def available_sections() -> list[str]:
-    """The report's sections in reading order: the planned cases (registered or not), any other
-    registered case, the mutation matrix."""
-    have = case_names()
-    extra = [c for c in have if c not in ORDER and c not in ("random-tree", "random_tree")]
-    return list(ORDER) + extra + ["mutation"]
+    """The report's sections in reading order: the registered cases (built-in and plugins) that are
+    shown in reports, by their declared ``order``, then the mutation matrix."""
+    shown = [c for c in case_names() if get_case(c).in_report]
+    return sorted(shown, key=lambda c: get_case(c).order) + ["mutation"]
 
 
 def build_report(out="reports", quick=False, cases=None, jobs=None, gate=True, progress=True,
@@ -73,12 +69,14 @@ def build_report(out="reports", quick=False, cases=None, jobs=None, gate=True, p
     from .html import page
 
     valid = available_sections()
-    have = case_names()
     if cases is None:
         cases = valid
     for c in cases:
-        if c not in valid:
-            raise InputError(f"--cases: unknown section {c!r} (valid: {', '.join(valid)})")
+        if c != "mutation":
+            try:
+                get_case(c)
+            except InputError as exc:
+                raise InputError(f"--cases: {exc}; or 'mutation'") from None
     if jobs is not None and jobs < 1:
         raise InputError(f"--jobs {jobs} must be >= 1")
     if jobs is None:
@@ -97,14 +95,12 @@ def build_report(out="reports", quick=False, cases=None, jobs=None, gate=True, p
         S.start_mutation(ctx, pool)
     try:
         if jobs > 1:
-            ctx.prefetch([c for c in cases if c in have], S.planned_runs, S.sweep_inputs,
+            ctx.prefetch([c for c in cases if c != "mutation"], S.planned_runs, S.sweep_inputs,
                          S.planned_sweeps)
         for c in cases:
             tc = time.perf_counter()
             if c == "mutation":
                 secs.append(S.mutation_section(ctx))
-            elif c not in have:
-                secs.append(S.absent_case_section(c))
             else:
                 secs.append(S.case_section(ctx, c))
             ctx.timings[c] = time.perf_counter() - tc

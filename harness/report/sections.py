@@ -18,7 +18,7 @@ import sympy as sp
 from ..case import get_case
 from . import figures as F
 from .blocks import Figure, Note, Section, Table, run_command
-from .plans import MUTATION_SEED, MUTATION_TREES, PLANS, QUICK_HS, REFERENCE
+from .plans import MUTATION_SEED, MUTATION_TREES, QUICK_HS, REFERENCE
 
 ANGLES = {"phi", "theta", "gamma", "beta", "eta", "psi", "alpha"}
 
@@ -87,8 +87,7 @@ class CaseContext:
         self.ctx = ctx
         self.case = name
         self.obj = get_case(name)
-        self.plan = PLANS.get(name, dict(title=name, params={}, h_good=self.obj.h,
-                                         h_bad=6 * self.obj.h, units={}))
+        self.plan = self.obj.report_plan()
 
     def run(self, solver="rk4", h=None, params=None, **kw):
         return self.ctx.run(self.case, solver, h=h, params=params, **kw)
@@ -142,21 +141,8 @@ def model_blocks(cc: CaseContext) -> list:
                                  "state q(0) (static equilibrium where the case defines one).",
                          shown=shown_frame(btab)))
     points = {}
-    qd_names = {str(s) for s in model.qd}
-    for name, expr in model.outputs.items():
-        if not name.endswith("_y") or name[:-2] + "_z" not in model.outputs:
-            continue
-        base = name[:-2]
-        if re.fullmatch(r"r\d+", base):
-            continue                                   # a body's mass centre, drawn as a body
-        ez = model.outputs[base + "_z"]
-        syms = {str(s) for s in sp.sympify(expr).free_symbols | sp.sympify(ez).free_symbols}
-        if syms & qd_names or any(s.endswith(("_dot", "_ddot")) for s in syms):
-            continue                                   # a velocity or a momentum, not a point
-        try:
-            points[base] = (num(expr), num(ez))
-        except (TypeError, ValueError):
-            continue
+    for base in cc.plan.get("points", ()):
+        points[base] = (num(model.outputs[base + "_y"]), num(model.outputs[base + "_z"]))
     chains = cc.plan.get("chains") or [[b[0] for b in bodies]]
     fig = F.schematic([b[:4] for b in bodies], points, chains[0],
                       title=f"{cc.case} at t = 0 ({_pstr(p) or 'defaults'})")
@@ -169,10 +155,10 @@ def model_blocks(cc: CaseContext) -> list:
     data = pd.DataFrame([{"name": k, "kind": "body", "y": v[0], "z": v[1]}
                          for k, v in ((b[0], b[1:3]) for b in bodies)]
                         + [{"name": k, "kind": "point", "y": v[0], "z": v[1]} for k, v in points.items()])
-    pads = [k for k in points if k.startswith("P")]
+    pads = list(cc.plan.get("pads", ()))
     blocks.append(_fig(cc, "schematic", "Schematic at t = 0", fig,
                        "Filled dots: body mass centres (size ~ mass), joined in the kinematic chain; "
-                       "hollow dots: named points of the model's outputs"
+                       "hollow dots: the points the case's report plan names"
                        + (f"; triangles: pads {', '.join(pads)}" if pads else
                           " (the case exposes no pad points)")
                        + "; black line: the ground z = 0, also the potential-energy datum "
@@ -333,9 +319,7 @@ def planned_runs(case: str) -> list:
     """The runs ``(solver, h, params, kw)`` the section of ``case`` will ask ``ctx.run`` for (read
     off the same plan as the section builders), so that the report can start them early in its
     pool.  A run left out here is computed when the section asks for it: only slower."""
-    pl = PLANS.get(case)
-    if pl is None:
-        return []
+    pl = get_case(case).report_plan()
     p = pl["params"]
     out = [("rk4", pl["h_good"], p, {}), ("rk4", pl["h_bad"], p, {})]
     if not pl.get("exact"):
@@ -504,8 +488,8 @@ def sweep_inputs(ctx, case: str, plan: dict) -> dict:
 
 def planned_sweeps(ctx, case: str) -> list:
     """The sweep plans (``plan["sweeps"]``) of a case section, in page order."""
-    pl = PLANS.get(case)
-    return list((pl or {}).get("sweeps") or [dict(params=(pl or {}).get("params", {}))])
+    pl = get_case(case).report_plan()
+    return list(pl.get("sweeps") or [dict(params=pl.get("params", {}))])
 
 
 def _one_sweep(cc, mod, plan, suffix):
@@ -532,7 +516,7 @@ def _one_sweep(cc, mod, plan, suffix):
         conv = tab[[c for c in CONV_COLS if c in tab.columns]].reset_index(drop=True)
         classes = pd.DataFrame("", index=conv.index, columns=conv.columns)
         if "status" in conv:
-            classes.loc[~conv["status"].isin(mod.FINISHED), "status"] = "fail"
+            classes.loc[~conv["status"].isin(sw.finished), "status"] = "fail"
         blocks.append(_table(
             cc, "convergence" + suffix, "Convergence table" + tag, tab,
             caption="From <code>harness.sweep.sweep</code> (the case's default solvers and step "
@@ -572,12 +556,6 @@ def _one_sweep(cc, mod, plan, suffix):
             tab[[c for c in ("solver", "h", "tol", "n_rhs", "wall_s", "err_ref", "delta_E")
                  if c in tab.columns]], [cmd]))
     return blocks
-
-
-def absent_case_section(name: str) -> Section:
-    """A case of the report's plan whose module is not in this build."""
-    title = PLANS.get(name, {}).get("title", name)
-    return Section(f"{name}: {title}", blocks=[missing(f"cases.{name}", f"the {name} section")])
 
 
 def case_section(ctx, name: str) -> Section:
