@@ -10,8 +10,11 @@ import importlib
 import json
 import math
 import sys
+import threading
 
-from .case import InputError, case_names, get_case
+from solvers.base import parse_number
+
+from .case import InputError, case_names, case_origin, get_case
 
 #: subcommands implemented in their own modules: name -> (module, help)
 EXTERNAL = {
@@ -41,7 +44,7 @@ def positive_float(name):
     """argparse type: a finite number > 0."""
     def conv(text):
         try:
-            v = float(text)
+            v = parse_number(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
         if not math.isfinite(v) or v <= 0:
@@ -59,7 +62,8 @@ def _with_unit(case, key) -> str:
 def cmd_cases(args):
     if args.name:
         c = get_case(args.name)
-        print(f"{c.name}: {c.description}")
+        origin = case_origin(args.name) or case_origin(c.name)
+        print(f"{c.name}: {c.description}" + ("" if origin in ("", "built-in") else f" [{origin}]"))
         rows = [("parameter", "default", "unit", "meaning")]
         rows += [(k, str(v) if v != "" else "''", c.param_unit(k), c.param_meaning(k))
                  for k, v in c.params.items()]
@@ -67,16 +71,17 @@ def cmd_cases(args):
         for k, v, u, m in rows:
             print(f"  {k:{wk}s}  {v:{wv}s}  {u:{wu}s}  {m}".rstrip())
         return 0
-    for name in case_names():
+    for name in sorted(case_names(), key=lambda n: get_case(n).order):
         c = get_case(name)
-        print(f"{name:12s} {c.description}")
+        origin = case_origin(name)
+        print(f"{name:12s} {c.description}" + ("" if origin == "built-in" else f" [{origin}]"))
         ps = ", ".join(_with_unit(c, k) for k in c.params)
         print(f"{'':12s} parameters: {ps}")
     return 0
 
 
 def cmd_solvers(args):
-    from solvers import load_all, registry
+    from solvers import load_all, origin, registry
 
     load_all()
     for name, cls in registry.items():
@@ -84,7 +89,8 @@ def cmd_solvers(args):
         if cls.implicit:
             kind += ", implicit"
         sets = ", ".join(f"{k}={p.default}" for k, p in cls.params.items()) or "-"
-        print(f"{name:16s} order {cls.order:<2d} {kind:22s} {cls.description}")
+        where = "" if origin.get(name, "built-in") == "built-in" else f" [{origin[name]}]"
+        print(f"{name:16s} order {cls.order:<2d} {kind:22s} {cls.description}{where}")
         print(f"{'':16s} settings: {sets}")
     return 0
 
@@ -94,10 +100,12 @@ def _progress(t, t_end):
 
 
 def cmd_run(args):
-    from .io import write_run
+    from .io import check_run_out, write_run
     from .simulate import run
 
     case = get_case(args.case)
+    out = args.out or f"runs/{case.name}"
+    check_run_out(out)
     kw = dict(h=args.h, t_end=args.t_end, params=parse_sets(args.set), output_dt=args.output_dt,
               rtol=args.rtol, atol=args.atol, breakpoint_aware=args.breakpoint_aware,
               land_on_events=args.land_on_events, backend=args.backend)
@@ -109,11 +117,10 @@ def cmd_run(args):
         r = run(case, args.solver, progress=_progress if sys.stderr.isatty() else None, **kw)
     if sys.stderr.isatty():
         print(file=sys.stderr)
-    out = args.out or f"runs/{case.name}"
     write_run(r, out)
     print(r.summary_line())
     print(f"wrote {out}/trajectory.csv, summary.json, events.csv")
-    return 0 if r.status in ("ok", "tipped", "stopped") else 1
+    return 0 if r.finished else 1
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -160,7 +167,11 @@ def main(argv=None) -> int:
     from solvers.base import SettingsError
 
     from .model import ModelError
+    from .outputs import OutputError
+    from .processes import exit_code, handle_termination
 
+    if threading.current_thread() is threading.main_thread():
+        handle_termination()
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
@@ -175,6 +186,9 @@ def main(argv=None) -> int:
     except (InputError, SettingsError, ModelError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+    except OutputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt as exc:
+        print(f"interrupted ({exc or 'SIGINT'}); no partial output left", file=sys.stderr)
+        return exit_code(exc)

@@ -38,7 +38,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .case import InputError, get_case
+from .case import InputError, case_key, get_case
 
 #: bound keys -> (quantity measured, kind): "max" means measured <= bound, "min" measured >= bound
 BOUNDS = {"delta_E_max": ("delta_E", "max"), "delta_K_max": ("delta_K", "max"),
@@ -46,8 +46,6 @@ BOUNDS = {"delta_E_max": ("delta_E", "max"), "delta_K_max": ("delta_K", "max"),
           "err_est_max": ("err_est", "max")}
 OPTION_KEYS = {"case", "solver", "h", "params", "t_end", "breakpoint_aware", "land_on_events",
                "status", "name"}
-#: run statuses that count as a finished run when no ``status`` is given
-FINISHED = ("ok", "tipped", "stopped")
 
 
 @dataclass
@@ -118,9 +116,25 @@ def find_pyproject(start: str | Path | None = None) -> Path | None:
     return None
 
 
+def _read_toml(path: Path) -> dict:
+    """The TOML document at ``path``; anything unreadable or malformed is bad input (one line)."""
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"--config {path}: no such file") from None
+    except IsADirectoryError:
+        raise InputError(f"--config {path}: is a folder; name a TOML file") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a text file (not UTF-8); name a TOML file") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot be read ({exc.strerror})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: not valid TOML ({exc})") from None
+
+
 def _default_config_path() -> Path:
     f = find_pyproject()
-    if f is None or "gate" not in tomllib.loads(f.read_text()).get("tool", {}).get("harness", {}):
+    if f is None or "gate" not in _read_toml(f).get("tool", {}).get("harness", {}):
         # run from elsewhere: the project's own pyproject (beside the package)
         f = Path(__file__).resolve().parent.parent / "pyproject.toml"
     return f
@@ -133,12 +147,7 @@ def _is_number(v) -> bool:
 def load_config(path: str | Path | None = None) -> list[Check]:
     """Parse and validate a gate configuration; bad input raises :class:`InputError` naming the key."""
     path = Path(path) if path else _default_config_path()
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"--config {path}: no such file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML ({exc})") from None
+    data = _read_toml(path)
     prefix = "tool.harness.gate"
     table = data.get("tool", {}).get("harness", {}).get("gate")
     if table is None:
@@ -207,8 +216,11 @@ def _parse_check(key: str, e) -> Check:
     if t_end is not None and (not _is_number(t_end) or t_end <= 0):
         raise InputError(f"{key}.t_end: {t_end!r} is not a time > 0 [s]")
     status = e.get("status")
-    if status is not None and not isinstance(status, str):
-        raise InputError(f"{key}.status: must be a string such as 'ok' or 'tipped'")
+    if status is not None:
+        valid = run_statuses(case, params)
+        if status not in valid:
+            raise InputError(f"{key}.status: {status!r} is not a status of case {case.name!r} "
+                             f"(valid: {', '.join(valid)})")
     bounds = {}
     for bk, (qty, kind) in BOUNDS.items():
         if bk in e:
@@ -222,7 +234,7 @@ def _parse_check(key: str, e) -> Check:
         raise InputError(f"{key}: no bound (give one of {', '.join(BOUNDS)})")
     if "order" in bounds and len(hs) < 2:
         raise InputError(f"{key}.order_min: an observed order needs a list of at least two h")
-    chk = Check(key=key, case=case.name, solver=e["solver"], hs=hs, params=dict(params),
+    chk = Check(key=key, case=case_key(case), solver=e["solver"], hs=hs, params=dict(params),
                 t_end=t_end, breakpoint_aware=e.get("breakpoint_aware", False),
                 land_on_events=e.get("land_on_events", False), status=status,
                 name=str(e.get("name", "")), bounds=bounds)
@@ -237,6 +249,13 @@ def _parse_check(key: str, e) -> Check:
             raise InputError(f"{key}.err_est_max: give it in a check of its own, not with "
                              f"err_ref_max/order_min (sweep)")
     return chk
+
+
+def run_statuses(case, params=None) -> list[str]:
+    """The statuses a run of ``case`` can end with: ``ok``, ``diverged``, ``failed`` and those of
+    the model's stop conditions."""
+    stops = [st.status for st in case.setup(params or None).problem.model.stops]
+    return list(dict.fromkeys(["ok", "diverged", "failed", *stops]))
 
 
 def _sweep_module():
@@ -289,6 +308,8 @@ def evaluate(checks: list[Check], progress=None) -> list[Result]:
                                                t_end=c.t_end, breakpoint_aware=c.breakpoint_aware,
                                                land_on_events=c.land_on_events, coarse=r).err_est
                 rows.append((h, r.status, vals))
+        # a run without an expected status must end as the case intends (ok, or a declared stop)
+        finished = get_case(c.case).setup(c.params or None).problem.finished_statuses
         for h, status, vals in rows:
             base = dict(check=c.label, case=c.case, solver=c.solver, setting=_setting(h), status=status)
             if c.status is not None:
@@ -296,7 +317,7 @@ def evaluate(checks: list[Check], progress=None) -> list[Result]:
                 out.append(Result(**base, quantity="status", kind="eq", bound=math.nan,
                                   measured=math.nan, passed=ok,
                                   note="" if ok else f"status {status!r}, expected {c.status!r}"))
-            elif status not in FINISHED:
+            elif status not in finished:
                 out.append(Result(**base, quantity="status", kind="eq", bound=math.nan,
                                   measured=math.nan, passed=False, note=f"run {status}"))
             for qty, (kind, bound) in c.bounds.items():

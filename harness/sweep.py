@@ -40,7 +40,8 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .case import InputError, get_case
+from . import budget
+from .case import InputError, SweepDefaults, case_key, get_case
 from .damping import DampingSpec, measure
 from .orders import fit_order, observed_orders
 
@@ -52,79 +53,12 @@ from .orders import fit_order, observed_orders
 REFERENCE_SOLVER = "DOP853:rtol=1e-12:atol=1e-13"
 CHECK_SOLVER = "LSODA:rtol=1e-12:atol=1e-14"
 _EPS = float(np.finfo(float).eps)
-#: the statuses of a run that ended as the case intends (not a numerical failure)
-FINISHED = ("ok", "tipped", "stopped")
 
 
 # ---------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class SweepDefaults:
-    """The default sweep of a case: solvers, step sizes [s], tolerances, the damping measurement.
-
-    ``damping``: a :class:`DampingSpec` or a function of the resolved parameters returning one;
-    ``linear_omega``: function of the parameters returning the natural circular frequency
-    ``w`` [rad/s] where the case is the linear constant-coefficient oscillator (theory columns),
-    else None; ``atol_ratio``: ``atol = atol_ratio * tol`` for the adaptive solvers; ``params``: case
-    parameters of the default sweep (under the user's ``--set``).
-    """
-
-    solvers: tuple
-    hs: tuple
-    tols: tuple = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
-    damping: Any = None
-    linear_omega: Callable | None = None
-    atol_ratio: float = 1e-3
-    params: dict = field(default_factory=dict)
-
-    def damping_for(self, p: dict) -> DampingSpec | None:
-        return self.damping(p) if callable(self.damping) else self.damping
-
-
-_NEWMARK = ("newmark-avg", "newmark-linear", "newmark-damped", "hht", "genalpha")
-
-
-def _oscillator_omega(p):
-    const = p["mu"] == 0 and (p["law"] == "linear" or p["mu2"] == 0)
-    return math.sqrt(p["k"] / p["m0"]) if const else None
-
-
-#: the default sweep of each case, in one visible place
-DEFAULT_SWEEPS: dict[str, SweepDefaults] = {
-    "oscillator": SweepDefaults(
-        solvers=("rk4",) + _NEWMARK + ("DOP853",),
-        hs=(0.08, 0.04, 0.02, 0.01, 0.005),
-        tols=(1e-5, 1e-6, 1e-7, 1e-8, 1e-9),
-        damping=DampingSpec("x", window=("last", 0.3), method="fit"),
-        linear_omega=_oscillator_omega,
-        # 2 s, not the case's 10 s: a damped scheme's error saturates once the amplitude is gone,
-        # so its asymptotic range needs (gamma - 1/2) w^2 h t_end << 1 (newmark-damped: h << 0.02 s
-        # at 10 s)
-        params={"t_end": 2.0}),
-    "pendulum": SweepDefaults(
-        solvers=("rk4", "newmark-avg", "hht", "DOP853"),
-        hs=(0.04, 0.02, 0.01, 0.005),
-        damping=DampingSpec("theta", window=("last", 0.3), detrend=None, method="peak")),
-    "excavator": SweepDefaults(
-        solvers=("rk4", "newmark-avg", "hht", "genalpha", "DOP853"),
-        hs=(0.03, 0.02, 0.01, 0.005, 0.0025),
-        tols=(1e-6, 1e-8, 1e-10),
-        damping=lambda p: DampingSpec("y", window=(0.5, 1.5) if p["example"] == "A" else (5.0, 6.0),
-                                      detrend=2, method="peak")),
-    "crane": SweepDefaults(
-        solvers=("rk4", "newmark-avg", "hht", "DOP853"),
-        hs=(0.03, 0.02, 0.01, 0.005, 0.0025),
-        tols=(1e-6, 1e-8, 1e-10),
-        damping=DampingSpec("y", window=(0.0, 0.5), detrend=2, method="peak")),
-}
-
-
 def defaults_for(case) -> SweepDefaults:
-    """The case's entry of :data:`DEFAULT_SWEEPS`, or a generic one (rk4 and DOP853 around ``case.h``)."""
-    if case.name in DEFAULT_SWEEPS:
-        return DEFAULT_SWEEPS[case.name]
-    h = float(case.h)
-    return SweepDefaults(solvers=("rk4", "DOP853"), hs=(4 * h, 2 * h, h, h / 2),
-                         damping=None)
+    """The default sweep ``case`` declares (:meth:`harness.case.Case.sweep_defaults`)."""
+    return case.sweep_defaults()
 
 
 # ---------------------------------------------------------------------------------------------
@@ -379,14 +313,8 @@ class PreparedReference:
             info["agreement"] = info["check"]["agreement"]
         ref = Reference("solver", dt, np.asarray(r.t, float), np.asarray(r.q, float),
                         float(r.t_stop), r.status, info)
-        if path is not None and r.status in FINISHED:
-            from .io import _clean
-
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_name(path.name + f".{os.getpid()}.tmp.npz")
-            np.savez(tmp, t=ref.t, q=ref.q, key=json.dumps(key, sort_keys=True),
-                     info=json.dumps(_clean(info)))
-            os.replace(tmp, path)
+        if path is not None and r.finished:
+            _store_reference(path, ref, key, info)
         info["cache"] = {"path": str(path) if path else None, "hit": False, "key": key}
         return ref
 
@@ -418,20 +346,69 @@ def prepare_reference(case, params: dict, t_end: float, dt: float, cache=True,
         digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
         path = folder / f"ref-{case.name}-{digest}.npz"
         prep.path = path
-        if path.exists():
-            try:
-                with np.load(path, allow_pickle=False) as z:
-                    stored = json.loads(str(z["key"]))
-                    if stored == key:
-                        info = json.loads(str(z["info"]))
-                        info["cache"] = {"path": str(path), "hit": True, "key": key}
-                        prep.ready = Reference("solver", dt, z["t"], z["q"], float(info["t_stop"]),
-                                               info["status"], info)
-                        return prep
-            except (OSError, ValueError, KeyError):
-                pass  # unreadable or stale: recompute and overwrite
+        hit = _load_reference(path, key)
+        if hit is not None:
+            t, q, info = hit
+            info["cache"] = {"path": str(path), "hit": True, "key": key}
+            prep.ready = Reference("solver", dt, t, q, float(info["t_stop"]), info["status"], info)
+            return prep
     prep.needed = [("reference", REFERENCE_SOLVER)] + ([("check", CHECK_SOLVER)] if check else [])
     return prep
+
+
+def _reference_digest(t, q, key_text: str, info_text: str) -> str:
+    h = hashlib.sha256()
+    for a in (t, q):
+        h.update(str((a.dtype.str, a.shape)).encode())
+        h.update(np.ascontiguousarray(a).tobytes())
+    h.update(key_text.encode())
+    h.update(info_text.encode())
+    return h.hexdigest()
+
+
+def _store_reference(path: Path, ref, key: dict, info: dict):
+    """Write a reference to the cache atomically, with the digest of its arrays and texts; an
+    unwritable cache gives one warning line and no caching."""
+    from .cache import warn
+    from .io import _clean
+
+    key_text, info_text = json.dumps(key, sort_keys=True), json.dumps(_clean(info))
+    tmp = path.with_name(path.name + f".{os.getpid()}.tmp.npz")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(tmp, t=ref.t, q=ref.q, key=key_text, info=info_text,
+                 sha256=_reference_digest(ref.t, ref.q, key_text, info_text))
+        os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        warn(f"reference cache {path.parent} is not writable ({exc.strerror}); continuing without "
+             f"caching")
+
+
+def _load_reference(path: Path, key: dict):
+    """``(t, q, info)`` of a cached reference, verified against its digest; None when missing or
+    stale (another key).  A corrupt entry (truncated, empty, wrong shape, tampered) is removed with
+    one warning line and recomputed."""
+    from .cache import discard
+
+    if not path.exists():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            key_text, info_text = str(z["key"]), str(z["info"])
+            if json.loads(key_text) != key:
+                return None
+            t, q = np.array(z["t"]), np.array(z["q"])
+            ok = (str(z["sha256"]) == _reference_digest(t, q, key_text, info_text)
+                  and t.ndim == 1 and q.ndim == 2 and len(t) == len(q))
+            info = json.loads(info_text)
+    except Exception as exc:  # noqa: BLE001  (zipfile, EOF, pickle, JSON, key errors: all corrupt)
+        discard(path, f"unreadable ({type(exc).__name__})")
+        return None
+    if not ok:
+        discard(path, "does not match its digest (edited or damaged)")
+        return None
+    return t, q, info
 
 
 def tight_task(case: str, spec: str, params, t_end: float, dt: float):
@@ -487,11 +464,11 @@ def _map_local(tasks, jobs, progress):
             results[t["index"]] = run_task(t)
             progress.update(t["label"])
         return results
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import as_completed
 
-    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+    from .processes import worker_pool
+
+    with worker_pool(min(jobs, len(tasks))) as pool:
         futs = {pool.submit(run_task, t): t for t in sorted(tasks, key=_expected_cost, reverse=True)}
         for f in as_completed(futs):
             t = futs[f]
@@ -577,6 +554,8 @@ class Sweep:
     orders: Any
     reference: dict
     meta: dict
+    #: statuses that mean a run ended as the case intends (``Problem.finished_statuses``)
+    finished: tuple = ("ok",)
 
     def order(self, solver: str, quantity: str = "err_ref") -> float:
         """The fitted order of ``quantity`` for ``solver`` (NaN if it could not be fitted)."""
@@ -607,7 +586,19 @@ class Sweep:
             "reference.json": summary_json(self.reference),
             "sweep.json": summary_json(self.meta),
         }
-        return write_files_atomically(out, files)
+        return write_files_atomically(out, files, "sweep")
+
+
+#: the files of a sweep's output set
+SWEEP_FILES = ("convergence.csv", "orders.csv", "work_precision.csv", "reference.json", "sweep.json")
+
+
+def check_out(out) -> Path:
+    """``sweep --out`` checked before the work (:func:`harness.outputs.check_target`)."""
+    from .io import _legacy
+    from .outputs import check_target
+
+    return check_target(out, own=_legacy(SWEEP_FILES))
 
 
 def _validate(solvers, jobs, executor, scheduler):
@@ -650,7 +641,8 @@ def sweep(case, solvers=None, hs=None, params: dict | None = None, tols=None, jo
 
     Parameters
     ----------
-    case : case name or :class:`harness.case.Case`.
+    case : anything :func:`harness.case.get_case` accepts (a name, ``file.py:Class``,
+        ``module:Class``, a Case instance or subclass).
     solvers : solver specs ``NAME[:KEY=VALUE]...`` (list or comma string); default: the case's
         entry of :data:`DEFAULT_SWEEPS`.
     hs : step sizes [s] of the fixed-step solvers (default: the case's).
@@ -668,6 +660,8 @@ def sweep(case, solvers=None, hs=None, params: dict | None = None, tols=None, jo
     land_on_events : fixed-step runs also cut their steps at located contact switches (``err_ref``
         and the damping are then measured on the points ``t_n = n h`` of the run).
     """
+    if out is not None:
+        check_out(out)
     plan = plan_sweep(case, solvers, hs, params=params, tols=tols, jobs=jobs, executor=executor,
                       scheduler=scheduler, cache=cache, check=check,
                       breakpoint_aware=breakpoint_aware, land_on_events=land_on_events)
@@ -723,7 +717,7 @@ class SweepPlan:
 
     def ref_jobs(self) -> list:
         """``((grid, which), (case name, spec, params, t_end, dt))`` of every tight run still needed."""
-        return [((g, which), (self.case.name, spec, prep.params, prep.t_end, prep.dt))
+        return [((g, which), (case_key(self.case), spec, prep.params, prep.t_end, prep.dt))
                 for g, prep in self.refs.items() for which, spec in prep.needed]
 
     def finish(self, results: dict, ref_runs: dict) -> "Sweep":
@@ -756,7 +750,8 @@ class SweepPlan:
                 "damping": None if self.damp is None else self.damp.__dict__,
                 "linear_omega": self.omega, "reference_solver": REFERENCE_SOLVER,
                 "check_solver": CHECK_SOLVER if self.check else None, "versions": versions()}
-        return Sweep(case_obj.name, p, table, orders, ref_info, meta)
+        return Sweep(case_obj.name, p, table, orders, ref_info, meta,
+                     finished=setup.problem.finished_statuses)
 
 
 def task_cost(task: dict, setup=None) -> float:
@@ -769,14 +764,14 @@ def task_cost(task: dict, setup=None) -> float:
 def _map_local_with_refs(plan: SweepPlan, progress):
     """The reference's tight runs and the grid's runs in one local process pool (the tight runs
     first: the longest), so that no core waits while the reference is computed."""
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import as_completed
 
-    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+    from .processes import worker_pool
+
     results, ref_runs = {}, {}
     jobs = plan.ref_jobs()
     progress.total = len(plan.tasks) + len(jobs)
-    with ProcessPoolExecutor(max_workers=plan.jobs, mp_context=ctx) as pool:
+    with worker_pool(min(plan.jobs, len(plan.tasks) + len(jobs))) as pool:
         futs = {}
         for key, args in jobs:
             progress.log(f"reference: {args[1]} on {plan.case.name} (t_end = {args[3]:g} s, grid "
@@ -805,7 +800,7 @@ def plan_sweep(case, solvers=None, hs=None, params: dict | None = None, tols=Non
     references (exact, cached or still to run) and list the run tasks."""
     from solvers import make_solver
 
-    case_obj = get_case(case) if isinstance(case, str) else case
+    case_obj = get_case(case)
     dflt = defaults_for(case_obj)
     solvers = list(dflt.solvers) if solvers is None else solvers
     objs = _validate(solvers, jobs, executor, scheduler)
@@ -821,6 +816,7 @@ def plan_sweep(case, solvers=None, hs=None, params: dict | None = None, tols=Non
     for h in hs:
         if h > t_end:
             raise InputError(f"--h {h:g} is larger than t_end = {t_end:g} s")
+        budget.check_fixed_step(h, t_end, setup.problem)
     jobs = jobs or os.cpu_count() or 1
     damp = dflt.damping_for(p)
     if damp is not None and damp.coordinate not in setup.problem.names:
@@ -834,23 +830,26 @@ def plan_sweep(case, solvers=None, hs=None, params: dict | None = None, tols=Non
         groups = {float(case_obj.h): []}
     t_last = {h: round(t_end / h) * h for h in hs}
     t_ref_end = max([t_end] + list(t_last.values()))
+    budget.check_masses(case_obj.name, setup.problem, t_ref_end)
+    for g in groups:
+        budget.check_output_grid(g, t_ref_end, setup.problem)
     refs = {g: prepare_reference(case_obj, params, t_ref_end, g, cache=cache, check=check)
             for g in groups}
     adaptive_grid = next(iter(groups))
 
-    tasks = []
+    tasks, key = [], case_key(case_obj)
     for o in objs:
         if o.adaptive:
             # a spec that sets its own rtol is one run; otherwise the tolerances are swept
             own_tol = o.settings["rtol"] != o.params["rtol"].default
             for tol in ([o.settings["rtol"]] if own_tol else tols):
                 spec = o.spec if own_tol else make_solver(o.spec, rtol=tol, atol=dflt.atol_ratio * tol).spec
-                tasks.append(dict(case=case_obj.name, params=params, spec=spec, solver=o.spec, h=None,
+                tasks.append(dict(case=key, params=params, spec=spec, solver=o.spec, h=None,
                                   tol=tol, output_dt=adaptive_grid, breakpoint_aware=False,
                                   land_on_events=False, label=f"{o.spec} tol={tol:g}"))
         else:
             for h in sorted(hs, reverse=True):
-                tasks.append(dict(case=case_obj.name, params=params, spec=o.spec, solver=o.spec, h=h,
+                tasks.append(dict(case=key, params=params, spec=o.spec, solver=o.spec, h=h,
                                   tol=None, output_dt=None, breakpoint_aware=breakpoint_aware,
                                   land_on_events=land_on_events, label=f"{o.spec} h={h:g}"))
     for i, t in enumerate(tasks):
@@ -890,8 +889,9 @@ def _row(case, p, task, res, ref, damp, omega, setup, dflt) -> dict:
         row["rtol"], row["atol"] = s.get("rtol", nan), s.get("atol", nan)
     row["message"] = res.get("message", "")
     t, q = res.get("t"), res.get("q")
-    ok_ref = ref.status in FINISHED
-    if t is not None and len(t) and ok_ref and row["status"] in FINISHED + ("diverged", "failed"):
+    finished = setup.problem.finished_statuses
+    ok_ref = ref.status in finished
+    if t is not None and len(t) and ok_ref and row["status"] in finished + ("diverged", "failed"):
         t_common = min(float(t[-1]), ref.t_stop)
         m = t <= t_common + 1e-9
         tc, qc = t[m], q[m]
@@ -899,9 +899,9 @@ def _row(case, p, task, res, ref, damp, omega, setup, dflt) -> dict:
         with np.errstate(invalid="ignore"):
             err = np.abs(qc - qr)
         row["err_ref"] = float(np.max(err)) if np.all(np.isfinite(err)) else math.inf
-        if row["status"] not in FINISHED:
+        if row["status"] not in finished:
             row["err_ref"] = math.inf
-        if damp is not None and row["status"] in FINISHED:
+        if damp is not None and row["status"] in finished:
             i = setup.problem.names.index(damp.coordinate)
             row.update(measure(damp, tc, qc[:, i], qr[:, i], float(tc[-1])))
         row["t_common"] = float(t_common)
@@ -943,7 +943,7 @@ def _orders(table, objs, refs, setup):
         x = table[var].values[sel].astype(float)
         for qty, fl, col in (("err_ref", f_err, "order"), ("delta_E", f_dE, "order_dE")):
             e = table[qty].values[sel].astype(float)
-            fin = np.array([s in FINISHED for s in table["status"].values[sel]])
+            fin = np.array([s in setup.problem.finished_statuses for s in table["status"].values[sel]])
             e = np.where(fin, e, math.nan)
             ords, notes = observed_orders(x, e, fl[sel])
             table.loc[table.index[sel], col] = ords
@@ -1027,7 +1027,8 @@ def main(args) -> int:
 
     params = parse_sets(args.set)
     cache = False if args.no_cache else (args.cache or True)
-    out = args.out or f"runs/sweep-{args.case}"
+    out = args.out or f"runs/sweep-{get_case(args.case).name}"
+    check_out(out)
     sw = sweep(args.case, solvers=args.solvers, hs=args.h, params=params, tols=args.tols,
                jobs=args.jobs, out=None, progress=not args.quiet, executor=args.executor,
                scheduler=args.scheduler, cache=cache, check=not args.no_check,
@@ -1035,4 +1036,4 @@ def main(args) -> int:
     sw.write(out)
     print(format_table(sw))
     print(f"wrote {out}/convergence.csv, orders.csv, work_precision.csv, reference.json, sweep.json")
-    return 0 if sw.reference.get("kind") == "exact" or sw.reference.get("status") in FINISHED else 1
+    return 0 if sw.reference.get("kind") == "exact" or sw.reference.get("status") in sw.finished else 1

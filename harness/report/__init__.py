@@ -22,25 +22,20 @@ from __future__ import annotations
 import datetime as _dt
 import os
 import platform
-import shutil
-import tempfile
 import time
 from pathlib import Path
 
 import pandas as pd
 
-from ..case import InputError, case_names
+from ..case import InputError, case_names, get_case
 from .blocks import Context, Figure, Section, Table, slug
-
-#: report order: the exact test systems first, then the machines
-ORDER = ("oscillator", "pendulum", "crane", "excavator")
-
 
 def add_arguments(parser):
     parser.add_argument("--out", default="reports", help="output folder (default reports/)")
     parser.add_argument("--quick", action="store_true",
                         help="fewer step sizes in the sweeps (a fast look; same page)")
-    parser.add_argument("--cases", help="comma list of sections (case names, 'mutation'); default all")
+    parser.add_argument("--cases", help="comma list of sections: case names, model files "
+                        "(path.py:Class), module:Class, 'mutation'; default all registered")
     parser.add_argument("--jobs", type=int, default=None, help="worker processes of the sweeps")
     parser.add_argument("--no-gate", action="store_true", help="leave the gate out of the header")
 
@@ -55,11 +50,10 @@ def main(args) -> int:
 
 
 def available_sections() -> list[str]:
-    """The report's sections in reading order: the planned cases (registered or not), any other
-    registered case, the mutation matrix."""
-    have = case_names()
-    extra = [c for c in have if c not in ORDER and c not in ("random-tree", "random_tree")]
-    return list(ORDER) + extra + ["mutation"]
+    """The report's sections in reading order: the registered cases (built-in and plugins) that are
+    shown in reports, by their declared ``order``, then the mutation matrix."""
+    shown = [c for c in case_names() if get_case(c).in_report]
+    return sorted(shown, key=lambda c: get_case(c).order) + ["mutation"]
 
 
 def build_report(out="reports", quick=False, cases=None, jobs=None, gate=True, progress=True,
@@ -75,44 +69,52 @@ def build_report(out="reports", quick=False, cases=None, jobs=None, gate=True, p
     from .html import page
 
     valid = available_sections()
-    have = case_names()
     if cases is None:
         cases = valid
     for c in cases:
-        if c not in valid:
-            raise InputError(f"--cases: unknown section {c!r} (valid: {', '.join(valid)})")
+        if c != "mutation":
+            try:
+                get_case(c)
+            except InputError as exc:
+                raise InputError(f"--cases: {exc}; or 'mutation'") from None
     if jobs is not None and jobs < 1:
         raise InputError(f"--jobs {jobs} must be >= 1")
     if jobs is None:
         jobs = os.cpu_count() or 1
+    check_out(out)
+    checks = _gate_checks(gate_config) if gate else None
     ctx = Context(quick=quick, jobs=jobs, progress=progress)
     t0 = time.perf_counter()
     secs: list[Section] = []
     pool = None
     if "mutation" in cases and jobs > 1:
         # the mutation trees run in the background (one worker) while the case sections are built
-        from concurrent.futures import ProcessPoolExecutor
+        from ..processes import new_pool
 
-        pool = ProcessPoolExecutor(max_workers=max(1, jobs - 1))
+        pool = new_pool(max(1, jobs - 1))
         S.start_mutation(ctx, pool)
     try:
         if jobs > 1:
-            ctx.prefetch([c for c in cases if c in have], S.planned_runs, S.sweep_inputs,
+            ctx.prefetch([c for c in cases if c != "mutation"], S.planned_runs, S.sweep_inputs,
                          S.planned_sweeps)
         for c in cases:
             tc = time.perf_counter()
             if c == "mutation":
                 secs.append(S.mutation_section(ctx))
-            elif c not in have:
-                secs.append(S.absent_case_section(c))
             else:
                 secs.append(S.case_section(ctx, c))
             ctx.timings[c] = time.perf_counter() - tc
-    finally:
-        ctx.close()
+    except BaseException:
+        from ..processes import kill_pool
+
+        ctx.close(kill=True)
         if pool is not None:
-            pool.shutdown(wait=False, cancel_futures=True)
-    gate_html, gate_table = _gate(ctx, gate, gate_config)
+            kill_pool(pool)
+        raise
+    ctx.close()
+    if pool is not None:
+        pool.shutdown(wait=False, cancel_futures=True)
+    gate_html, gate_table = _gate(ctx, gate, checks)
     header = _header(ctx, quick, cases, gate_html, time.perf_counter() - t0)
     if gate_table is not None:
         secs.insert(0, Section("Gate", blocks=[gate_table]))
@@ -139,21 +141,29 @@ def _collect(secs) -> dict:
     return out
 
 
-def _gate(ctx, enabled, config=None):
-    """The gate's verdict per threshold (``harness.gate``) as header HTML and a table."""
-    from .html import esc
-
-    if not enabled:
-        return "<p>Gate: not run (<code>--no-gate</code>).</p>", None
+def _gate_checks(config=None):
+    """The gate's checks, loaded before the work: a configuration that cannot be used is bad input
+    (``None``: this build has no ``harness.gate``)."""
     try:
         from .. import gate
     except ModuleNotFoundError:
-        return '<p class="note missing">Source module <code>harness.gate</code> is not in this build.</p>', None
-    ctx.progress("gate")
+        return None
     try:
-        checks = gate.load_config(config)
+        return gate.load_config(config)
     except InputError as exc:
-        return f'<p class="note missing">Gate configuration not usable: {esc(exc)}</p>', None
+        raise InputError(f"{exc} (the report's header runs the gate; --no-gate leaves it out)") from None
+
+
+def _gate(ctx, enabled, checks):
+    """The gate's verdict per threshold (``harness.gate``) as header HTML and a table."""
+    if not enabled:
+        return "<p>Gate: not run (<code>--no-gate</code>).</p>", None
+    if checks is None:
+        return '<p class="note missing">Source module <code>harness.gate</code> is not in this build.</p>', None
+    from .. import gate
+    from .html import esc
+
+    ctx.progress("gate")
     res = gate.evaluate(checks)
     df = gate.results_frame(res)
     from .sections import shown_frame
@@ -202,24 +212,29 @@ def _header(ctx, quick, cases, gate_html, wall) -> str:
     return f'{gate_html}<table class="meta">{meta}</table>'
 
 
+def _own(entry: str) -> bool:
+    """An entry of a report folder written by an earlier version (before the ownership marker)."""
+    return entry in ("index.html", "data") or (entry.startswith(".") and entry.endswith(".tmp"))
+
+
+def check_out(out) -> Path:
+    """``report --out`` checked before the work (:func:`harness.outputs.check_target`)."""
+    from ..outputs import check_target
+
+    return check_target(out, own=_own)
+
+
 def _write_atomic(out: Path, text: str, csvs: dict) -> Path:
-    """Write ``index.html`` and the CSVs to a temporary sibling folder, then swap it in for ``out``."""
-    out = out.resolve()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
-    try:
-        (tmp / "data").mkdir()
-        for name, df in csvs.items():
-            df.to_csv(tmp / name, index=False, float_format="%.10g")
-        (tmp / "index.html").write_text(text, encoding="utf-8")
-        old = None
-        if out.exists():
-            old = out.parent / f".{out.name}.old-{os.getpid()}"
-            os.rename(out, old)
-        os.rename(tmp, out)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return out / "index.html"
+    """Write ``index.html`` and the CSVs as the output set ``out``, swapped in as a whole."""
+    from ..outputs import fault_point, write_set
+
+    def write(folder: Path) -> list:
+        (folder / "data").mkdir()
+        for i, (name, df) in enumerate(csvs.items()):
+            df.to_csv(folder / name, index=False, float_format="%.10g")
+            if i == 0:
+                fault_point("mid-write")
+        (folder / "index.html").write_text(text, encoding="utf-8")
+        return ["index.html", *csvs]
+
+    return write_set(out, "report", write, own=_own) / "index.html"
