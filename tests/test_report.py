@@ -20,7 +20,8 @@ import pytest
 
 from harness.cli import main as cli_main
 from harness.report import build_report
-from harness.report import plans, sections
+from harness.case import InputError, get_case
+from harness.report import sections
 from testmodels import GATE_CHECK
 
 GATE = GATE_CHECK
@@ -60,8 +61,8 @@ window.addEventListener('load', function () {
 def small_report(tmp_path_factory):
     """The oscillator section (one sweep of 2 step sizes, 2 tolerances) and a one-run gate."""
     mp = pytest.MonkeyPatch()
-    mp.setitem(plans.PLANS, "oscillator",
-               dict(plans.PLANS["oscillator"], sweeps=[dict(params={"mu": 0.0})]))
+    osc = get_case("oscillator")
+    mp.setattr(osc, "report", dict(osc.report, sweeps=[dict(params={"mu": 0.0})]))
     mp.setattr(sections, "QUICK_HS", 2)
     tmp = tmp_path_factory.mktemp("report")
     cfg = tmp / "gate.toml"
@@ -232,12 +233,10 @@ def test_full_report(tmp_path):
     assert all(i["ok"] for i in res["imgs"]) and res["bad"] == [], res["bad"]
 
 
-def test_absent_case_says_so(tmp_path, monkeypatch):
-    import harness.report as R
-
-    monkeypatch.setattr(R, "case_names", lambda: ["oscillator", "pendulum"])
-    path = build_report(tmp_path / "out", quick=True, cases=["crane"], gate=False, progress=False)
-    assert "<code>cases.crane</code> is not in this build" in path.read_text()
+def test_unknown_section_is_refused_before_the_work(tmp_path):
+    with pytest.raises(InputError, match="unknown case 'nosuch'.*or 'mutation'"):
+        build_report(tmp_path / "out", quick=True, cases=["nosuch"], gate=False, progress=False)
+    assert not (tmp_path / "out").exists()
 
 
 @pytest.mark.parametrize("v, text", [(10000.0, "10000"), (55000.0, "55000"), (1.5, "1.5"), (0.001234, "0.001234"),
