@@ -257,22 +257,14 @@ def _load():
 
 
 def _load_plugins():
-    from importlib.metadata import entry_points
+    from solvers import plugins
 
-    for ep in entry_points(group=ENTRY_POINT_GROUP):
-        dist = getattr(getattr(ep, "dist", None), "name", None) or "?"
-        origin = f"plugin {dist} (entry point {ep.name} = {ep.value})"
-        if ep.name in _registry:
-            raise InputError(f"case name clash: {origin} and {_origin.get(ep.name, 'built-in')} "
-                             f"both define {ep.name!r}; rename one of them")
-        try:
-            obj = ep.load()
-        except Exception as exc:  # noqa: BLE001  (the plugin's own error, in one line)
-            raise InputError(f"{origin}: cannot be loaded ({type(exc).__name__}: {exc})") from None
+    for name, origin, obj in plugins(ENTRY_POINT_GROUP, {k: _origin.get(k) for k in _registry},
+                                     "case", error=InputError):
         case = _instance(obj, origin)
-        case.name = ep.name
-        _registry[ep.name] = case
-        _origin[ep.name] = origin
+        case.name = name
+        _registry[name] = case
+        _origin[name] = origin
 
 
 def _instance(obj, where: str) -> Case:

@@ -27,30 +27,37 @@ def load_all():
     _load_plugins()
 
 
+def plugins(group: str, taken: dict, kind: str, error=SettingsError):
+    """``(name, origin, object)`` of every entry point of ``group`` (plugin packages' cases or
+    solvers), loaded.  ``taken`` maps the names registered so far to their origin: a plugin that
+    reuses one is an ``error`` naming both, and so is one that fails to load (its message)."""
+    from importlib.metadata import entry_points
+
+    for ep in entry_points(group=group):
+        dist = getattr(getattr(ep, "dist", None), "name", None) or "?"
+        where = f"plugin {dist} (entry point {ep.name} = {ep.value})"
+        if ep.name in taken:
+            raise error(f"{kind} name clash: {where} and {taken[ep.name] or 'built-in'} both define "
+                        f"{ep.name!r}; rename one of them")
+        try:
+            obj = ep.load()
+        except Exception as exc:  # noqa: BLE001  (the plugin's own error, in one line)
+            raise error(f"{where}: cannot be loaded ({type(exc).__name__}: {exc})") from None
+        yield ep.name, where, obj
+
+
 def _load_plugins():
-    """Solver classes of installed plugin packages, written against :mod:`solvers.base`; a name that
-    clashes with a registered solver is an error naming both."""
+    """Solver classes of installed plugin packages, written against :mod:`solvers.base`."""
     global _plugins_loaded
     if _plugins_loaded:
         return
     _plugins_loaded = True
-    from importlib.metadata import entry_points
-
-    for ep in entry_points(group=ENTRY_POINT_GROUP):
-        dist = getattr(getattr(ep, "dist", None), "name", None) or "?"
-        where = f"plugin {dist} (entry point {ep.name} = {ep.value})"
-        if ep.name in registry:
-            raise SettingsError(f"solver name clash: {where} and {origin.get(ep.name, 'built-in')} "
-                                f"both define {ep.name!r}; rename one of them")
-        try:
-            cls = ep.load()
-        except Exception as exc:  # noqa: BLE001  (the plugin's own error, in one line)
-            raise SettingsError(f"{where}: cannot be loaded ({type(exc).__name__}: {exc})") from None
+    for name, where, cls in plugins(ENTRY_POINT_GROUP, {k: origin.get(k) for k in registry}, "solver"):
         if not (isinstance(cls, type) and issubclass(cls, Solver)):
             raise SettingsError(f"{where}: {cls!r} is not a solvers.base.Solver subclass")
-        cls.name = ep.name
-        registry[ep.name] = cls
-        origin[ep.name] = where
+        cls.name = name
+        registry[name] = cls
+        origin[name] = where
 
 
 __all__ = ["AdaptiveSolver", "FixedStepSolver", "Param", "SegmentResult", "SettingsError", "Solver",
