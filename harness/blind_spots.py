@@ -19,9 +19,11 @@ import numpy as np
 DOC = "docs/limits.md"
 
 
-def stepping_warnings(run, breakpoints: Callable[[float, float], list]) -> list[str]:
-    """Warnings for a finished :class:`harness.simulate.Run` whose fixed steps crossed contact
-    switches or law breakpoints without landing on them.
+def stepping_warnings(events, stats: dict, t_stop: float,
+                      breakpoints: Callable[[float, float], list]) -> list[str]:
+    """Warnings for a finished run (its ``events``, ``stats`` and end time ``t_stop`` [s], as in
+    :class:`harness.simulate.Run`) whose fixed steps crossed contact switches or law breakpoints
+    without landing on them.
 
     ``breakpoints(t0, t1)``: the model's law breakpoints strictly inside ``(t0, t1)`` [s].
     A switch counts when the run recorded it between step points (``located`` False: a plain
@@ -30,16 +32,15 @@ def stepping_warnings(run, breakpoints: Callable[[float, float], list]) -> list[
     the breakpoint takes the other law piece.  Adaptive runs locate both and get no warning.
     """
     out = []
-    n_sw = sum(1 for e in run.events if not e.get("located", True))
+    n_sw = sum(1 for e in events if not e.get("located", True))
     if n_sw:
         out.append(f"{n_sw} contact switch(es) fall inside fixed steps, not located: C cannot see a "
                    f"mistimed switch at a continuous-force contact ({DOC}); use --land-on-events or "
                    f"an adaptive solver (--error-estimate measures the error)")
-    st = run.stats
-    fixed = st.get("h") is not None
-    split = st.get("breakpoint_aware") or st.get("land_on_events")
+    fixed = stats.get("h") is not None
+    split = stats.get("breakpoint_aware") or stats.get("land_on_events")
     if fixed and not split:
-        t1 = run.t_stop + 1e-9 * max(1.0, abs(run.t_stop))
+        t1 = t_stop + 1e-9 * max(1.0, abs(t_stop))
         n_bp = len(breakpoints(0.0, t1))
         if n_bp:
             out.append(f"{n_bp} law breakpoint(s) (jumps of m', p'') stepped across without splitting "

@@ -707,18 +707,17 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
         # on the part computed before (a singular mass matrix at t = 0 leaves C = 0 on one sample)
         dE = dP = dK = max_C = float("inf")
     settings = dict(slv.settings)
-    r = Run(warnings=_model_warnings(problem.model, events),
-            finished_statuses=problem.finished_statuses,
-            case=case_obj.name, solver=slv.spec, settings=settings, params=setup.params,
-            t=np.asarray(t_out), q=np.asarray(y_out)[:, :n], qd=np.asarray(y_out)[:, n:2 * n],
-            names=list(problem.names), columns=cols, step_t=ts, step_C=sc["C"], events=events,
-            status=status, message=message, t_stop=float(ts[-1]), t_end=float(t_end),
-            delta_E=dE, delta_P=dP, delta_K=dK, max_abs_C=max_C,
-            max_scale=checking.energy_scale(sc["E"], sc["Z_T"], sc["Z"]),
-            t_peak_C=checking.peak_time(ts, np.nan_to_num(sc["C"], nan=np.inf)),
-            datum=problem.model.datum, stats=stats, step_sizes=np.diff(ts), step_y=ys)
-    r.warnings += stepping_warnings(r, problem.breakpoints)
-    return r
+    return Run(warnings=_model_warnings(problem.model, events)
+               + stepping_warnings(events, stats, float(ts[-1]), problem.breakpoints),
+               finished_statuses=problem.finished_statuses,
+               case=case_obj.name, solver=slv.spec, settings=settings, params=setup.params,
+               t=np.asarray(t_out), q=np.asarray(y_out)[:, :n], qd=np.asarray(y_out)[:, n:2 * n],
+               names=list(problem.names), columns=cols, step_t=ts, step_C=sc["C"], events=events,
+               status=status, message=message, t_stop=float(ts[-1]), t_end=float(t_end),
+               delta_E=dE, delta_P=dP, delta_K=dK, max_abs_C=max_C,
+               max_scale=checking.energy_scale(sc["E"], sc["Z_T"], sc["Z"]),
+               t_peak_C=checking.peak_time(ts, np.nan_to_num(sc["C"], nan=np.inf)),
+               datum=problem.model.datum, stats=stats, step_sizes=np.diff(ts), step_y=ys)
 
 
 def _model_warnings(model, events) -> list:

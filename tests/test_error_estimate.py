@@ -107,7 +107,8 @@ def test_twin_a_warning_that_counts_located_switches_fails_on_the_landed_run(cra
     """Seeded failure: a stepping warning that ignores ``located`` warns on the landed run."""
     r = crane_landed.run
     seeded = dataclasses.replace(r, events=[{**e, "located": False} for e in r.events], warnings=[])
-    seeded.warnings = blind_spots.stepping_warnings(seeded, lambda a, b: [])
+    seeded.warnings = blind_spots.stepping_warnings(seeded.events, seeded.stats, seeded.t_stop,
+                                                    lambda a, b: [])
     assert warned_switches(seeded) == 14
     assert not landed_is_trusted(dataclasses.replace(crane_landed, run=seeded))
 
