@@ -19,6 +19,7 @@ def harness(args, tmp: Path, **env):
     e = dict(os.environ, PYTHONPATH=str(ROOT), XDG_CACHE_HOME=str(tmp / "xdg"),
              HARNESS_CACHE=str(tmp / "refs"))
     e.pop("HARNESS_CODE_CACHE", None)
+    e.pop("NUMBA_CACHE_DIR", None)  # numba writes its files beside the module, where the test looks
     e.update(env)
     return subprocess.run([sys.executable, "-m", "harness", *args], cwd=tmp, env=e,
                           capture_output=True, text=True, timeout=300)

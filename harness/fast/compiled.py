@@ -151,12 +151,15 @@ class _jit_lock:
 
 
 def _numba_cache_files(mod) -> list:
-    """numba's index and data files of module ``mod`` (in ``__pycache__`` beside it)."""
+    """numba's index and data files of module ``mod``: in ``__pycache__`` beside it, or under
+    ``$NUMBA_CACHE_DIR`` where that is set."""
     path = Path(getattr(mod, "__file__", "") or "")
-    pyc = path.parent / "__pycache__"
-    if not path.name or not pyc.is_dir():
+    if not path.name:
         return []
-    return sorted(f for f in pyc.glob(f"{path.stem}.*") if f.suffix in (".nbi", ".nbc"))
+    found = list((path.parent / "__pycache__").glob(f"{path.stem}.*"))
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        found += Path(os.environ["NUMBA_CACHE_DIR"]).rglob(f"{path.stem}.*")
+    return sorted(f for f in found if f.suffix in (".nbi", ".nbc"))
 
 
 def _warm_calls(mod, problem, kind):
