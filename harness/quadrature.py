@@ -1,0 +1,103 @@
+"""Cumulative quadrature of sampled rates on a non-uniform grid, split at known kinks and jumps.
+
+A trajectory computed elsewhere gives the rates ``Z_T'`` and ``Z'`` only at its samples.  Between two
+split points (law breakpoints, contact switches) the rates are smooth; across one they have a kink
+or a jump.  :func:`cumulative` integrates each smooth segment with a composite *interpolatory* rule:
+the integral over a sample interval ``[t_k, t_k+1]`` is that of the polynomial through the ``order``
+nearest samples of the *same* segment (centred where the segment allows, one-sided at its ends), so
+the rule has order ``order`` on any grid; the partial intervals between a split point and the first
+(last) sample of a segment are integrated with that segment's end polynomial (a one-sided
+extrapolation), so that a kink never sits inside an interpolant.
+
+:func:`error_estimate` compares the result with the same rule on every other sample: for a rule of
+order ``p`` the error grows by ``2^p`` when the spacing doubles, so ``|Q_h - Q_2h| / (2^p - 1)``
+estimates the error of ``Q_h`` in the asymptotic range (and is large, and honest about it, outside).
+
+Units: whatever the rates carry times seconds (J for the checking function's rates).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+#: default order of the interpolatory rule (number of stencil points)
+ORDER = 6
+
+
+def _weights(nodes: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Weights ``w`` (n, m) with ``sum_j w_j f(nodes_j) = integral_lo^hi p(t) dt``, ``p`` the
+    interpolating polynomial of the ``m`` nodes of each row (exact for degree ``m - 1``)."""
+    n, m = nodes.shape
+    c = nodes.mean(axis=1)
+    H = np.ptp(nodes, axis=1)
+    H = np.where(H > 0, H, 1.0)
+    s = (nodes - c[:, None]) / H[:, None]
+    a = ((lo - c) / H)[:, None]
+    b = ((hi - c) / H)[:, None]
+    k = np.arange(1, m + 1)
+    moments = H[:, None] * (b ** k - a ** k) / k  # integral of s^(k-1) dt
+    V = s[:, :, None] ** np.arange(m)[None, None, :]  # V[i, j, k] = s_j^k
+    return np.linalg.solve(np.transpose(V, (0, 2, 1)), moments[:, :, None])[:, :, 0]
+
+
+def _stencils(i0: int, i1: int, left: np.ndarray, m: int) -> np.ndarray:
+    """Index stencils of ``m`` consecutive samples in ``[i0, i1)`` centred on the intervals
+    ``[left, left + 1]`` (one-sided near the segment's ends)."""
+    m = min(m, i1 - i0)
+    start = np.clip(left - (m - 1) // 2, i0, i1 - m)
+    return start[:, None] + np.arange(m)[None, :]
+
+
+def segment_ids(t: np.ndarray, splits, tol: float = 1e-9) -> np.ndarray:
+    """Segment index of every sample: samples within ``tol`` of a split point take the later segment
+    (right-continuous, as the laws are)."""
+    return np.searchsorted(np.asarray(sorted(splits), float), np.asarray(t, float) + tol, side="right")
+
+
+def cumulative(t, f, splits=(), order: int = ORDER, tol: float = 1e-9) -> np.ndarray:
+    """``F(t_k) = integral_{t_0}^{t_k} f dt`` at every sample (``F(t_0) = 0``).
+
+    Parameters
+    ----------
+    t : sample times [s], strictly increasing.
+    f : rates at the samples, shape (N,) or (N, n_rates).
+    splits : times in ``(t_0, t_N)`` where ``f`` has a kink or a jump (law breakpoints, contact
+        switches); each segment between them is integrated on its own samples.
+    order : points of the interpolatory stencil (the rule's order on a smooth segment).
+    tol : a sample within ``tol`` [s] of a split point belongs to the later segment.
+    """
+    t = np.asarray(t, float)
+    f = np.asarray(f, float)
+    vec = f.ndim == 1
+    F = f[:, None] if vec else f
+    sp = sorted(s for s in splits if t[0] + tol < s < t[-1] - tol)
+    seg = segment_ids(t, sp, tol)
+    inc = np.zeros((len(t),) + F.shape[1:])  # integral over (t_{k-1}, t_k], assigned to k
+    bounds = np.concatenate(([0], np.flatnonzero(np.diff(seg)) + 1, [len(t)]))
+    edges = [t[0]] + sp + [t[-1]]
+    for i0, i1 in zip(bounds[:-1], bounds[1:]):
+        s = seg[i0]
+        a, b = edges[s], edges[s + 1]
+        if i1 - i0 >= 2:  # full intervals inside the segment
+            left = np.arange(i0, i1 - 1)
+            st = _stencils(i0, i1, left, order)
+            w = _weights(t[st], t[left], t[left + 1])
+            inc[left + 1] += np.einsum("ij,ijk->ik", w, F[st])
+        end_st = _stencils(i0, i1, np.array([i0, i1 - 1]), order)
+        if t[i0] > a + tol and i0 > 0:  # from the split point a to the segment's first sample
+            w = _weights(t[end_st[:1]], np.array([a]), np.array([t[i0]]))
+            inc[i0] += w[0] @ F[end_st[0]]
+        if i1 < len(t) and b > t[i1 - 1]:  # from the last sample to the split point b
+            w = _weights(t[end_st[1:]], np.array([t[i1 - 1]]), np.array([b]))
+            inc[i1] += w[0] @ F[end_st[1]]
+    out = np.cumsum(inc, axis=0)
+    return out[:, 0] if vec else out
+
+
+def error_estimate(t, f, splits=(), order: int = ORDER, tol: float = 1e-9) -> np.ndarray:
+    """Estimated error of :func:`cumulative` at every other sample (indices ``0, 2, 4, ...``):
+    ``|Q_h - Q_2h| / (2^order - 1)``, ``Q_2h`` the same rule on the samples ``0, 2, 4, ...``."""
+    t = np.asarray(t, float)
+    f = np.asarray(f, float)
+    full = cumulative(t, f, splits, order, tol)[::2]
+    half = cumulative(t[::2], f[::2], splits, order, tol)
+    return np.abs(full - half) / (2.0 ** order - 1.0)
