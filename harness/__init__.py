@@ -21,3 +21,10 @@ def run(*args, **kwargs):
     from .simulate import run as _run
 
     return _run(*args, **kwargs)
+
+
+def check(*args, **kwargs):
+    """See :func:`harness.trajectory_check.check`."""
+    from .trajectory_check import check as _check
+
+    return _check(*args, **kwargs)

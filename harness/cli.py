@@ -18,6 +18,8 @@ EXTERNAL = {
     "sweep": ("harness.sweep", "convergence table of (solver, h) runs on one case"),
     "report": ("harness.report", "HTML + CSV report on the built-in cases"),
     "gate": ("harness.gate", "CI gate: thresholds on delta_E; exit 0 pass, 1 fail, 2 bad config"),
+    "check": ("harness.trajectory_check", "judge a trajectory computed elsewhere: C(t), delta_E, "
+              "delta_K; exit 0, 1 a bound exceeded, 2 bad input"),
 }
 
 

@@ -75,8 +75,10 @@ def cumulative(t, f, splits=(), order: int = ORDER, tol: float = 1e-9) -> np.nda
     bounds = np.concatenate(([0], np.flatnonzero(np.diff(seg)) + 1, [len(t)]))
     edges = [t[0]] + sp + [t[-1]]
     for i0, i1 in zip(bounds[:-1], bounds[1:]):
-        s = seg[i0]
-        a, b = edges[s], edges[s + 1]
+        # a segment without samples (two splits inside one sample interval) is left to its left
+        # neighbour's polynomial: b is the start of the next segment that holds samples
+        a = edges[seg[i0]]
+        b = edges[seg[i1]] if i1 < len(t) else t[-1]
         if i1 - i0 >= 2:  # full intervals inside the segment
             left = np.arange(i0, i1 - 1)
             st = _stencils(i0, i1, left, order)
