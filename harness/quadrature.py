@@ -11,7 +11,8 @@ extrapolation), so that a kink never sits inside an interpolant.
 
 :func:`error_estimate` compares the result with the same rule on every other sample: for a rule of
 order ``p`` the error grows by ``2^p`` when the spacing doubles, so ``|Q_h - Q_2h| / (2^p - 1)``
-estimates the error of ``Q_h`` in the asymptotic range (and is large, and honest about it, outside).
+estimates the error of ``Q_h``; ``p`` is the order observed on every fourth sample, so that samples
+too coarse for the rule's nominal order give a larger, honest estimate.
 
 Units: whatever the rates carry times seconds (J for the checking function's rates).
 """
@@ -95,11 +96,23 @@ def cumulative(t, f, splits=(), order: int = ORDER, tol: float = 1e-9) -> np.nda
     return out[:, 0] if vec else out
 
 
-def error_estimate(t, f, splits=(), order: int = ORDER, tol: float = 1e-9) -> np.ndarray:
-    """Estimated error of :func:`cumulative` at every other sample (indices ``0, 2, 4, ...``):
-    ``|Q_h - Q_2h| / (2^order - 1)``, ``Q_2h`` the same rule on the samples ``0, 2, 4, ...``."""
+def error_estimate(t, f, splits=(), order: int = ORDER, tol: float = 1e-9) -> tuple[float, float]:
+    """``(error, observed order)`` of :func:`cumulative` on the samples ``t``: the largest difference
+    over time of the cumulative integral to the same rule on every other sample, ``|Q_h - Q_2h|``,
+    divided by ``2^p - 1``, with ``p`` the order observed from ``Q_2h - Q_4h`` (every fourth sample),
+    clipped to ``[1, order]``: the nominal order where the samples resolve the rates, less (a larger
+    estimate) where they do not.  With fewer than ``4 order`` samples ``p = order``."""
     t = np.asarray(t, float)
     f = np.asarray(f, float)
-    full = cumulative(t, f, splits, order, tol)[::2]
-    half = cumulative(t[::2], f[::2], splits, order, tol)
-    return np.abs(full - half) / (2.0 ** order - 1.0)
+    q1 = cumulative(t, f, splits, order, tol)
+    q2 = cumulative(t[::2], f[::2], splits, order, tol)
+    d12 = float(np.max(np.abs(q1[::2] - q2)))
+    p = float(order)
+    if len(t) >= 4 * order:
+        q4 = cumulative(t[::4], f[::4], splits, order, tol)
+        d24 = float(np.max(np.abs(q2[::2] - q4)))
+        if d12 > 0 and d24 > 0:
+            p = float(np.clip(np.log2(d24 / d12), 1.0, order))
+        elif d12 > 0:
+            p = 1.0
+    return d12 / (2.0 ** p - 1.0), p

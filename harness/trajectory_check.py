@@ -72,6 +72,7 @@ class CheckResult:
     datum: float
     accelerations: str
     quadrature_order: int
+    quadrature_observed_order: float
     quadrature_error: float
     quadrature_limited: bool
     spacing_needed: float | None
@@ -112,7 +113,8 @@ class CheckResult:
             "delta_E": self.delta_E, "delta_K": self.delta_K, "delta_P": self.delta_P,
             "max_abs_C": self.max_abs_C, "max_scale": self.max_scale, "t_peak_C": self.t_peak_C,
             "datum_m": self.datum,
-            "quadrature": {"order": self.quadrature_order, "error_J": self.quadrature_error,
+            "quadrature": {"order": self.quadrature_order,
+                           "observed_order": self.quadrature_observed_order, "error_J": self.quadrature_error,
                            "error_delta_E": self.quadrature_error / max(self.max_scale, 1e-300),
                            "limited": self.quadrature_limited,
                            "spacing_needed_s": self.spacing_needed},
@@ -377,7 +379,7 @@ def check(trajectory, case, params: dict | None = None, max_delta_E: float | Non
     setup = case_obj.setup(params)
     problem = setup.problem
     s = samples_for(trajectory, problem.names, require_velocities=not differentiate,
-                    min_samples=2 * order)
+                    min_samples=4 * order)
     t0, t1 = float(s.t[0]), float(s.t[-1])
     bad = problem.first_nonpositive_mass(t0, t1)
     if bad is not None:
@@ -414,23 +416,25 @@ def check(trajectory, case, params: dict | None = None, max_delta_E: float | Non
     C = checking.checking_function(E, ZT, Z)
     scale = checking.energy_scale(E, ZT, Z)
     max_C = float(np.max(np.abs(C)))
-    q_err = float(np.max(quadrature.error_estimate(tq, rq.sum(axis=1), splits, order)))
+    q_err, q_order = quadrature.error_estimate(tq, rq.sum(axis=1), splits, order)
     limited = q_err >= LIMIT_FRACTION * max_C
     needed = None
     if limited:
+        # the spacing at which the estimate falls to a tenth of what C would be without it (or of
+        # the delta_E bound), scaled with the observed order
         h_max = float(np.max(np.diff(s.t)))
         target = LIMIT_FRACTION * max(max_C - q_err, 0.0)
         if bounds["delta_E"] is not None:
             target = max(target, LIMIT_FRACTION * bounds["delta_E"] * scale)
         target = target if target > 0 else LIMIT_FRACTION * max_C
-        needed = h_max * min(1.0, target / max(q_err, 1e-300)) ** (1.0 / order)
+        needed = h_max * min(1.0, target / max(q_err, 1e-300)) ** (1.0 / q_order)
     return CheckResult(
         case=case_obj.name, params=setup.params, source=s.source, t=s.t, T=T, V=V, E=E, Z_T=ZT, Z=Z,
         C=C, T_rel=T_rel, delta_E=checking.delta_E(C, E, ZT, Z),
         delta_K=checking.delta_K(C, T_rel), delta_P=checking.delta_P(s.t, C, E, ZT, Z),
         max_abs_C=max_C, max_scale=scale, t_peak_C=checking.peak_time(s.t, C),
         datum=problem.model.datum, accelerations="columns" if s.qdd is not None else "model",
-        quadrature_order=order, quadrature_error=q_err, quadrature_limited=bool(limited),
+        quadrature_order=order, quadrature_observed_order=q_order, quadrature_error=q_err, quadrature_limited=bool(limited),
         spacing_needed=needed, differentiated=bool(differentiate), differentiation_error=diff_err,
         breakpoints=breaks, switches=switches, bounds=bounds, warnings=warnings)
 
