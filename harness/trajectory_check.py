@@ -160,19 +160,35 @@ def _check_bound(name, value):
     return float(value)
 
 
-def spline_velocities(t, q):
-    """``(q', error)``: velocities from a cubic smoothing spline per coordinate (smoothing chosen by
-    generalized cross-validation) and an estimate of their error, ``|q'_h - q'_2h|`` at every other
-    sample (the same spline fitted to every other sample), shape (N // 2 + ..., n)."""
-    from scipy.interpolate import make_smoothing_spline
+def noise_level(x) -> float:
+    """Standard deviation of the noise in samples ``x`` of a smooth signal (rounding of an export,
+    measurement noise), from the sixth differences, which remove a smooth signal's trend and scale
+    white noise by ``sqrt(924)``."""
+    d = np.diff(np.asarray(x, float), 6)
+    return float(np.sqrt(np.mean(d * d) / 924.0)) if d.size else 0.0
 
+
+def _spline_derivative(t, x):
+    """``x'`` at ``t`` from a quintic smoothing spline whose residual matches the noise level
+    (FITPACK's ``splrep`` with ``s = N sigma^2``; the interpolating quintic for noise-free samples)."""
+    from scipy.interpolate import make_interp_spline, splev, splrep
+
+    sigma = noise_level(x)
+    if sigma <= 1e-11 * max(float(np.max(np.abs(x))), 1e-300):  # noise-free to 11 digits
+        return make_interp_spline(t, x, k=5).derivative()(t)
+    return splev(t, splrep(t, x, k=5, s=len(t) * sigma * sigma), der=1)
+
+
+def spline_velocities(t, q):
+    """``(q', error)``: velocities from a quintic smoothing spline per coordinate (smoothing set by
+    the noise level of the samples, :func:`noise_level`; interpolating for noise-free samples) and
+    an estimate of their error at every other sample, ``|q'_h - q'_2h|`` (the same spline fitted to
+    every other sample)."""
     qd = np.empty_like(q)
     err = np.zeros((len(t[::2]), q.shape[1]))
     for i in range(q.shape[1]):
-        full = make_smoothing_spline(t, q[:, i])
-        half = make_smoothing_spline(t[::2], q[::2, i])
-        qd[:, i] = full.derivative()(t)
-        err[:, i] = np.abs(qd[::2, i] - half.derivative()(t[::2]))
+        qd[:, i] = _spline_derivative(t, q[:, i])
+        err[:, i] = np.abs(qd[::2, i] - _spline_derivative(t[::2], q[::2, i]))
     return qd, err
 
 
