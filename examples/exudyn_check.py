@@ -53,11 +53,11 @@ def simulate(h, rho_inf, t_end=10.0, x0=0.0, theta0=0.5, p=None):
     mbs = SC.AddSystem()
     nG = mbs.AddNode(NodePointGround(referenceCoordinates=[0, 0, 0]))
     nC = mbs.AddNode(NodePoint2D(referenceCoordinates=[0, 0], initialCoordinates=[x0, 0]))
-    cart = mbs.AddObject(MassPoint2D(physicsMass=m1, nodeNumber=nC))
+    cart = mbs.AddObject(MassPoint2D(mass=m1, nodeNumber=nC))
     # Exudyn's planar x, y are the harness's y, z; the bar's node carries (x, y, phi), phi = theta
     nB = mbs.AddNode(NodeRigidBody2D(referenceCoordinates=[0, -s, 0], initialCoordinates=[
         x0 + s * math.sin(theta0), s - s * math.cos(theta0), theta0]))
-    bar = mbs.AddObject(ObjectRigidBody2D(physicsMass=m2, physicsInertia=m2 * L * L / 12,
+    bar = mbs.AddObject(ObjectRigidBody2D(mass=m2, inertia=m2 * L * L / 12,
                                           nodeNumber=nB))
     pin_cart = mbs.AddMarker(MarkerBodyPosition(bodyNumber=cart, localPosition=[0, 0, 0]))
     pin_bar = mbs.AddMarker(MarkerBodyPosition(bodyNumber=bar, localPosition=[0, s, 0]))
@@ -82,7 +82,7 @@ def simulate(h, rho_inf, t_end=10.0, x0=0.0, theta0=0.5, p=None):
     ss.timeIntegration.newton.relativeTolerance = 1e-12
     ss.timeIntegration.newton.absoluteTolerance = 1e-14
     ss.timeIntegration.generalizedAlpha.spectralRadius = rho_inf
-    ss.solutionSettings.writeSolutionToFile = False
+    ss.solution.file.write = False
     ss.solution.sensors.writePeriod = h
     exu.SolveDynamic(mbs, ss, solverType=exu.DynamicSolverType.GeneralizedAlpha)
     d = {name: mbs.GetSensorStoredData(sn) for name, sn in sensors.items()}

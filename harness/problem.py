@@ -147,10 +147,17 @@ class Problem:
         y = list(q) + list(v)
         if J is None:
             J = self.contact_state(t, y, lv)
+        _, _, zt0, coef, z = self.balance_terms(t, y, lv, J)
+        return zt0 + float(np.dot(coef, a)), z
+
+    def balance_terms(self, t, y, lv, J):
+        """``(M, r, Z_T'_0, c, Z')`` at the state ``y = [q, q', ...]`` from one evaluation: the
+        equations ``M q'' = r`` (M row-major, a flat tuple of n*n) and the rates, ``Z_T' = Z_T'_0 +
+        c . q''`` [W] and ``Z'`` [W] (for callers that batch the solve, e.g. harness check)."""
         out = self._eom(t, y, lv, J)
         n = self.n
-        zt0, coef, z = out[n * n + n], out[n * n + n + 1:n * n + 2 * n + 1], out[-1]
-        return zt0 + float(np.dot(coef, a)), z
+        return (out[:n * n], out[n * n:n * n + n], out[n * n + n],
+                out[n * n + n + 1:n * n + 2 * n + 1], out[-1])
 
     def second_order_jacobians(self, t, q, v, a, lv=None, J=None):
         """``(M, dr/dq, dr/dq', d(M a)/dq)`` at ``(q, q', a, t)``, each (n, n)."""

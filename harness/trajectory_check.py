@@ -30,7 +30,6 @@ import numpy as np
 
 from . import checking, quadrature
 from .case import Case, InputError, get_case
-from .problem import SingularMassMatrix
 from .trajectory_io import Samples, samples_for
 
 #: the quadrature limits the verdict when its error estimate is at least this fraction of max|C|
@@ -208,40 +207,38 @@ class _Balance:
 
 def _balance(problem, t, q, qd, qdd=None, J_fixed=None) -> _Balance:
     """Evaluate the model at the states ``(t, q, q')``; accelerations ``qdd`` or, if None, from the
-    equations; contact states from the gaps or ``J_fixed`` (one list per sample)."""
+    equations; contact states from the gaps or ``J_fixed`` (one list per sample).  One evaluation
+    of the equations and one of the energies per sample; the solves for ``q''`` are batched."""
     n, N = problem.n, len(t)
-    T, V, T_rel = np.empty(N), np.empty(N), np.empty(N)
-    rates = np.empty((N, 2))
-    momenta = np.empty((N, n))
-    acc = np.empty((N, n))
+    T, V = np.empty(N), np.empty(N)
+    Ms, rs, zt0, coef, zr = np.empty((N, n * n)), np.empty((N, n)), np.empty(N), np.empty((N, n)), np.empty(N)
     gaps = np.empty((N, len(problem.contact_names)))
     tl, ql, vl = np.asarray(t, float).tolist(), q.tolist(), qd.tolist()
-    al = qdd.tolist() if qdd is not None else None
+    zero = [0.0] * n
     for k in range(N):
-        tk, qk, vk = tl[k], ql[k], vl[k]
-        y = qk + vk + [0.0, 0.0]
+        tk = tl[k]
+        y = ql[k] + vl[k]
         lv = problem.law_values(tk)
         u = problem.gaps(tk, y, lv)
         J = [1.0 if x > 0.0 else 0.0 for x in u] if J_fixed is None else J_fixed[k]
         gaps[k] = u
-        try:
-            M, _ = problem.mass_matrix_and_rhs(tk, qk, vk, lv, J)
-            if al is None:
-                a, zt, z = problem.accel(tk, y, lv, J)
-            else:
-                a = al[k]
-                zt, z = problem.rates(tk, qk, vk, a, lv, J)
-        except SingularMassMatrix:
-            raise InputError(f"the mass matrix of {problem.model.name!r} is not positive definite at "
-                             f"t = {tk:.9g} s ({problem.describe_state(y)}): "
-                             f"the trajectory is not one of this model") from None
-        vals = problem.post(tk, y, a, lv, J)
-        T[k], V[k] = vals[0], vals[1]
-        momenta[k] = M @ np.asarray(vk)
-        T_rel[k] = 0.5 * float(momenta[k] @ np.asarray(vk))
-        rates[k] = zt, z
-        acc[k] = a
-    return _Balance(T, V, T_rel, momenta, rates, gaps, acc)
+        Ms[k], rs[k], zt0[k], coef[k], zr[k] = problem.balance_terms(tk, y, lv, J)
+        # T and V do not depend on q'' (post's outputs may, and are not used here)
+        T[k], V[k] = problem.post(tk, y, zero, lv, J)[:2]
+    M = Ms.reshape(N, n, n)
+    v = np.asarray(qd, float)
+    try:
+        np.linalg.cholesky(M)
+    except np.linalg.LinAlgError:
+        k = next(k for k in range(N) if np.any(np.linalg.eigvalsh(M[k]) <= 0))
+        y = list(q[k]) + list(v[k])
+        raise InputError(f"the mass matrix of {problem.model.name!r} is not positive definite at "
+                         f"t = {tl[k]:.9g} s ({problem.describe_state(y)}): "
+                         f"the trajectory is not one of this model") from None
+    acc = np.linalg.solve(M, rs[:, :, None])[:, :, 0] if qdd is None else np.asarray(qdd, float)
+    momenta = np.einsum("kij,kj->ki", M, v)
+    rates = np.column_stack([zt0 + np.sum(coef * acc, axis=1), zr])
+    return _Balance(T, V, 0.5 * np.sum(momenta * v, axis=1), momenta, rates, gaps, acc)
 
 
 def _quintic_hermite(t0, t1, y0, y1, ts):
