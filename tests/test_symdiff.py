@@ -20,11 +20,35 @@ def _expr(draw, depth):
 exprs = st.composite(lambda draw: _expr(draw, draw(st.integers(1, 4))))()
 
 
+def _same(a, b) -> bool:
+    """``a == b`` as functions: symbolically where simplify can tell (it cannot always: without
+    positivity ``y * y**(2 z - 1)`` and ``y**(2 z)`` are not merged), else at random points."""
+    d = sp.simplify(a - b)
+    if d == 0:
+        return True
+    rng = __import__("random").Random(0)
+    for _ in range(5):
+        pt = {s: rng.uniform(0.3, 2.0) for s in X}
+        va, vb = complex(sp.N(a.subs(pt))), complex(sp.N(b.subs(pt)))
+        if abs(va - vb) > 1e-9 * max(1.0, abs(vb)):
+            return False
+    return True
+
+
 @given(exprs)
 def test_matches_sympy_diff(e):
     D = Differentiator()
     for x in X:
-        assert sp.simplify(D.diff(e, x) - sp.diff(e, x)) == 0
+        assert _same(D.diff(e, x), sp.diff(e, x))
+
+
+def test_equal_powers_simplify_cannot_merge():
+    """The falsifying example Hypothesis once found: symdiff is right, simplify alone cannot say so."""
+    x, y, z = X
+    e = (y ** (2 * z) * sp.sin(y ** 2) - y ** (2 * z)) * (6 * x + y + 2)
+    assert sp.simplify(Differentiator().diff(e, y) - sp.diff(e, y)) != 0
+    assert _same(Differentiator().diff(e, y), sp.diff(e, y))
+    assert not _same(Differentiator().diff(e, y), sp.diff(e, y) * (1 + 1e-6))
 
 
 def test_a_wrong_rule_would_be_seen():
