@@ -58,9 +58,12 @@ def assert_shown_output(argv, shown, capsys, page="README", exits=(0,)) -> str:
 
 
 def test_readme_shown_outputs_are_what_the_commands_print(tmp_path, monkeypatch, capsys):
+    import shutil
+
+    shutil.copytree(os.path.join(ROOT, "examples"), tmp_path / "examples")  # model files named by path
     monkeypatch.chdir(tmp_path)
     runs = _shown_runs(open(os.path.join(ROOT, "README.md")).read())
-    assert len(runs) >= 2
+    assert len(runs) >= 4
     for argv, shown in runs:
         assert_shown_output(argv, shown, capsys)
 
