@@ -12,6 +12,8 @@ import math
 import sys
 
 from .case import InputError, case_names, get_case
+from .progress import Bar, wanted
+from .progress import add_arguments as add_progress_arguments
 
 #: subcommands implemented in their own modules: name -> (module, help)
 EXTERNAL = {
@@ -89,21 +91,16 @@ def cmd_solvers(args):
     return 0
 
 
-def _progress(t, t_end):
-    print(f"\r  t = {t:8.4f} / {t_end:g} s", end="", file=sys.stderr, flush=True)
-
-
 def cmd_run(args):
     from .io import write_run
     from .simulate import run
 
     case = get_case(args.case)
-    r = run(case, args.solver, h=args.h, t_end=args.t_end, params=parse_sets(args.set),
-            output_dt=args.output_dt, rtol=args.rtol, atol=args.atol,
-            breakpoint_aware=args.breakpoint_aware, land_on_events=args.land_on_events,
-            progress=_progress if sys.stderr.isatty() else None, backend=args.backend)
-    if sys.stderr.isatty():
-        print(file=sys.stderr)
+    with Bar(desc=f"run {case.name}", enabled=wanted(args), unit="s") as clock:
+        r = run(case, args.solver, h=args.h, t_end=args.t_end, params=parse_sets(args.set),
+                output_dt=args.output_dt, rtol=args.rtol, atol=args.atol,
+                breakpoint_aware=args.breakpoint_aware, land_on_events=args.land_on_events,
+                progress=clock if clock.enabled else None, backend=args.backend)
     out = args.out or f"runs/{case.name}"
     write_run(r, out)
     print(r.summary_line())
@@ -111,8 +108,8 @@ def cmd_run(args):
     return 0 if r.status in ("ok", "tipped", "stopped") else 1
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="python -m harness", description=__doc__.splitlines()[0])
+def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
+    p = _Parser(prog=prog, description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", parser_class=_Parser)
     cs = sub.add_parser("cases", help="list the cases; with NAME: its parameters, units and meanings")
     cs.add_argument("name", nargs="?", metavar="NAME",
@@ -134,6 +131,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", help="output folder (default runs/CASE)")
     r.add_argument("--backend", choices=("auto", "python", "numba"), default="auto",
                    help="fixed step: compiled (numba) time loop or the interpreted driver (default auto)")
+    add_progress_arguments(r)
     for name, (mod, hlp) in EXTERNAL.items():
         sp = sub.add_parser(name, help=hlp)
         try:
@@ -148,13 +146,13 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv=None) -> int:
+def main(argv=None, prog: str = "python -m harness") -> int:
     from solvers.base import SettingsError
 
     from .model import ModelError
 
     try:
-        parser = build_parser()
+        parser = build_parser(prog)
         args = parser.parse_args(argv)
         if args.command is None:
             parser.print_help()
@@ -170,3 +168,19 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+
+
+def console_main() -> int:
+    """The ``harness`` console script and ``python -m harness``: :func:`main`, plus a quiet end when
+    the reader of stdout goes away (``harness cases | head -1``: exit 141, as for SIGPIPE)."""
+    import os
+
+    prog = "harness" if os.path.basename(sys.argv[0]) == "harness" else "python -m harness"
+    try:
+        code = main(prog=prog)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        # silence the flush at exit too
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        code = 141
+    return code

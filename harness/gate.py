@@ -31,8 +31,6 @@ from __future__ import annotations
 
 import math
 import os
-import sys
-import time
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -249,10 +247,12 @@ def _setting(h):
     return "adaptive" if h is None else f"h={h:g}"
 
 
-def evaluate(checks: list[Check], progress=None) -> list[Result]:
+def evaluate(checks: list[Check], progress=None, on_run=None) -> list[Result]:
     """Run every check; one :class:`Result` per (check, h, bound).
 
-    ``progress(text)`` (optional) is called before each check.
+    ``progress(text)`` (optional) is called before each check; ``on_run(check, h, run)``
+    (optional) with each :class:`harness.simulate.Run` of a check without a sweep (the failure
+    texts of :mod:`harness.gate_output` say where ``|C|`` peaked).
     """
     from .simulate import run
 
@@ -276,6 +276,8 @@ def evaluate(checks: list[Check], progress=None) -> list[Result]:
             for h in c.hs:
                 r = run(c.case, c.solver, h=h, params=c.params or None, t_end=c.t_end,
                         breakpoint_aware=c.breakpoint_aware, land_on_events=c.land_on_events)
+                if on_run:
+                    on_run(c, h, r)
                 rows.append((h, r.status, {"delta_E": r.delta_E, "delta_K": r.delta_K}))
         for h, status, vals in rows:
             base = dict(check=c.label, case=c.case, solver=c.solver, setting=_setting(h), status=status)
@@ -325,23 +327,32 @@ def format_table(results: list[Result]) -> str:
 
 # ---------------------------------------------------------------------------------------------
 def add_arguments(parser):
+    from . import gate_output
+    from .progress import add_arguments as add_progress_arguments
+
     parser.add_argument("--config", metavar="FILE",
                         help="TOML file with the thresholds (default: [tool.harness.gate] in pyproject.toml)")
-    parser.add_argument("--quiet", action="store_true", help="print only the failures")
+    add_progress_arguments(parser, quiet_help="print only the failures; no progress")
+    gate_output.add_arguments(parser)
 
 
 def main(args) -> int:
+    from . import gate_output
+    from .progress import wanted
+
+    paths = gate_output.targets(args)            # an unusable output path: exit 2 before any run
     checks = load_config(args.config)
-    t0 = time.perf_counter()
-    results = evaluate(checks, progress=lambda s: print(s, file=sys.stderr, flush=True))
+    rep = gate_output.evaluate_all(checks, progress=wanted(args), config=args.config or "")
+    results = rep.results
     failed = [r for r in results if not r.passed]
-    wall = time.perf_counter() - t0
     if not getattr(args, "quiet", False):
         print(format_table(results))
         print()
+    for line in gate_output.write(rep, paths):
+        print(line)
     if failed:
-        print(f"gate FAILED: {len(failed)} of {len(results)} thresholds ({wall:.1f} s)")
+        print(f"gate FAILED: {len(failed)} of {len(results)} thresholds ({rep.wall_s:.1f} s)")
         print(format_table(failed))
         return 1
-    print(f"gate passed: {len(results)} thresholds in {len(checks)} checks ({wall:.1f} s)")
+    print(f"gate passed: {len(results)} thresholds in {len(checks)} checks ({rep.wall_s:.1f} s)")
     return 0

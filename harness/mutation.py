@@ -260,17 +260,24 @@ def trials(n_trees: int, seed: int = 0, mutations=None, progress=None, rows_path
     """:func:`tree_trial` on the trees ``seed, seed + 1, ..., seed + n_trees - 1`` (long format).
 
     ``rows_path``: append each tree's rows to this CSV as they come (a long run can be summarized
-    while it goes on: ``summarize(pandas.read_csv(rows_path))``)."""
+    while it goes on: ``summarize(pandas.read_csv(rows_path))``).  ``progress``: a bar on stderr,
+    None (only on a terminal), True or False (:mod:`harness.progress`), or a callable
+    ``progress(done, n_trees)``."""
     import pandas as pd
 
+    from .progress import Bar
+
     rows = []
+    bar = None if callable(progress) else Bar(n_trees, "mutation matrix", enabled=progress, unit="tree")
     for k in range(n_trees):
         new = tree_trial(seed + k, mutations=mutations)
         rows += new
         if rows_path is not None:
             pd.DataFrame(new).to_csv(rows_path, mode="a", index=False, header=(k == 0))
-        if progress:
+        if bar is None:
             progress(k + 1, n_trees)
+        else:
+            bar.update(f"tree {seed + k}")
     return pd.DataFrame(rows)
 
 

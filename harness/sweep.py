@@ -32,8 +32,6 @@ import inspect
 import json
 import math
 import os
-import sys
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
@@ -43,6 +41,8 @@ import numpy as np
 from .case import InputError, get_case
 from .damping import DampingSpec, measure
 from .orders import fit_order, observed_orders
+from .progress import Bar, wanted
+from .progress import add_arguments as add_progress_arguments
 
 #: the tight reference and its independent check (a different method family: DOP853 is a one-step
 #: explicit Runge-Kutta method, LSODA a variable-order multistep method, Adams-Moulton switching to
@@ -441,37 +441,6 @@ def tight_task(case: str, spec: str, params, t_end: float, dt: float):
 
 
 # ---------------------------------------------------------------------------------------------
-class _Progress:
-    """A one-line progress bar on stderr (one line per run when stderr is not a terminal)."""
-
-    def __init__(self, total: int, label: str, enabled: bool, stream=None):
-        self.total, self.label, self.enabled = total, label, enabled
-        self.stream = stream or sys.stderr
-        self.done = 0
-        self.t0 = time.perf_counter()
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-
-    def log(self, text):
-        if self.enabled:
-            print(("\r" if self.tty else "") + text, file=self.stream, flush=True)
-
-    def update(self, what: str):
-        self.done += 1
-        if not self.enabled:
-            return
-        width = 30
-        fill = int(width * self.done / max(self.total, 1))
-        bar = "#" * fill + "-" * (width - fill)
-        text = (f"sweep {self.label} [{bar}] {self.done}/{self.total}  "
-                f"{time.perf_counter() - self.t0:6.1f} s  {what}")
-        if self.tty:
-            print("\r" + text[:120].ljust(120), end="", file=self.stream, flush=True)
-            if self.done == self.total:
-                print(file=self.stream, flush=True)
-        else:
-            print(text, file=self.stream, flush=True)
-
-
 def _expected_cost(task) -> float:
     """A rough relative cost of a run (steps ~ 1/h, or ~ tol^(-1/8) for an adaptive solver), so that
     the longest runs start first and the pool's tail is short; results never depend on it."""
@@ -659,7 +628,8 @@ def sweep(case, solvers=None, hs=None, params: dict | None = None, tols=None, jo
         adaptive spec that sets ``rtol`` itself is run once.
     jobs : parallel worker processes (default: the number of cores); results do not depend on it.
     out : folder to write the files into (see :meth:`Sweep.write`).
-    progress : True/False for the stderr progress bar (default: only if stderr is a terminal).
+    progress : the stderr progress bar: None (only if stderr is a terminal), True, False
+        (:mod:`harness.progress`).
     executor : ``"local"`` (process pool) or ``"dask"`` (an existing dask.distributed cluster at
         ``scheduler``, an address or a ``distributed.Client``).
     cache : reference cache: True (``.harness-cache`` or ``$HARNESS_CACHE``), False, or a folder.
@@ -671,9 +641,7 @@ def sweep(case, solvers=None, hs=None, params: dict | None = None, tols=None, jo
     plan = plan_sweep(case, solvers, hs, params=params, tols=tols, jobs=jobs, executor=executor,
                       scheduler=scheduler, cache=cache, check=check,
                       breakpoint_aware=breakpoint_aware, land_on_events=land_on_events)
-    if progress is None:
-        progress = sys.stderr.isatty()
-    bar = _Progress(0, plan.case.name, bool(progress))
+    bar = Bar(0, f"sweep {plan.case.name}", enabled=progress)
     if executor == "dask" or plan.jobs <= 1:
         ref_runs = {}
         for g, prep in plan.refs.items():
@@ -988,7 +956,7 @@ def add_arguments(p):
     p.add_argument("--cache", help="reference cache folder (default .harness-cache or $HARNESS_CACHE)")
     p.add_argument("--no-cache", action="store_true", help="recompute the reference, store nothing")
     p.add_argument("--no-check", action="store_true", help="skip the reference's second tight solver")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_progress_arguments(p)
 
 
 def _fmt(v, spec=".3e"):
@@ -1029,7 +997,7 @@ def main(args) -> int:
     cache = False if args.no_cache else (args.cache or True)
     out = args.out or f"runs/sweep-{args.case}"
     sw = sweep(args.case, solvers=args.solvers, hs=args.h, params=params, tols=args.tols,
-               jobs=args.jobs, out=None, progress=not args.quiet, executor=args.executor,
+               jobs=args.jobs, out=None, progress=wanted(args), executor=args.executor,
                scheduler=args.scheduler, cache=cache, check=not args.no_check,
                breakpoint_aware=args.breakpoint_aware, land_on_events=args.land_on_events)
     sw.write(out)

@@ -30,6 +30,8 @@ from pathlib import Path
 import pandas as pd
 
 from ..case import InputError, case_names
+from ..progress import add_arguments as add_progress_arguments
+from ..progress import wanted
 from .blocks import Context, Figure, Section, Table, slug
 
 #: report order: the exact test systems first, then the machines
@@ -43,13 +45,14 @@ def add_arguments(parser):
     parser.add_argument("--cases", help="comma list of sections (case names, 'mutation'); default all")
     parser.add_argument("--jobs", type=int, default=None, help="worker processes of the sweeps")
     parser.add_argument("--no-gate", action="store_true", help="leave the gate out of the header")
+    add_progress_arguments(parser)
 
 
 def main(args) -> int:
     t0 = time.perf_counter()
     cases = args.cases.split(",") if args.cases else None
     path = build_report(args.out, quick=args.quick, cases=cases, jobs=args.jobs,
-                        gate=not args.no_gate)
+                        gate=not args.no_gate, progress=wanted(args))
     print(f"wrote {path} ({time.perf_counter() - t0:.1f} s)")
     return 0
 
@@ -62,14 +65,15 @@ def available_sections() -> list[str]:
     return list(ORDER) + extra + ["mutation"]
 
 
-def build_report(out="reports", quick=False, cases=None, jobs=None, gate=True, progress=True,
+def build_report(out="reports", quick=False, cases=None, jobs=None, gate=True, progress=None,
                  gate_config=None) -> Path:
     """Build the report into ``out`` (atomically); return the path of ``index.html``.
 
     ``cases``: sections to include (case names and ``"mutation"``; default all); ``jobs``: worker
     processes of the sweeps and of the mutation trees (default: the number of CPUs); ``gate``:
     evaluate the gate thresholds for the header (``gate_config``: a TOML file instead of the
-    project's ``[tool.harness.gate]``).
+    project's ``[tool.harness.gate]``); ``progress``: the stage on stderr, None (only on a
+    terminal), True or False (:mod:`harness.progress`).
     """
     from . import sections as S
     from .html import page
@@ -122,6 +126,7 @@ def build_report(out="reports", quick=False, cases=None, jobs=None, gate=True, p
     ctx.progress("writing")
     path = _write_atomic(Path(out), text, {names[k]: df for k, df in csvs.items()})
     ctx.progress(f"done: {path}")
+    ctx.status.close()
     return path
 
 

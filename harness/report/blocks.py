@@ -6,11 +6,12 @@ caption that says what to see, and the commands that regenerate it.
 from __future__ import annotations
 
 import re
-import sys
 import time
 from dataclasses import dataclass, field
 
 import pandas as pd
+
+from ..progress import Bar
 
 
 def slug(text: str) -> str:
@@ -67,11 +68,11 @@ class Section:
 class Context:
     """State of one report build: options, progress on stderr, a cache of runs."""
 
-    def __init__(self, quick: bool = False, jobs: int | None = None, progress: bool = True,
+    def __init__(self, quick: bool = False, jobs: int | None = None, progress: bool | None = True,
                  cases_cmd: str = ""):
         self.quick = quick
         self.jobs = jobs
-        self.show_progress = progress
+        self.status = Bar(None, "report", enabled=progress)   # harness.progress: the stage shown
         self.t0 = time.perf_counter()
         self.runs: dict = {}
         self.cases_cmd = cases_cmd
@@ -81,9 +82,7 @@ class Context:
         self.pending_sweeps: dict = {}
 
     def progress(self, text: str):
-        if self.show_progress:
-            print(f"[report {time.perf_counter() - self.t0:6.1f} s] {text}", file=sys.stderr,
-                  flush=True)
+        self.status.update(text)
 
     @staticmethod
     def run_key(case, solver, h, params, kw) -> tuple:
