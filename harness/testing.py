@@ -14,9 +14,9 @@ On failure the message gives the measured ``delta_E``, the bound, where in time 
 test says at once whether the step is too large everywhere or something happens at one instant
 (a contact switch, a jump of ``m'`` or ``p''``).
 
-The fixture :func:`harness_run` (available when this module is loaded as a pytest plugin with
-``pytest -p harness.testing`` or ``pytest_plugins = ["harness.testing"]``) returns
-:func:`harness.simulate.run`.
+The fixture ``harness_run`` returns :func:`harness.simulate.run`; it comes with the harness's
+pytest plugin (:mod:`harness.pytest_plugin`, loaded wherever the harness is installed), and is
+re-exported here so that ``pytest -p harness.testing`` keeps working.
 """
 from __future__ import annotations
 
@@ -62,13 +62,6 @@ def assert_delta_E(run, below: float):
 
 
 try:  # the fixture exists only where pytest is installed
-    import pytest
-
-    @pytest.fixture
-    def harness_run():
-        """:func:`harness.simulate.run`, for tests that simulate a case."""
-        from .simulate import run
-
-        return run
+    from .pytest_plugin import harness_run  # noqa: F401
 except ImportError:  # pragma: no cover
     pass
