@@ -17,8 +17,9 @@ from harness.simulate import run
 # the stiff check diverges on purpose: RK4's overflow warnings are expected
 pytestmark = pytest.mark.filterwarnings("ignore::RuntimeWarning")
 
-#: oscillator rk4 at h = 0.02 has delta_E = 1.07e-4 (> 1e-4: fails), at h = 0.01 4.07e-5 (passes);
-#: pendulum rk4 at h = 0.01 delta_E = 4.77e-10, delta_K = 4.53e-9; k = 1e6 at h = 0.1 diverges
+#: rk4 runs: the oscillator's delta_E is 1.2e-3 at h = 0.02 (> 1e-4: fails), 4.1e-5 at h = 0.01
+#: (passes); the pendulum's at h = 0.01 delta_E = 4.8e-10, delta_K = 4.5e-9 (> 1e-9: fails); the
+#: oscillator with k = 1e6 at h = 0.1 diverges
 CONFIG = """
 [[check]]
 name = "osc two steps"

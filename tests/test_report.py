@@ -213,8 +213,8 @@ def test_full_report(tmp_path):
     """``python -m harness report`` end to end: every section, under 5 minutes, rendered cleanly."""
     t0 = time.perf_counter()
     root = Path(__file__).resolve().parent.parent
-    r = subprocess.run([sys.executable, "-m", "harness", "report", "--out", str(tmp_path / "rep")],
-                       capture_output=True, text=True, timeout=600, cwd=root)
+    r = subprocess.run([sys.executable, "-m", "harness", "report", "--progress", "--out",
+                        str(tmp_path / "rep")], capture_output=True, text=True, timeout=600, cwd=root)
     wall = time.perf_counter() - t0
     assert r.returncode == 0, r.stderr[-3000:]
     assert "[report" in r.stderr                                    # progress on stderr
