@@ -13,6 +13,7 @@ tqdm's own environment overrides apply too (``TQDM_DISABLE=1``, ``TQDM_NCOLS=...
 """
 from __future__ import annotations
 
+import importlib.util
 import os
 import sys
 import time
@@ -129,15 +130,20 @@ class Bar:
 
     def _bar(self):
         if self._tqdm is None:
+            from tqdm import tqdm
+
+            kw = dict(total=self._total, desc=self.desc, unit=self.unit, leave=True,
+                      bar_format=self._format(), mininterval=0.1)
             if self.mode == "notebook":
-                from tqdm.notebook import tqdm
-            else:
-                from tqdm import tqdm
+                if importlib.util.find_spec("ipywidgets") is not None:
+                    from tqdm.notebook import tqdm as tqdm_notebook
+
+                    self._tqdm = tqdm_notebook(**kw)
+                    return self._tqdm
+                self.mode = "tty"         # no ipywidgets: the text bar (a notebook shows it too)
             sized = _columns(self.stream) > 0   # a pty of size 0x0 (some containers) draws nothing
-            self._tqdm = tqdm(total=self._total, desc=self.desc, unit=self.unit, file=self.stream,
-                              dynamic_ncols=sized, ncols=None if sized else 100,
-                              nrows=None if sized else 20, leave=True, bar_format=self._format(),
-                              mininterval=0.1)
+            self._tqdm = tqdm(**kw, file=self.stream, dynamic_ncols=sized,
+                              ncols=None if sized else 100, nrows=None if sized else 20)
         return self._tqdm
 
     def _line(self, what: str):
