@@ -289,3 +289,28 @@ def test_files_are_replaced_whole_and_step_summary_appended(tmp_path, monkeypatc
     # with --summary-md FILE the step summary is left alone
     assert main(["gate", "--config", str(cfg), "--summary-md", str(tmp_path / "s.md")]) == 0
     assert step.read_text() == s and "| oscillator rk4 | h=0.01 |" in (tmp_path / "s.md").read_text()
+
+
+def test_readme_ci_snippets():
+    """The README's GitHub Actions and GitLab CI snippets are valid YAML that install the project,
+    run the gate with --junit-xml and keep the report folder as an artifact."""
+    from pathlib import Path
+
+    yaml = pytest.importorskip("yaml")
+    text = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    gh, gl = [yaml.safe_load(b) for b in re.findall(r"```yaml\n(.*?)```", text, re.S)]
+    steps = gh["jobs"]["gate"]["steps"]
+    runs = [s.get("run", "") for s in steps]
+    assert any(r.startswith("pip install -e .[test]") for r in runs)
+    gate = next(r for r in runs if r.startswith("harness gate"))
+    xml = gate.split("--junit-xml ")[1].split()[0]
+    up = next(s for s in steps if s.get("uses", "").startswith("actions/upload-artifact"))
+    assert "reports/" in up["with"]["path"] and up.get("if") == "always()"
+    assert any(s.get("with", {}).get("report_paths") == xml for s in steps)
+    job = gl["harness"]
+    assert job["script"][0].startswith("pip install -e .[test]")
+    assert any(s.startswith("harness gate --junit-xml " + xml) for s in job["script"])
+    assert job["artifacts"]["reports"]["junit"] == xml and "reports/" in job["artifacts"]["paths"]
+    assert job["artifacts"]["when"] == "always"
+    # the report folder (replaced whole by `harness report`) does not hold the gate's files
+    assert not xml.startswith("reports/")
