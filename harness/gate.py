@@ -350,9 +350,11 @@ def main(args) -> int:
         print()
     for line in gate_output.write(rep, paths):
         print(line)
+    n = len(rep.thresholds)          # a run that did not finish: its row "status" is no threshold
     if failed:
-        print(f"gate FAILED: {len(failed)} of {len(results)} thresholds ({rep.wall_s:.1f} s)")
+        print(f"gate FAILED: {rep.count('failed')} failed, {rep.count('error')} errors of {n} "
+              f"thresholds ({rep.wall_s:.1f} s)")
         print(format_table(failed))
         return 1
-    print(f"gate passed: {len(results)} thresholds in {len(checks)} checks ({rep.wall_s:.1f} s)")
+    print(f"gate passed: {n} thresholds in {len(checks)} checks ({rep.wall_s:.1f} s)")
     return 0

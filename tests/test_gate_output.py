@@ -124,7 +124,7 @@ def check_junit(path, expected):
 
 def test_junit_counts_names_messages(gate_run, expected):
     code, out, d = gate_run
-    assert code == 1 and "gate FAILED" in out
+    assert code == 1 and "gate FAILED: 2 failed, 1 errors of 5 thresholds" in out   # as in the XML
     assert [v[0] for v in expected.values()] == ["failed", "passed", "passed", "failed", "error"]
     check_junit(d / "out/gate.xml", expected)
 
