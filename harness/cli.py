@@ -1,4 +1,5 @@
-"""Command line: ``python -m harness cases|solvers|run|sweep|report|gate`` (architecture.md, contract).
+"""Command line: ``python -m harness cases|solvers|run|sweep|report|gate`` (architecture.md, contract);
+the ``harness`` console script is the same (:func:`console_main`).
 
 Exit codes: 0 success; 1 a run or gate failed its criterion; 2 bad input (one line on stderr saying
 what is wrong and what would be right; nothing written).
@@ -175,7 +176,8 @@ def console_main() -> int:
     the reader of stdout goes away (``harness cases | head -1``: exit 141, as for SIGPIPE)."""
     import os
 
-    prog = "harness" if os.path.basename(sys.argv[0]) == "harness" else "python -m harness"
+    prog = "harness" if os.path.splitext(os.path.basename(sys.argv[0]))[0] == "harness" \
+        else "python -m harness"
     try:
         code = main(prog=prog)
         sys.stdout.flush()
