@@ -38,7 +38,7 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from .case import InputError
-from .gate import BOUNDS, FINISHED, Check, Result, _setting, evaluate
+from .gate import BOUNDS, Check, Result, _setting, evaluate
 from .io import atomic_write_text, summary_json
 
 #: bound (quantity, kind) -> its configuration key ("delta_E", "max") -> "delta_E_max"

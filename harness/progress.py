@@ -62,7 +62,8 @@ def add_arguments(parser, quiet_help: str = "no progress on stderr"):
 
 
 def wanted(args) -> bool | None:
-    """The request for :func:`shown` from the parsed ``--quiet`` / ``--progress`` (None: decide by the terminal)."""
+    """The request for :func:`shown` from the parsed ``--quiet`` / ``--progress`` (None: decide by
+    the terminal)."""
     if getattr(args, "quiet", False):
         return False
     return True if getattr(args, "progress", False) else None

@@ -12,11 +12,10 @@ import os
 import shutil
 import subprocess
 import sys
-import textwrap
 from pathlib import Path
 
 import pytest
-from junitparser import Failure, JUnitXml
+from junitparser import JUnitXml
 
 ROOT = Path(__file__).resolve().parent.parent
 
