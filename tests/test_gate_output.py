@@ -182,7 +182,8 @@ def test_markdown_table_has_the_text_tables_numbers(gate_run):
     for t, m in zip(text, md):                 # the numbers themselves, parsed
         for a, b in zip(t[3:5], m[3:5]):
             num = r"[-+]?\d\.\d+e[-+]\d+|nan|inf"
-            assert [repr(float(x)) for x in re.findall(num, a)] == [repr(float(x)) for x in re.findall(num, b)]
+            parsed = [[repr(float(x)) for x in re.findall(num, cell)] for cell in (a, b)]
+            assert parsed[0] == parsed[1]
     assert [r[6] for r in md] == ["**FAIL**", "pass", "pass", "**FAIL**", "**ERROR**", "**ERROR**"]
     assert "### harness gate: FAILED" in (d / "out/gate.md").read_text()
     assert "5 thresholds in 3 checks: 2 passed, 2 failed, 1 errors" in (d / "out/gate.md").read_text()
