@@ -11,8 +11,11 @@ import importlib
 import json
 import math
 import sys
+import threading
 
-from .case import InputError, case_names, get_case
+from solvers.base import parse_number
+
+from .case import InputError, case_names, case_origin, get_case
 from .progress import Bar, wanted
 from .progress import add_arguments as add_progress_arguments
 
@@ -44,7 +47,7 @@ def positive_float(name):
     """argparse type: a finite number > 0."""
     def conv(text):
         try:
-            v = float(text)
+            v = parse_number(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
         if not math.isfinite(v) or v <= 0:
@@ -62,7 +65,8 @@ def _with_unit(case, key) -> str:
 def cmd_cases(args):
     if args.name:
         c = get_case(args.name)
-        print(f"{c.name}: {c.description}")
+        origin = case_origin(args.name) or case_origin(c.name)
+        print(f"{c.name}: {c.description}" + ("" if origin in ("", "built-in") else f" [{origin}]"))
         rows = [("parameter", "default", "unit", "meaning")]
         rows += [(k, str(v) if v != "" else "''", c.param_unit(k), c.param_meaning(k))
                  for k, v in c.params.items()]
@@ -70,16 +74,17 @@ def cmd_cases(args):
         for k, v, u, m in rows:
             print(f"  {k:{wk}s}  {v:{wv}s}  {u:{wu}s}  {m}".rstrip())
         return 0
-    for name in case_names():
+    for name in sorted(case_names(), key=lambda n: get_case(n).order):
         c = get_case(name)
-        print(f"{name:12s} {c.description}")
+        origin = case_origin(name)
+        print(f"{name:12s} {c.description}" + ("" if origin == "built-in" else f" [{origin}]"))
         ps = ", ".join(_with_unit(c, k) for k in c.params)
         print(f"{'':12s} parameters: {ps}")
     return 0
 
 
 def cmd_solvers(args):
-    from solvers import load_all, registry
+    from solvers import load_all, origin, registry
 
     load_all()
     for name, cls in registry.items():
@@ -87,26 +92,28 @@ def cmd_solvers(args):
         if cls.implicit:
             kind += ", implicit"
         sets = ", ".join(f"{k}={p.default}" for k, p in cls.params.items()) or "-"
-        print(f"{name:16s} order {cls.order:<2d} {kind:22s} {cls.description}")
+        where = "" if origin.get(name, "built-in") == "built-in" else f" [{origin[name]}]"
+        print(f"{name:16s} order {cls.order:<2d} {kind:22s} {cls.description}{where}")
         print(f"{'':16s} settings: {sets}")
     return 0
 
 
 def cmd_run(args):
-    from .io import write_run
+    from .io import check_run_out, write_run
     from .simulate import run
 
     case = get_case(args.case)
+    out = args.out or f"runs/{case.name}"
+    check_run_out(out)
     with Bar(desc=f"run {case.name}", enabled=wanted(args), unit="s") as clock:
         r = run(case, args.solver, h=args.h, t_end=args.t_end, params=parse_sets(args.set),
                 output_dt=args.output_dt, rtol=args.rtol, atol=args.atol,
                 breakpoint_aware=args.breakpoint_aware, land_on_events=args.land_on_events,
                 progress=clock if clock.enabled else None, backend=args.backend)
-    out = args.out or f"runs/{case.name}"
     write_run(r, out)
     print(r.summary_line())
     print(f"wrote {out}/trajectory.csv, summary.json, events.csv")
-    return 0 if r.status in ("ok", "tipped", "stopped") else 1
+    return 0 if r.finished else 1
 
 
 def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
@@ -151,7 +158,11 @@ def main(argv=None, prog: str = "python -m harness") -> int:
     from solvers.base import SettingsError
 
     from .model import ModelError
+    from .outputs import OutputError
+    from .processes import exit_code, handle_termination
 
+    if threading.current_thread() is threading.main_thread():
+        handle_termination()
     try:
         parser = build_parser(prog)
         args = parser.parse_args(argv)
@@ -166,9 +177,12 @@ def main(argv=None, prog: str = "python -m harness") -> int:
     except (InputError, SettingsError, ModelError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+    except OutputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt as exc:
+        print(f"interrupted ({exc or 'SIGINT'}); no partial output left", file=sys.stderr)
+        return exit_code(exc)
 
 
 def console_main() -> int:
