@@ -104,18 +104,22 @@ def test_one_item_per_threshold_and_exactly_the_broken_one_fails(tmp_path):
     assert "1 failed, 4 passed" in p.stdout
 
 
-def test_ini_option_and_config_file(tmp_path):
+def test_ini_option_config_file_and_a_users_model_file(tmp_path):
     """``harness_gate = true`` turns the gate on; ``harness_gate_config`` (relative to the ini file)
-    names a plain TOML file whose top level is the gate table; an observed order has no item at
-    the coarsest h."""
+    names a plain TOML file whose top level is the gate table; a case named by its model file
+    (``path.py:Class``) works as in the gate; an observed order has no item at the coarsest h."""
+    (tmp_path / "my_models").mkdir()
+    shutil.copy(ROOT / "tests" / "user_models" / "swing.py", tmp_path / "my_models" / "swing.py")
     (tmp_path / "gate.toml").write_text('[[check]]\nname = "other"\ncase = "oscillator"\n'
                                         'solver = "rk4"\nh = [0.02, 0.01]\norder_min = 3.5\n'
-                                        'delta_E_max = 1.0\n')
+                                        '[[check]]\ncase = "my_models/swing.py:Swing"\n'
+                                        'solver = "rk4"\nh = 0.01\ndelta_E_max = 1e-6\n')
     proj = _project(tmp_path, ini='harness_gate = true\nharness_gate_config = "gate.toml"', tests=False)
-    p = _pytest(proj, "--collect-only", "-q")
-    assert _collected(p) == ["harness-gate::other::delta_E_max h=0.02",
-                             "harness-gate::other::delta_E_max h=0.01",
-                             "harness-gate::other::order_min h=0.01"], p.stdout + p.stderr
+    p = _pytest(proj, "-q", "--junitxml", "report.xml")
+    assert p.returncode == 0, p.stdout + p.stderr
+    got = _outcomes(proj / "report.xml")
+    assert got == {"harness-gate.other::order_min h=0.01": "passed",
+                   "harness-gate.my_models/swing.py:Swing rk4::delta_E_max h=0.01": "passed"}, got
 
 
 def test_gate_read_only_when_asked_and_bad_config_is_one_usage_error(tmp_path):
