@@ -105,11 +105,16 @@ def cmd_run(args):
     case = get_case(args.case)
     out = args.out or f"runs/{case.name}"
     check_run_out(out)
-    with Bar(desc=f"run {case.name}", enabled=wanted(args), unit="s") as clock:
-        r = run(case, args.solver, h=args.h, t_end=args.t_end, params=parse_sets(args.set),
-                output_dt=args.output_dt, rtol=args.rtol, atol=args.atol,
-                breakpoint_aware=args.breakpoint_aware, land_on_events=args.land_on_events,
-                progress=clock if clock.enabled else None, backend=args.backend)
+    kw = dict(h=args.h, t_end=args.t_end, params=parse_sets(args.set), output_dt=args.output_dt,
+              rtol=args.rtol, atol=args.atol, breakpoint_aware=args.breakpoint_aware,
+              land_on_events=args.land_on_events, backend=args.backend)
+    if args.error_estimate:
+        from .error_estimate import estimate
+
+        r = estimate(case, args.solver, **kw).run
+    else:
+        with Bar(desc=f"run {case.name}", enabled=wanted(args), unit="s") as clock:
+            r = run(case, args.solver, progress=clock if clock.enabled else None, **kw)
     write_run(r, out)
     print(r.summary_line())
     print(f"wrote {out}/trajectory.csv, summary.json, events.csv")
@@ -136,6 +141,9 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
                    help="fixed step: split steps at law breakpoints (jumps of m', p'')")
     r.add_argument("--land-on-events", action="store_true",
                    help="fixed step: cut steps at breakpoints and located contact switches")
+    r.add_argument("--error-estimate", action="store_true",
+                   help="repeat the run at h/2 (adaptive: tolerances/100) and report err_est, "
+                        "events_agree and the delta_E ratio (docs/limits.md)")
     r.add_argument("--out", help="output folder (default runs/CASE)")
     r.add_argument("--backend", choices=("auto", "python", "numba"), default="auto",
                    help="fixed step: compiled (numba) time loop or the interpreted driver (default auto)")

@@ -35,6 +35,7 @@ import numpy as np
 
 from . import checking
 from . import budget
+from .blind_spots import stepping_warnings
 from .case import Case, InputError, Setup, get_case
 from .problem import Problem, SingularMassMatrix
 from solvers.base import ConvergenceError
@@ -154,6 +155,8 @@ class Run:
     step_y: np.ndarray = field(default_factory=lambda: np.empty((0, 0)))
     #: the statuses that mean the run ended as the case intends (``Problem.finished_statuses``)
     finished_statuses: tuple = ("ok",)
+    #: the reference-free estimate, when one was made (:func:`harness.error_estimate.estimate`)
+    error_estimate: Any = None
 
     @property
     def C(self):
@@ -186,6 +189,7 @@ class Run:
             "max_abs_C": self.max_abs_C, "max_scale": self.max_scale, "t_peak_C": self.t_peak_C,
             "datum_m": self.datum, **self.stats, "n_events": len(self.events),
             "warnings": list(self.warnings), "versions": versions(),
+            **(self.error_estimate.summary() if self.error_estimate is not None else {}),
         }
 
     def summary_line(self) -> str:
@@ -195,6 +199,8 @@ class Run:
              f"wall={self.stats['wall_s']:.3g}s")
         if self.status not in ("ok",):
             s += f" ({self.message})"
+        if self.error_estimate is not None:
+            s += " " + self.error_estimate.line()
         for w in self.warnings:
             s += f" WARNING: {w}"
         return s
@@ -701,7 +707,8 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
         # on the part computed before (a singular mass matrix at t = 0 leaves C = 0 on one sample)
         dE = dP = dK = max_C = float("inf")
     settings = dict(slv.settings)
-    return Run(warnings=_model_warnings(problem.model, events),
+    return Run(warnings=_model_warnings(problem.model, events)
+               + stepping_warnings(events, stats, float(ts[-1]), problem.breakpoints),
                finished_statuses=problem.finished_statuses,
                case=case_obj.name, solver=slv.spec, settings=settings, params=setup.params,
                t=np.asarray(t_out), q=np.asarray(y_out)[:, :n], qd=np.asarray(y_out)[:, n:2 * n],
