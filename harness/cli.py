@@ -1,4 +1,5 @@
-"""Command line: ``python -m harness cases|solvers|run|sweep|report|gate`` (architecture.md, contract).
+"""Command line: ``python -m harness cases|solvers|run|sweep|report|gate`` (architecture.md, contract);
+the ``harness`` console script is the same (:func:`console_main`).
 
 Exit codes: 0 success; 1 a run or gate failed its criterion; 2 bad input (one line on stderr saying
 what is wrong and what would be right; nothing written).
@@ -15,6 +16,8 @@ import threading
 from solvers.base import parse_number
 
 from .case import InputError, case_names, case_origin, get_case
+from .progress import Bar, wanted
+from .progress import add_arguments as add_progress_arguments
 
 #: subcommands implemented in their own modules: name -> (module, help)
 EXTERNAL = {
@@ -97,10 +100,6 @@ def cmd_solvers(args):
     return 0
 
 
-def _progress(t, t_end):
-    print(f"\r  t = {t:8.4f} / {t_end:g} s", end="", file=sys.stderr, flush=True)
-
-
 def cmd_run(args):
     from .io import check_run_out, write_run
     from .simulate import run
@@ -116,17 +115,16 @@ def cmd_run(args):
 
         r = estimate(case, args.solver, **kw).run
     else:
-        r = run(case, args.solver, progress=_progress if sys.stderr.isatty() else None, **kw)
-    if sys.stderr.isatty():
-        print(file=sys.stderr)
+        with Bar(desc=f"run {case.name}", enabled=wanted(args), unit="s") as clock:
+            r = run(case, args.solver, progress=clock if clock.enabled else None, **kw)
     write_run(r, out)
     print(r.summary_line())
     print(f"wrote {out}/trajectory.csv, summary.json, events.csv")
     return 0 if r.finished else 1
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="python -m harness", description=__doc__.splitlines()[0])
+def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
+    p = _Parser(prog=prog, description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", parser_class=_Parser)
     cs = sub.add_parser("cases", help="list the cases; with NAME: its parameters, units and meanings")
     cs.add_argument("name", nargs="?", metavar="NAME",
@@ -151,6 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", help="output folder (default runs/CASE)")
     r.add_argument("--backend", choices=("auto", "python", "numba"), default="auto",
                    help="fixed step: compiled (numba) time loop or the interpreted driver (default auto)")
+    add_progress_arguments(r)
     for name, (mod, hlp) in EXTERNAL.items():
         sp = sub.add_parser(name, help=hlp)
         try:
@@ -165,7 +164,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv=None) -> int:
+def main(argv=None, prog: str = "python -m harness") -> int:
     from solvers.base import SettingsError
 
     from .model import ModelError
@@ -175,7 +174,7 @@ def main(argv=None) -> int:
     if threading.current_thread() is threading.main_thread():
         handle_termination()
     try:
-        parser = build_parser()
+        parser = build_parser(prog)
         args = parser.parse_args(argv)
         if args.command is None:
             parser.print_help()
@@ -194,3 +193,20 @@ def main(argv=None) -> int:
     except KeyboardInterrupt as exc:
         print(f"interrupted ({exc or 'SIGINT'}); no partial output left", file=sys.stderr)
         return exit_code(exc)
+
+
+def console_main() -> int:
+    """The ``harness`` console script and ``python -m harness``: :func:`main`, plus a quiet end when
+    the reader of stdout goes away (``harness cases | head -1``: exit 141, as for SIGPIPE)."""
+    import os
+
+    prog = "harness" if os.path.splitext(os.path.basename(sys.argv[0]))[0] == "harness" \
+        else "python -m harness"
+    try:
+        code = main(prog=prog)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        # silence the flush at exit too
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        code = 141
+    return code
