@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
@@ -384,11 +385,15 @@ def get_case(spec) -> Case:
         if not cls_name.isidentifier() or not target:
             raise InputError(f"case {spec!r}: give 'path/to/file.py:ClassName' or "
                              f"'package.module:ClassName'")
-        case = (_from_file(target, cls_name, spec) if target.endswith(".py") or "/" in target
-                or "\\" in target else _from_module(target, cls_name, spec))
-        _registry[spec] = case
-        _origin[spec] = f"file {target}" if target.endswith(".py") else f"module {target}"
-        return case
+        is_file = target.endswith(".py") or "/" in target or "\\" in target
+        # a file is known by its absolute path: the same relative spec in another folder is
+        # another file
+        key = f"{Path(target).expanduser().resolve()}:{cls_name}" if is_file else spec
+        if key not in _registry:
+            _registry[key] = (_from_file(target, cls_name, spec) if is_file
+                              else _from_module(target, cls_name, spec))
+            _origin[key] = f"file {target}" if is_file else f"module {target}"
+        return _registry[key]
     names = [k for k, v in _registry.items() if _registry.get(v.name) is v and k == v.name]
     raise InputError(f"unknown case {spec!r} (valid: {', '.join(sorted(names))}; or a model file "
                      f"'path/to/file.py:ClassName' or 'package.module:ClassName')")

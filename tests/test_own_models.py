@@ -271,3 +271,15 @@ def test_singular_mass_matrix_at_t0_is_diverged_on_every_backend(backend):
 
     r = run(Singular(), "rk4", backend=backend)
     assert r.status == "diverged" and r.delta_E == float("inf")
+
+
+def test_the_same_relative_spec_in_two_folders_is_two_files(tmp_path, monkeypatch):
+    for folder, l in (("a", 1.0), ("b", 3.0)):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "m.py").write_text(
+            (MODELS / "swing.py").read_text().replace('"l": 2.0', f'"l": {l}'))
+    monkeypatch.chdir(tmp_path / "a")
+    first = get_case("m.py:Swing")
+    monkeypatch.chdir(tmp_path / "b")
+    second = get_case("m.py:Swing")
+    assert first is not second and (first.params["l"], second.params["l"]) == (1.0, 3.0)

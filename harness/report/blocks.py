@@ -173,29 +173,19 @@ class Context:
             return mod.sweep(a["case"], a["solvers"], a["hs"], params=a["params"], tols=a["tols"],
                              jobs=a["jobs"], progress=False, **a["kw"])
         plan, shared, ref_f = pend
-        ref_runs = {}
-        for key, fut in ref_f.items():
-            if fut.cancel():
-                g, which = key
-                prep = plan.refs[g]
-                spec = dict(prep.needed)[which]
-                ref_runs[key] = mod.tight_task(plan.case.name, spec, prep.params, prep.t_end, prep.dt)
-            else:
-                ref_runs[key] = fut.result()
-        results = {}
-        for t in plan.tasks:
-            key = shared[t["index"]]
-            try:
-                if key in self.runs:                     # also a section's run
-                    r = self.runs[key]
-                else:
-                    fut = self.futures.pop(key, None)
-                    r = mod.run_of_task(t) if fut is None or fut.cancel() else fut.result()
-            except Exception as exc:  # noqa: BLE001  (a failed run is a row, as in the sweep)
-                results[t["index"]] = mod.task_error(t, exc)
-                continue
-            results[t["index"]] = mod.task_result(t, r)
-        return plan.finish(results, ref_runs)
+
+        def reference_for(key, args):
+            fut = ref_f[key]
+            return mod.tight_task(*args) if fut.cancel() else fut.result()
+
+        def run_for(task):
+            key = shared[task["index"]]
+            if key in self.runs:                     # also a section's run
+                return self.runs[key]
+            fut = self.futures.pop(key, None)
+            return mod.run_of_task(task) if fut is None or fut.cancel() else fut.result()
+
+        return plan.complete(run_for, reference_for)
 
     def close(self, kill: bool = False):
         """Shut the pool down (``kill``: now, its workers killed, after an error or a signal)."""
@@ -216,7 +206,7 @@ def _sweep_key(a: dict) -> str:
 def _pool_run(case, solver, h, params, kw):
     """A run in a worker of the report's pool (Jacobians generated before the clock starts)."""
     from ..simulate import run
-    from ..sweep import _warm_case
+    from ..sweep import warm_case as _warm_case
 
     _warm_case(case, params or None)
     return run(case, solver, h=h, params=params or None, **kw)

@@ -9,7 +9,6 @@ from __future__ import annotations
 import importlib
 import inspect
 import math
-import re
 
 import numpy as np
 import pandas as pd
@@ -101,7 +100,7 @@ def model_blocks(cc: CaseContext) -> list:
     """Parameters, laws (``describe()``), bodies and a schematic at ``t = 0``."""
     case, p = cc.obj, cc.plan["params"]
     setup = case.setup(p)
-    model, problem = setup.problem.model, setup.problem
+    model = setup.problem.model
     blocks = []
     keys = list(setup.params)
     par = pd.DataFrame({"parameter": keys, "value": list(setup.params.values()),
