@@ -1,6 +1,6 @@
 """Case ``crane``: planar mobile crane on two unilateral outrigger pads, load of decreasing mass.
 
-The contract is ``docs/cases/crane.md`` (shared docs); this module only *describes* the machine
+The specification is ``docs/cases/crane.md``; this module only *describes* the machine
 (bodies, pads, prescribed jib angle, load law), the equations come from :mod:`harness.nielsen`.
 
 Conventions (spec sections 1, 3): ground frame ``y`` right, ``z`` up, ground plane ``z = 0`` is the

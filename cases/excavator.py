@@ -1,6 +1,6 @@
 """Case ``excavator``: a planar 20 t hydraulic excavator on two elastic track pads (the paper's Fig. 2).
 
-The contract is ``docs/cases/excavator.md``; every number here comes from it.  Free coordinates
+The specification is ``docs/cases/excavator.md``; every number here comes from it.  Free coordinates
 ``q = [y, z, phi]``: displacement of the mass centre of the undercarriage (body 1) from ``(0, H1)``
 [m] and its rotation [rad, counter-clockwise positive].  Prescribed coordinates ``beta`` (boom relative
 to body 1), ``gamma`` (arm relative to boom), ``eta`` (bucket relative to arm) [rad].  The loaded

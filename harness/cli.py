@@ -1,4 +1,4 @@
-"""Command line: ``python -m harness cases|solvers|run|sweep|report|gate`` (architecture.md, contract).
+"""Command line: ``python -m harness cases|solvers|run|sweep|report|gate`` (docs/usage.md).
 
 Exit codes: 0 success; 1 a run or gate failed its criterion; 2 bad input (one line on stderr saying
 what is wrong and what would be right; nothing written).

@@ -1,6 +1,6 @@
 """Algorithmic damping and period error measured on a response (pure functions on sampled signals).
 
-Two estimators, chosen per case in :data:`harness.sweep.DEFAULT_SWEEPS`:
+Two estimators, chosen per case in its sweep defaults (``SweepDefaults.damping``):
 
 * ``fit`` (free vibration of one dominant mode, e.g. the linear oscillator): inside the window the
   samples ``x_n`` on a uniform grid of step ``h`` are fitted by the two-term linear recurrence

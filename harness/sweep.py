@@ -22,8 +22,9 @@ instead of computed where an error is at round-off; a least-squares fit over the
 for ``err_ref`` and ``delta_E`` per solver (``Sweep.orders``).  Adaptive solvers are fitted against
 the tolerance (tolerance proportionality: slope 1 is ideal).
 
-The default sweep of each case is :data:`DEFAULT_SWEEPS` (used by ``python -m harness sweep CASE``
-without options and by the report).
+The default sweep of each case is the one it declares (:attr:`harness.case.Case.sweep`, a
+:class:`harness.case.SweepDefaults`; used by ``python -m harness sweep CASE`` without options and by
+the report).
 """
 from __future__ import annotations
 
@@ -644,7 +645,7 @@ def sweep(case, solvers=None, hs=None, params: dict | None = None, tols=None, jo
     case : anything :func:`harness.case.get_case` accepts (a name, ``file.py:Class``,
         ``module:Class``, a Case instance or subclass).
     solvers : solver specs ``NAME[:KEY=VALUE]...`` (list or comma string); default: the case's
-        entry of :data:`DEFAULT_SWEEPS`.
+        declared sweep (:meth:`harness.case.Case.sweep_defaults`).
     hs : step sizes [s] of the fixed-step solvers (default: the case's).
     params : case parameters (``--set``).
     tols : tolerances of the adaptive solvers (``rtol = tol``, ``atol = atol_ratio * tol``); an

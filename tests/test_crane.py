@@ -1,4 +1,4 @@
-"""Tests of the ``crane`` case against its specification (shared docs/cases/crane.md).
+"""Tests of the ``crane`` case against its specification (docs/cases/crane.md).
 
 Independent references: the published check values of spec section 9 (to 4 significant digits),
 the spec's expected behaviour (section 8), Newton's laws evaluated on the *outputs* (pad forces,

@@ -1,4 +1,4 @@
-"""Tests of the ``excavator`` case against its specification (shared docs/cases/excavator.md).
+"""Tests of the ``excavator`` case against its specification (docs/cases/excavator.md).
 
 Independent references: the spec's check values (static equilibrium, pad forces, positions,
 energies, natural frequencies, initial accelerations and rates, to 4 significant digits), the
