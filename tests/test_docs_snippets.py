@@ -139,7 +139,8 @@ def test_extending_covers_what_it_promises():
     text = "".join(b.text for b in blocks("docs/extending.md") if b.file or b.run)
     for call in ("m.coordinates(", "m.prescribed(", "m.law(", "m.add_body(", "unilateral=True",
                  "gate=", "m.add_damper(", "m.add_point_force(", "m.add_output(", "m.stop_when(",
-                 "SweepDefaults(", "report = dict(", "param_info", "state_params", "check_params",
+                 "SweepDefaults(", "report = dict(", "m.add_potential(",
+                 "m.add_generalized_force(", "param_info", "state_params", "check_params",
                  "run cart_bucket.py:CartBucket", "cases cart_bucket.py:CartBucket", "sweep ",
                  "gate --config", "--set", "ev.F(", "ev.mass_matrix_and_rhs(", "ev.rates(",
                  "Param(", "assert_delta_E("):
@@ -181,3 +182,16 @@ def test_twin_failing_command_and_broken_block_are_caught(tmp_path, monkeypatch,
     monkeypatch.setattr(sys.modules[__name__], "ROOT", tmp_path)
     with pytest.raises(AssertionError, match="stale"):
         execute("docs/x.md", tmp_path, monkeypatch)
+
+
+@pytest.mark.slow
+def test_report_plan_of_the_docs_model(tmp_path, monkeypatch, fresh_modules):
+    """The report plan declared on the page's model gives a report section (points, chains)."""
+    execute("docs/extending.md", tmp_path, monkeypatch, only=lambda b: b.file == "cart_bucket.py")
+    code, output = run_cli("report --quick --cases cart_bucket.py:CartBucket --no-gate --jobs 1 "
+                           "--out rep")
+    assert code == 0, output
+    html = (tmp_path / "rep" / "index.html").read_text()
+    for part in ("Cart with a draining bucket", "Schematic at t = 0", "Checking function",
+                 "Convergence table", "Work-precision"):
+        assert part in html, part
