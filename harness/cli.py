@@ -1,5 +1,5 @@
-"""Command line: ``python -m harness cases|solvers|run|sweep|report|gate`` (architecture.md, contract);
-the ``harness`` console script is the same (:func:`console_main`).
+"""Command line: ``python -m harness cases|solvers|run|sweep|report|gate|check`` (docs/usage.md); the
+``harness`` console script is the same (:func:`console_main`).
 
 Exit codes: 0 success; 1 a run or gate failed its criterion; 2 bad input (one line on stderr saying
 what is wrong and what would be right; nothing written).
