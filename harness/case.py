@@ -399,10 +399,9 @@ def get_case(spec) -> Case:
                      f"'path/to/file.py:ClassName' or 'package.module:ClassName')")
 
 
-def case_origin(name: str) -> str:
-    """Where a registered case comes from: ``built-in``, ``plugin DIST (...)``, ``file ...``."""
-    _load()
-    return _origin.get(name, "")
+def case_origin(spec) -> str:
+    """Where a case comes from: ``built-in``, ``plugin DIST (...)``, ``file PATH``, ``module NAME``."""
+    return _origin.get(case_key(get_case(spec)), "")
 
 
 def case_names() -> list[str]:

@@ -67,7 +67,7 @@ def _with_unit(case, key) -> str:
 def cmd_cases(args):
     if args.name:
         c = get_case(args.name)
-        origin = case_origin(args.name) or case_origin(c.name)
+        origin = case_origin(c)
         print(f"{c.name}: {c.description}" + ("" if origin in ("", "built-in") else f" [{origin}]"))
         rows = [("parameter", "default", "unit", "meaning")]
         rows += [(k, str(v) if v != "" else "''", c.param_unit(k), c.param_meaning(k))
