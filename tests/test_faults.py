@@ -263,3 +263,13 @@ def test_twin_a_mixed_set_is_caught(old_run, tmp_path_factory):
     shutil.copy(other / "out" / "summary.json", old_run / "out" / "summary.json")
     with pytest.raises(AssertionError, match="different runs"):
         run_set(old_run / "out")
+
+
+def test_outputs_are_readable_by_others_as_the_umask_allows(old_run_template):
+    """Files 0666 and folders 0777 less the umask (the run used the test process's umask)."""
+    umask = os.umask(0o022)
+    os.umask(umask)
+    folder = old_run_template
+    assert (folder.stat().st_mode & 0o777) == 0o777 & ~umask
+    for f in folder.iterdir():
+        assert (f.stat().st_mode & 0o777) == 0o666 & ~umask, f.name
