@@ -32,18 +32,21 @@ from __future__ import annotations
 
 import math
 import os
-import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
-from .case import InputError, case_key, get_case
+import tomllib
+
+from .case import InputError, get_case
+from .runspec import RunSpec
 
 #: bound keys -> (quantity measured, kind): "max" means measured <= bound, "min" measured >= bound
 BOUNDS = {"delta_E_max": ("delta_E", "max"), "delta_K_max": ("delta_K", "max"),
           "err_ref_max": ("err_ref", "max"), "order_min": ("order", "min"),
           "err_est_max": ("err_est", "max")}
-OPTION_KEYS = {"case", "solver", "h", "params", "t_end", "breakpoint_aware", "land_on_events",
-               "status", "name"}
+#: keys of a check: the fields of its runs (:class:`harness.runspec.RunSpec`; the gate judges the
+#: solver's own steps, so no output grid), the expected status and a label
+OPTION_KEYS = {f.name for f in fields(RunSpec)} - {"output_dt"} | {"status", "name"}
 
 
 @dataclass
@@ -70,6 +73,11 @@ class Check:
         opts = " aware" if self.breakpoint_aware else ""
         opts += " land" if self.land_on_events else ""
         return f"{self.case} {ps} {self.solver}{opts}".replace("  ", " ").strip()
+
+    def run_spec(self, h) -> RunSpec:
+        """The run of this check at step ``h`` (None: an adaptive solver)."""
+        return RunSpec.of(self.case, self.solver, self.params, h=h, t_end=self.t_end,
+                          breakpoint_aware=self.breakpoint_aware, land_on_events=self.land_on_events)
 
     @property
     def needs_sweep(self) -> bool:
@@ -232,7 +240,7 @@ def _parse_check(key: str, e) -> Check:
         raise InputError(f"{key}: no bound (give one of {', '.join(BOUNDS)})")
     if "order" in bounds and len(hs) < 2:
         raise InputError(f"{key}.order_min: an observed order needs a list of at least two h")
-    chk = Check(key=key, case=case_key(case), solver=e["solver"], hs=hs, params=dict(params),
+    chk = Check(key=key, case=e["case"], solver=e["solver"], hs=hs, params=dict(params),
                 t_end=t_end, breakpoint_aware=e.get("breakpoint_aware", False),
                 land_on_events=e.get("land_on_events", False), status=status,
                 name=str(e.get("name", "")), bounds=bounds)
@@ -278,8 +286,6 @@ def evaluate(checks: list[Check], progress=None, on_run=None) -> list[Result]:
     (optional) with each :class:`harness.simulate.Run` of a check without a sweep (the failure
     texts of :mod:`harness.gate_output` say where ``|C|`` peaked).
     """
-    from .simulate import run
-
     out: list[Result] = []
     for i, c in enumerate(checks):
         if progress:
@@ -298,17 +304,16 @@ def evaluate(checks: list[Check], progress=None, on_run=None) -> list[Result]:
                               if q in r}))
         else:
             for h in c.hs:
-                r = run(c.case, c.solver, h=h, params=c.params or None, t_end=c.t_end,
-                        breakpoint_aware=c.breakpoint_aware, land_on_events=c.land_on_events)
+                spec = c.run_spec(h)
+                r = spec.run()
                 if on_run:
                     on_run(c, h, r)
                 vals = {"delta_E": r.delta_E, "delta_K": r.delta_K}
                 if "err_est" in c.bounds:
                     from .error_estimate import estimate
 
-                    vals["err_est"] = estimate(c.case, c.solver, h=h, params=c.params or None,
-                                               t_end=c.t_end, breakpoint_aware=c.breakpoint_aware,
-                                               land_on_events=c.land_on_events, coarse=r).err_est
+                    vals["err_est"] = estimate(spec.case, spec.solver, params=spec.param_dict or None,
+                                               **spec.options, coarse=r).err_est
                 rows.append((h, r.status, vals))
         # a run without an expected status must end as the case intends (ok, or a declared stop)
         finished = get_case(c.case).setup(c.params or None).problem.finished_statuses

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import pandas as pd
 
 from ..progress import Bar
+from ..runspec import RunSpec
 
 
 def slug(text: str) -> str:
@@ -84,18 +85,13 @@ class Context:
     def progress(self, text: str):
         self.status.update(text)
 
-    @staticmethod
-    def run_key(case, solver, h, params, kw) -> tuple:
-        return (case, solver, h, tuple(sorted((params or {}).items())), tuple(sorted(kw.items())))
-
     def run(self, case: str, solver: str = "rk4", h=None, params=None, **kw):
-        """:func:`harness.simulate.run`, cached by its arguments (one run feeds several figures).
+        """:func:`harness.simulate.run`, cached by its :class:`harness.runspec.RunSpec` (one run
+        feeds several figures).
 
         A run the report started early in its pool (:meth:`prefetch`) is taken from there; one
         still queued is taken back and computed here (the main process would only wait)."""
-        from ..simulate import run
-
-        key = self.run_key(case, solver, h, params, kw)
+        key = RunSpec.of(case, solver, params, h=h, **kw)
         if key not in self.runs:
             hs = "" if h is None else f" h={h:g}"
             ps = " ".join(f"{k}={v}" for k, v in (params or {}).items())
@@ -105,7 +101,7 @@ class Context:
                 self.runs[key] = fut.result()
             else:
                 self.progress(f"{case} {ps} run {solver}{hs}")
-                self.runs[key] = run(case, solver, h=h, params=params or None, **kw)
+                self.runs[key] = key.run()
         return self.runs[key]
 
     # -- the report's pool: every run and sweep of the page started up front ------------------
@@ -124,7 +120,7 @@ class Context:
         runs, sweeps = [], []
         for c in cases:
             for solver, h, params, kw in planned_runs(c):
-                runs.append((c, solver, h, params, kw))
+                runs.append(RunSpec.of(c, solver, params, h=h, **kw))
                 get_case(c).setup(params or None)
             for sp in planned_sweeps(self, c):
                 a = sweep_inputs(self, c, sp)
@@ -138,20 +134,13 @@ class Context:
                 # the tight runs are the longest: first in the queue
                 jobs.append((1e12 * plan.setup.t_end * plan.setup.problem.n, "ref", (ref_f, key),
                              S.tight_task, args))
-            shared = {}
             for t in plan.tasks:
-                kw = {} if t["output_dt"] is None else {"output_dt": t["output_dt"]}
-                kw.update({k: True for k in ("breakpoint_aware", "land_on_events") if t.get(k)})
-                rk = self.run_key(t["case"], t["spec"], t["h"], t["params"], kw)
-                shared[t["index"]] = rk
-                jobs.append((S.task_cost(t, plan.setup), "run", rk, _pool_run,
-                             (t["case"], t["spec"], t["h"], t["params"], kw)))
-            self.pending_sweeps[_sweep_key(a)] = (plan, shared, ref_f)
-        for c, solver, h, params, kw in runs:
-            setup = get_case(c).setup(params or None)
-            task = {"h": h, "tol": 1e-10 if h is None else None}
-            jobs.append((S.task_cost(task, setup), "run", self.run_key(c, solver, h, params, kw),
-                         _pool_run, (c, solver, h, params, kw)))
+                jobs.append((S.task_cost(t, plan.setup), "run", t.run, _pool_run, (t.run,)))
+            self.pending_sweeps[_sweep_key(a)] = (plan, ref_f)
+        for spec in runs:
+            setup = get_case(spec.case).setup(spec.param_dict or None)
+            task = S.Task(-1, "", spec.solver, 1e-10 if spec.h is None else None, spec)
+            jobs.append((S.task_cost(task, setup), "run", spec, _pool_run, (spec,)))
         if not jobs:
             return
         self.pool = new_pool(min(self.jobs, len(jobs)))
@@ -162,7 +151,7 @@ class Context:
             elif key not in self.futures:
                 self.futures[key] = self.pool.submit(fn, *args)
         self.progress(f"pool: {len(self.futures)} runs and "
-                      f"{sum(len(r) for _, _, r in self.pending_sweeps.values())} reference runs "
+                      f"{sum(len(r) for _, r in self.pending_sweeps.values())} reference runs "
                       f"on {self.jobs} workers")
 
     def sweep(self, mod, a):
@@ -172,14 +161,14 @@ class Context:
         if pend is None:
             return mod.sweep(a["case"], a["solvers"], a["hs"], params=a["params"], tols=a["tols"],
                              jobs=a["jobs"], progress=False, **a["kw"])
-        plan, shared, ref_f = pend
+        plan, ref_f = pend
 
         def reference_for(key, args):
             fut = ref_f[key]
             return mod.tight_task(*args) if fut.cancel() else fut.result()
 
         def run_for(task):
-            key = shared[task["index"]]
+            key = task.run
             if key in self.runs:                     # also a section's run
                 return self.runs[key]
             fut = self.futures.pop(key, None)
@@ -203,25 +192,14 @@ def _sweep_key(a: dict) -> str:
     return repr(sorted((k, v) for k, v in a.items() if k != "absent"))
 
 
-def _pool_run(case, solver, h, params, kw):
+def _pool_run(spec: RunSpec):
     """A run in a worker of the report's pool (Jacobians generated before the clock starts)."""
-    from ..simulate import run
-    from ..sweep import warm_case as _warm_case
+    from ..sweep import warm_case
 
-    _warm_case(case, params or None)
-    return run(case, solver, h=h, params=params or None, **kw)
+    warm_case(spec.case, spec.param_dict or None)
+    return spec.run()
 
 
 def run_command(case: str, solver: str = "rk4", h=None, params=None, **kw) -> str:
     """The ``python -m harness run`` command line that reproduces a run's data."""
-    parts = ["python -m harness run", case, f"--solver {solver}"]
-    if h is not None:
-        parts.append(f"--h {h:g}")
-    for k, v in (params or {}).items():
-        parts.append(f"--set {k}={v}")
-    for k, v in kw.items():
-        if v is True:
-            parts.append("--" + k.replace("_", "-"))
-        elif v not in (None, False):
-            parts.append(f"--{k.replace('_', '-')} {v:g}")
-    return " ".join(parts)
+    return RunSpec.of(case, solver, params, h=h, **kw).command()

@@ -15,6 +15,7 @@ import pandas as pd
 import sympy as sp
 
 from ..case import get_case
+from ..runspec import RunSpec
 from . import figures as F
 from .blocks import Figure, Note, Section, Table, run_command
 from .limits import switch_timing_blocks
@@ -409,12 +410,14 @@ def crane_blocks(cc: CaseContext) -> list:
 def runs_table(cc: CaseContext, keys_before: set) -> list:
     """The runs made for this section (their summaries)."""
     rows = []
+    own = RunSpec.of(cc.case).case
     for key, r in cc.ctx.runs.items():
-        if key in keys_before or key[0] != cc.case:
+        if key in keys_before or key.case != own:
             continue
         h = r.stats.get("h")
-        opts = " ".join(k.replace("_", "-") for k, v in key[4] if v is True)
-        rows.append({"params": _pstr(dict(key[3])), "solver": r.solver + (f" ({opts})" if opts else ""),
+        opts = " ".join(k.replace("_", "-") for k in ("breakpoint_aware", "land_on_events")
+                        if getattr(key, k))
+        rows.append({"params": _pstr(key.param_dict), "solver": r.solver + (f" ({opts})" if opts else ""),
                      "h [s]": h if isinstance(h, float) else math.nan, "status": r.status,
                      "delta_E": r.delta_E, "delta_K": r.delta_K, "max|C| [J]": r.max_abs_C,
                      "t_peak_C [s]": r.t_peak_C, "n_rhs": r.stats["n_rhs"], "events": len(r.events),

@@ -33,14 +33,21 @@ The package: :mod:`.plan` (inputs validated, reference grids, the run tasks), :m
 from .analysis import SWEEP_FILES, Sweep, check_out
 from .cli import add_arguments, format_table, main
 from .driver import sweep
-from .execute import run_of_task, run_task, task_cost, tight_task
 from .execute import _warm_case as warm_case
-from .plan import SweepPlan, common_grid, defaults_for, parse_list, plan_sweep
-from .reference import (CHECK_SOLVER, REFERENCE_SOLVER, PreparedReference, Reference,
-                        default_cache_dir, get_reference, prepare_reference,
-                        reference_key)
+from .execute import run_of_task, run_task, task_cost, tight_task
+from .plan import SweepPlan, Task, common_grid, defaults_for, parse_list, plan_sweep
+from .reference import (
+                        CHECK_SOLVER,
+                        REFERENCE_SOLVER,
+                        PreparedReference,
+                        Reference,
+                        default_cache_dir,
+                        get_reference,
+                        prepare_reference,
+                        reference_key,
+)
 
 __all__ = ["CHECK_SOLVER", "REFERENCE_SOLVER", "SWEEP_FILES", "PreparedReference", "Reference", "Sweep",
-           "SweepPlan", "add_arguments", "check_out", "common_grid", "default_cache_dir", "defaults_for",
+           "SweepPlan", "Task", "add_arguments", "check_out", "common_grid", "default_cache_dir", "defaults_for",
            "format_table", "get_reference", "main", "parse_list", "plan_sweep", "prepare_reference",
            "reference_key", "run_of_task", "run_task", "sweep", "task_cost", "tight_task", "warm_case"]

@@ -12,7 +12,6 @@ import numpy as np
 from ..damping import measure
 from ..orders import fit_order, observed_orders
 
-
 _EPS = float(np.finfo(float).eps)
 
 
@@ -110,8 +109,9 @@ def check_out(out) -> Path:
 
 def _row(case, p, task, res, ref, damp, omega, setup, dflt) -> dict:
     nan = math.nan
-    row = {"case": case.name, "solver": task["solver"], "h": task["h"] if task["h"] is not None else nan,
-           "tol": task["tol"] if task["tol"] is not None else nan, "status": res.get("status", "error")}
+    h = task.run.h
+    row = {"case": case.name, "solver": task.solver, "h": h if h is not None else nan,
+           "tol": task.tol if task.tol is not None else nan, "status": res.get("status", "error")}
     for k in ("delta_E", "delta_K", "delta_P", "max_abs_C"):
         row[k] = res.get(k, nan)
     row.update(err_ref=nan, amp_ratio=nan, amp_decay=nan, period_err=nan)
@@ -121,10 +121,10 @@ def _row(case, p, task, res, ref, damp, omega, setup, dflt) -> dict:
     row["t_last"] = res.get("t_stop", nan)
     row["h_min"], row["h_max"] = res.get("h_min", nan), res.get("h_max", nan)
     row["h_mean"] = (row["t_last"] / row["n_steps"]) if row["n_steps"] else nan
-    if task["tol"] is not None:
+    if task.tol is not None:
         from solvers import make_solver
 
-        s = make_solver(task["spec"]).settings
+        s = make_solver(task.run.solver).settings
         row["rtol"], row["atol"] = s.get("rtol", nan), s.get("atol", nan)
     row["message"] = res.get("message", "")
     t, q = res.get("t"), res.get("q")
@@ -144,12 +144,12 @@ def _row(case, p, task, res, ref, damp, omega, setup, dflt) -> dict:
             i = setup.problem.names.index(damp.coordinate)
             row.update(measure(damp, tc, qc[:, i], qr[:, i], float(tc[-1])))
         row["t_common"] = float(t_common)
-    if omega is not None and task["h"] is not None:
+    if omega is not None and h is not None:
         from solvers import make_solver
 
         t_amp = row.get("t_common", row["t_last"])     # the amplitude is compared at this time
-        n_steps = int(round(t_amp / task["h"])) if t_amp == t_amp else 0
-        row.update(_theory(make_solver(task["spec"]), omega, task["h"], n_steps,
+        n_steps = int(round(t_amp / h)) if t_amp == t_amp else 0
+        row.update(_theory(make_solver(task.run.solver), omega, h, n_steps,
                            float(setup.q0[0]), float(setup.qd0[0])))
     return row
 

@@ -3,10 +3,9 @@ from __future__ import annotations
 
 import math
 
-
 from ..case import get_case
-from ..progress import wanted
 from ..progress import add_arguments as add_progress_arguments
+from ..progress import wanted
 from .analysis import Sweep, check_out
 from .driver import sweep
 from .reference import CHECK_SOLVER

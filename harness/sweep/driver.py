@@ -1,11 +1,10 @@
 """The sweep's driver: plan it, run its tasks where asked, judge them (one function, :func:`sweep`)."""
 from __future__ import annotations
 
-
+from ..progress import Bar
 from .analysis import Sweep, check_out
 from .execute import _map_dask, _map_local, _map_local_with_refs
 from .plan import plan_sweep
-from ..progress import Bar
 from .reference import _tight_run
 
 

@@ -11,10 +11,10 @@ from ..case import get_case
 from .reference import _tight_run
 
 if TYPE_CHECKING:
-    from .plan import SweepPlan
+    from .plan import SweepPlan, Task
 
 
-def run_task(task: dict) -> dict:
+def run_task(task: Task) -> dict:
     """One run of the sweep (executed in a worker): its summary numbers and its coordinates on the
     comparison grid.  Any exception is recorded as the row's status, never raised."""
     try:
@@ -24,29 +24,25 @@ def run_task(task: dict) -> dict:
     return task_result(task, r)
 
 
-def run_of_task(task: dict):
+def run_of_task(task: Task):
     """The :class:`harness.simulate.Run` of a sweep task (exceptions propagate)."""
-    from ..simulate import run
-
-    _warm_case(task["case"], task["params"])
-    return run(task["case"], task["spec"], h=task["h"], params=task["params"],
-               output_dt=task["output_dt"], breakpoint_aware=task["breakpoint_aware"],
-               land_on_events=task.get("land_on_events", False))
+    _warm_case(task.run.case, task.run.param_dict)
+    return task.run.run()
 
 
-def task_error(task: dict, exc: BaseException) -> dict:
+def task_error(task: Task, exc: BaseException) -> dict:
     """The result record of a task whose run raised ``exc``."""
     msg = f"{type(exc).__name__}: {exc}".splitlines()[0]
-    return {"index": task["index"], "status": "error", "message": msg, "t": np.empty(0),
+    return {"index": task.index, "status": "error", "message": msg, "t": np.empty(0),
             "q": np.empty((0, 0))}
 
 
-def task_result(task: dict, r) -> dict:
+def task_result(task: Task, r) -> dict:
     """The result record of a task from its finished run ``r``."""
-    out = {"index": task["index"]}
+    out = {"index": task.index}
     t, q = np.asarray(r.t, float), np.asarray(r.q, float)
-    if task["h"] is not None:
-        keep = _on_grid(t, task["h"])
+    if task.run.h is not None:
+        keep = _on_grid(t, task.run.h)
         t, q = t[keep], q[keep]
     st = r.stats
     sizes = np.asarray(r.step_sizes, float)
@@ -77,17 +73,17 @@ def _warm_case(case: str, params) -> None:
 def _expected_cost(task) -> float:
     """A rough relative cost of a run (steps ~ 1/h, or ~ tol^(-1/8) for an adaptive solver), so that
     the longest runs start first and the pool's tail is short; results never depend on it."""
-    if task["h"] is not None:
-        return 1.0 / task["h"]
-    return 10.0 * task["tol"] ** (-1.0 / 8.0)
+    if task.run.h is not None:
+        return 1.0 / task.run.h
+    return 10.0 * task.tol ** (-1.0 / 8.0)
 
 
 def _map_local(tasks, jobs, progress):
     results = {}
     if jobs <= 1 or len(tasks) <= 1:
         for t in tasks:
-            results[t["index"]] = run_task(t)
-            progress.update(t["label"])
+            results[t.index] = run_task(t)
+            progress.update(t.label)
         return results
     from concurrent.futures import as_completed
 
@@ -98,12 +94,12 @@ def _map_local(tasks, jobs, progress):
         for f in as_completed(futs):
             t = futs[f]
             try:
-                results[t["index"]] = f.result()
+                results[t.index] = f.result()
             except Exception as exc:  # noqa: BLE001  (a worker that died)
-                results[t["index"]] = {"index": t["index"], "status": "error",
+                results[t.index] = {"index": t.index, "status": "error",
                                        "message": f"{type(exc).__name__}: {exc}".splitlines()[0],
                                        "t": np.empty(0), "q": np.empty((0, 0))}
-            progress.update(t["label"])
+            progress.update(t.label)
     return results
 
 
@@ -115,7 +111,7 @@ def _map_dask(tasks, scheduler, progress):
     try:
         tasks = sorted(tasks, key=_expected_cost, reverse=True)
         futs = client.map(run_task, tasks, pure=False)
-        labels = {f.key: t["label"] for f, t in zip(futs, tasks)}
+        labels = {f.key: t.label for f, t in zip(futs, tasks)}
         results = {}
         for f in as_completed(futs):
             try:
@@ -150,16 +146,16 @@ def _map_local_with_refs(plan: SweepPlan, progress):
                          f"{args[4]:g} s)" if key[1] == "reference" else f"reference check: {args[1]}")
             futs[pool.submit(tight_task, *args)] = ("ref", key, f"reference {args[1]}")
         for t in sorted(plan.tasks, key=_expected_cost, reverse=True):
-            futs[pool.submit(run_task, t)] = ("task", t, t["label"])
+            futs[pool.submit(run_task, t)] = ("task", t, t.label)
         for f in as_completed(futs):
             kind, what, label = futs[f]
             if kind == "ref":
                 ref_runs[what] = f.result()
             else:
                 try:
-                    results[what["index"]] = f.result()
+                    results[what.index] = f.result()
                 except Exception as exc:  # noqa: BLE001  (a worker that died)
-                    results[what["index"]] = task_error(what, exc)
+                    results[what.index] = task_error(what, exc)
             progress.update(label)
     return results, ref_runs
 
@@ -180,7 +176,7 @@ def _warm(setup, objs):
             pass
 
 
-def task_cost(task: dict, setup=None) -> float:
+def task_cost(task: Task, setup=None) -> float:
     """A rough cost of a task comparable across cases: :func:`_expected_cost` times the case's
     ``t_end`` and number of coordinates (ordering only; never changes a result)."""
     scale = 1.0 if setup is None else setup.t_end * setup.problem.n

@@ -4,11 +4,11 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass
-from typing import Any
-
+from typing import Any, Callable
 
 from .. import budget
 from ..case import InputError, SweepDefaults, case_key, get_case
+from ..runspec import RunSpec
 from .analysis import Sweep, _column_order, _orders, _row
 from .execute import _warm
 from .reference import CHECK_SOLVER, REFERENCE_SOLVER, prepare_reference
@@ -86,6 +86,19 @@ def _validate(solvers, jobs, executor, scheduler):
     return objs
 
 
+@dataclass(frozen=True)
+class Task:
+    """One run of a sweep: its :class:`harness.runspec.RunSpec`, the solver as swept (``solver``,
+    without the swept tolerance), the tolerance ``tol`` of an adaptive run (None: fixed step),
+    its position ``index`` in the table and a ``label`` for progress lines."""
+
+    index: int
+    label: str
+    solver: str
+    tol: float | None
+    run: RunSpec
+
+
 @dataclass
 class SweepPlan:
     """A sweep before its runs: the validated inputs, the reference preparations per grid
@@ -128,9 +141,9 @@ class SweepPlan:
         results = {}
         for t in self.tasks:
             try:
-                results[t["index"]] = task_result(t, run_for(t))
+                results[t.index] = task_result(t, run_for(t))
             except Exception as exc:  # noqa: BLE001  (a failed run is a row)
-                results[t["index"]] = task_error(t, exc)
+                results[t.index] = task_error(t, exc)
         return self.finish(results, ref_runs)
 
     def finish(self, results: dict, ref_runs: dict) -> "Sweep":
@@ -145,8 +158,8 @@ class SweepPlan:
         adaptive_grid = next(iter(self.groups))
         rows = []
         for t in self.tasks:
-            res = results[t["index"]]
-            ref = ref_of_h.get(t["h"], refs[adaptive_grid])
+            res = results[t.index]
+            ref = ref_of_h.get(t.run.h, refs[adaptive_grid])
             rows.append(_row(case_obj, p, t, res, ref, self.damp, self.omega, setup, dflt))
         table = pd.DataFrame(rows)
         orders = _orders(table, self.objs, refs, setup)
@@ -214,23 +227,22 @@ def plan_sweep(case, solvers=None, hs=None, params: dict | None = None, tols=Non
             for g in groups}
     adaptive_grid = next(iter(groups))
 
-    tasks, key = [], case_key(case_obj)
+    rows = []                                       # (solver, tol, label, RunSpec)
     for o in objs:
         if o.adaptive:
             # a spec that sets its own rtol is one run; otherwise the tolerances are swept
             own_tol = o.settings["rtol"] != o.params["rtol"].default
             for tol in ([o.settings["rtol"]] if own_tol else tols):
                 spec = o.spec if own_tol else make_solver(o.spec, rtol=tol, atol=dflt.atol_ratio * tol).spec
-                tasks.append(dict(case=key, params=params, spec=spec, solver=o.spec, h=None,
-                                  tol=tol, output_dt=adaptive_grid, breakpoint_aware=False,
-                                  land_on_events=False, label=f"{o.spec} tol={tol:g}"))
+                rows.append((o.spec, tol, f"{o.spec} tol={tol:g}",
+                             RunSpec.of(case_obj, spec, params, output_dt=adaptive_grid)))
         else:
             for h in sorted(hs, reverse=True):
-                tasks.append(dict(case=key, params=params, spec=o.spec, solver=o.spec, h=h,
-                                  tol=None, output_dt=None, breakpoint_aware=breakpoint_aware,
-                                  land_on_events=land_on_events, label=f"{o.spec} h={h:g}"))
-    for i, t in enumerate(tasks):
-        t["index"] = i
+                rows.append((o.spec, None, f"{o.spec} h={h:g}",
+                             RunSpec.of(case_obj, o.spec, params, h=h,
+                                        breakpoint_aware=breakpoint_aware,
+                                        land_on_events=land_on_events)))
+    tasks = [Task(i, label, solver, tol, spec) for i, (solver, tol, label, spec) in enumerate(rows)]
     return SweepPlan(case_obj, objs, params, p, setup, dflt, hs, tols, jobs, groups, refs, tasks,
                      damp, omega, executor, check, breakpoint_aware, land_on_events)
 
