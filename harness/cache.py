@@ -42,8 +42,7 @@ def generator_fingerprint() -> str:
 
         here = Path(__file__).parent
         h = hashlib.sha256(f"{__version__}|{GENERATOR_VERSION}|{sp.__version__}".encode())
-        for rel in ("nielsen.py", "codegen.py", "model.py", "laws.py", "problem.py", "fast/source.py",
-                    "fast/loops.py"):
+        for rel in ("nielsen.py", "codegen.py", "model.py", "laws.py", "problem.py", "fast/source.py"):
             try:
                 h.update((here / rel).read_bytes())
             except OSError:
@@ -53,15 +52,8 @@ def generator_fingerprint() -> str:
 
 
 def _law_text(law) -> str | None:
-    from .laws import Constant, PiecewisePolynomial, Smooth
-
-    if isinstance(law, Constant):
-        return f"Constant({float(law.c)!r})"
-    if isinstance(law, PiecewisePolynomial):
-        return f"PP({list(law._breaks)!r},{law._coeffs!r},{[float(o) for o in law._origins]!r})"
-    if isinstance(law, Smooth) and getattr(law, "expr", None) is not None:
-        return f"Smooth({sp.srepr(law.expr)},{sp.srepr(law.t_symbol)})"
-    return None
+    form = law.form()
+    return None if form is None else form.key_text()
 
 
 def model_key_text(model, form: str = "nielsen", mutate=None) -> str | None:

@@ -23,14 +23,54 @@ import numpy as np
 BREAKPOINT_TOL = 1e-9
 
 
+@dataclass(frozen=True)
+class LawForm:
+    """The public description of a law, from which code is generated and cache keys are made.
+
+    ``kind``: ``constant`` (the value ``c``), ``piecewise`` (interior ``breaks`` [s]; piece ``k``
+    is ``sum_j coeffs[k][j] (t - origins[k])^j``, ascending powers) or ``expression`` (a sympy
+    ``expr`` in ``t_symbol``, no breakpoints).  The generated code reproduces
+    :meth:`TimeLaw.evaluate` with the same comparisons (``piecewise``: bit for bit).
+    """
+
+    kind: str
+    c: float = 0.0
+    breaks: tuple = ()
+    coeffs: tuple = ()
+    origins: tuple = ()
+    expr: object = None
+    t_symbol: object = None
+
+    @property
+    def degree(self) -> int:
+        """The highest polynomial degree of a ``piecewise`` law (0 for a constant)."""
+        return max(len(cs) for cs in self.coeffs) - 1 if self.kind == "piecewise" else 0
+
+    def key_text(self) -> str:
+        """A canonical text of the numbers (part of the code cache's key)."""
+        if self.kind == "constant":
+            return f"Constant({float(self.c)!r})"
+        if self.kind == "piecewise":
+            return f"PP({list(self.breaks)!r},{list(self.coeffs)!r},{[float(o) for o in self.origins]!r})"
+        import sympy as sp
+
+        return f"Smooth({sp.srepr(self.expr)},{sp.srepr(self.t_symbol)})"
+
+
 class TimeLaw:
     """Base class: a piecewise smooth law ``x(t)``.
 
     Subclasses provide ``_breaks`` (sorted interior breakpoints, s) and ``_piece(k, t)`` returning
     ``(x, x', x'')`` of piece ``k`` at time ``t``; piece ``k`` covers ``[_breaks[k-1], _breaks[k])``.
+    A subclass with a :meth:`form` gets generated (fused and compiled) code; without one the
+    problem evaluates it through :meth:`evaluate`.
     """
 
     _breaks: tuple = ()
+
+    def form(self) -> LawForm | None:
+        """The law's :class:`LawForm`, or None if it has no generated form."""
+        return None
 
     def breakpoints(self, t0: float = -math.inf, t1: float = math.inf) -> list[float]:
         """Breakpoints strictly inside ``(t0, t1)``, in s."""
@@ -93,6 +133,9 @@ class Constant(TimeLaw):
     def _piece(self, k, t):
         return (float(self.c), 0.0, 0.0)
 
+    def form(self):
+        return LawForm("constant", c=float(self.c))
+
     def describe(self):
         return f"constant {self.c:g}"
 
@@ -117,6 +160,10 @@ class PiecewisePolynomial(TimeLaw):
         self._coeffs = [tuple(float(c) for c in cs) for cs in coeffs]
         self._origins = tuple(origins) if origins is not None else (0.0,) + self._breaks
         self._label = label
+
+    def form(self):
+        return LawForm("piecewise", breaks=self._breaks, coeffs=tuple(self._coeffs),
+                       origins=tuple(self._origins))
 
     def _piece(self, k, t):
         cs = self._coeffs[k]
@@ -202,6 +249,11 @@ class Smooth(TimeLaw):
 
     def _piece(self, k, t):
         return tuple(float(f(t)) for f in self._fns)
+
+    def form(self):
+        if getattr(self, "expr", None) is None:
+            return None
+        return LawForm("expression", expr=self.expr, t_symbol=self.t_symbol)
 
     def describe(self):
         return self._label

@@ -31,7 +31,7 @@ import sympy as sp
 from . import nielsen
 from .case import get_case
 from .model import Model
-from .problem import Problem, _compile_accel, _compile_eom, _compile_gaps, _compile_post, compile_model
+from .problem import Problem
 
 #: the tight solver of the detection runs
 SOLVER = "DOP853:rtol=1e-10:atol=1e-10"
@@ -141,26 +141,9 @@ def mutate_equations(eq: nielsen.Equations, model: Model, name: str, *, skew=Non
 
 
 def compile_equations(model: Model, eq: nielsen.Equations, share: Problem | None = None) -> Problem:
-    """A :class:`harness.problem.Problem` from given equations (as ``compile_model`` does after
-    deriving).  ``share``: a problem of the same model whose post-processing, gap and ``eom``
-    functions are reused (they depend on the correct ``T, V`` only, apart from ``M`` in ``T_rel``),
-    so that only the acceleration function is generated anew."""
-    t0 = time.perf_counter()
-    n = len(eq.S.q)
-    p = Problem(model=model, eq=eq, n=n, names=[s.name for s in model.q],
-                law_names=[ls.name for ls in model.laws],
-                contact_names=[c.name for c in model.contacts],
-                output_names=list(model.outputs), stop_names=[s.name for s in model.stops],
-                stop_status=[s.status for s in model.stops])
-    p._accel = _compile_accel(eq, n)
-    if share is not None:
-        p._eom, p._post, p._gaps = share._eom, share._post, share._gaps
-    else:
-        p._eom = _compile_eom(eq, n)
-        p._post = _compile_post(eq, model, n)
-        p._gaps = _compile_gaps(eq, model, n) if model.contacts else None
-    p.generation_s = time.perf_counter() - t0
-    return p
+    """A :class:`harness.problem.Problem` from given equations (:meth:`Problem.from_equations`):
+    ``share`` reuses a clean problem's post-processing, gap and ``eom`` functions."""
+    return Problem.from_equations(model, eq, share=share)
 
 
 def random_states(problem: Problem, q0, t_end: float, k: int, rng):

@@ -24,10 +24,9 @@ import sympy as sp
 from .codegen import compile_source, emit_block, emit_spd_solve, make_function
 from .model import Model, ModelError
 from .nielsen import Equations, derive
+from solvers.errors import SingularMassMatrix  # noqa: F401 (re-exported: harness.problem.SingularMassMatrix)
 
 
-class SingularMassMatrix(ArithmeticError):
-    """The mass matrix is not positive definite at the state (a degenerate model or a blow-up)."""
 
 
 @dataclass
@@ -54,7 +53,52 @@ class Problem:
     #: numba module source (:func:`harness.fast.source.numba_module`) and the disk-cache key text
     _numba_src: object = field(repr=False, default=None)
     _cache_text: object = field(repr=False, default=None)
+    _step_fns: object = field(repr=False, default=None)
     cache_hit: bool = False
+
+    # -- what was generated ---------------------------------------------------------------------
+    @property
+    def generated(self) -> dict | None:
+        """Namespace of the generated plain-Python module (:func:`harness.fast.source.python_module`),
+        None if the model has a law without generated form."""
+        return self._fast
+
+    @property
+    def numba_source(self) -> str | None:
+        """Source of the model's numba kernels (:func:`harness.fast.source.numba_module`), or None."""
+        return self._numba_src
+
+    @property
+    def cache_key_text(self) -> str | None:
+        """The code cache's key text of this problem (:func:`harness.cache.model_key_text`), or None."""
+        return self._cache_text
+
+    @classmethod
+    def from_equations(cls, model: Model, eq: Equations, share: "Problem | None" = None) -> "Problem":
+        """A problem from given equations of ``model`` (e.g. seeded errors of
+        :func:`harness.mutation.mutate_equations`), compiled without the disk cache.
+
+        ``share``: a problem of the same model whose post-processing, gap and ``eom`` functions are
+        reused (they depend on the correct ``T, V, f`` only, apart from ``M`` in ``T_rel``), so that
+        only the acceleration function is generated anew."""
+        import time
+
+        t0 = time.perf_counter()
+        n = len(eq.S.q)
+        p = cls(model=model, eq=eq, n=n, names=[s.name for s in model.q],
+                law_names=[ls.name for ls in model.laws],
+                contact_names=[c.name for c in model.contacts],
+                output_names=list(model.outputs), stop_names=[s.name for s in model.stops],
+                stop_status=[s.status for s in model.stops])
+        p._accel = _compile_accel(eq, n)
+        if share is not None:
+            p._eom, p._post, p._gaps = share._eom, share._post, share._gaps
+        else:
+            p._eom = _compile_eom(eq, n)
+            p._post = _compile_post(eq, model, n)
+            p._gaps = _compile_gaps(eq, model, n) if model.contacts else None
+        p.generation_s = time.perf_counter() - t0
+        return p
 
     # -- laws and contacts ---------------------------------------------------------------------
     def law_values(self, t: float, select: float | None = None) -> list:
@@ -85,6 +129,13 @@ class Problem:
 
     def breakpoints(self, t0: float, t1: float) -> list:
         return self.model.breakpoints(t0, t1)
+
+    def step_functions(self):
+        """The model's functions in the kernel form of :class:`solvers.base.StepKernel`, interpreted
+        (plain Python on the generated code; numpy's ``solve``).  Built once per problem."""
+        if self._step_fns is None:
+            self._step_fns = _step_functions(self)
+        return self._step_fns
 
     # -- first-order form ----------------------------------------------------------------------
     def accel(self, t, y, lv, J):
@@ -210,6 +261,90 @@ class Problem:
         nb = len(self.model.bodies)
         return (f"mass of body {self.model.bodies[i].name!r}" if i < nb
                 else f"inertia of body {self.model.bodies[i - nb].name!r}")
+
+
+_ARITH = (ValueError, ZeroDivisionError, OverflowError)
+
+
+def _step_functions(p: Problem):
+    """:meth:`Problem.step_functions`: wrappers writing into ``out`` and returning a code."""
+    from types import SimpleNamespace
+
+    from .fast.linalg import solve_interpreted
+
+    n, nc, ns = p.n, len(p.contact_names), len(p.stop_names)
+    fast = p._fast
+
+    def contacts(t, y, lv, J, jfree):
+        return p.contact_state(t, y, lv) if jfree else J.tolist()
+
+    if fast is not None:
+        f_rhs, f_eom, f_gaps, f_stops = fast["rhs"], fast["eom_at"], fast.get("gaps_at"), fast.get("stops_at")
+
+        def rhs(t, y, sel, J, jfree, out):
+            try:
+                out[:] = f_rhs(t, y.tolist(), sel, None if jfree else J.tolist(), jfree)
+            except _ARITH:
+                return 1
+            return 0
+
+        def eom(t, y, sel, J, jfree, out):
+            try:
+                out[:] = f_eom(t, y.tolist(), sel, None if jfree else J.tolist(), jfree)
+            except _ARITH:
+                out[:] = math.nan
+                return 1
+            return 0
+
+        def gaps(t, y, sel, out):
+            if nc:
+                out[:nc] = f_gaps(t, y.tolist(), sel)
+            return 0
+
+        def stops(t, y, sel, out):
+            if ns:
+                out[:ns] = f_stops(t, y.tolist(), sel)
+            return 0
+    else:
+        def rhs(t, y, sel, J, jfree, out):
+            try:
+                out[:] = p.rhs(t, y, None if jfree else J.tolist(), sel)
+            except (SingularMassMatrix, *_ARITH):
+                return 1
+            return 0
+
+        def eom(t, y, sel, J, jfree, out):
+            lv = p.law_values(t, sel)
+            try:
+                out[:] = p._eom(t, y.tolist(), lv, contacts(t, y, lv, J, jfree))
+            except _ARITH:
+                out[:] = math.nan
+                return 1
+            return 0
+
+        def gaps(t, y, sel, out):
+            if nc:
+                out[:nc] = p.gaps(t, y, p.law_values(t, sel))
+            return 0
+
+        def stops(t, y, sel, out):
+            if ns:
+                out[:ns] = p.stop_values(t, y, p.law_values(t, sel))
+            return 0
+
+    def jac(t, y, a, sel, J, jfree, out):
+        if p._jac is None:
+            p._jac = _cached_jacobians(p)
+        lv = p.law_values(t, sel)
+        try:
+            out[:] = p._jac(t, list(y[:2 * n]), list(a), lv, contacts(t, list(y[:2 * n]), lv, J, jfree))
+        except _ARITH:
+            out[:] = math.nan
+            return 1
+        return 0
+
+    return SimpleNamespace(rhs=rhs, eom=eom, jac=jac, gaps=gaps, stops=stops, solve=solve_interpreted,
+                           n=n, m=2 * n + 2, nc=nc, ns=ns)
 
 
 def _mass_function(p: Problem):
@@ -365,7 +500,7 @@ def compile_model(model: Model, form: str = "nielsen", mutate: dict | None = Non
         try:
             blocks = source.Blocks(eq, model)
             entry = {"python": source.python_module(blocks),
-                     "numba": source.numba_module(blocks, _loops_text())}
+                     "numba": source.numba_module(blocks)}
             cache.store(text, entry)
         except source.Unsupported:
             entry = None
@@ -386,8 +521,3 @@ def compile_model(model: Model, form: str = "nielsen", mutate: dict | None = Non
     p.generation_s = time.perf_counter() - t0
     return p
 
-
-def _loops_text():
-    from .fast.loops import LOOPS
-
-    return LOOPS

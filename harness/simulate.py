@@ -33,10 +33,13 @@ from typing import Any
 
 import numpy as np
 
+from solvers.base import StepKernel
+from solvers.errors import ConvergenceError, SingularMassMatrix
+
 from . import checking
 from .case import Case, InputError, Setup, get_case
-from .problem import Problem, SingularMassMatrix
-from solvers.base import ConvergenceError
+from .fast import skeleton
+from .problem import Problem
 
 #: stop a run whose contacts switch more often than this (chattering)
 MAX_EVENTS = 20000
@@ -47,7 +50,8 @@ MISS_SAMPLES = 4
 
 
 class Evaluator:
-    """The problem as a solver sees it: the current segment's mode applied, evaluations counted.
+    """The problem as a solver sees it (:class:`solvers.base.Evaluator`): the current segment's
+    mode applied, evaluations counted.
 
     ``J``: contact states frozen for the segment (None: from each stage's state); ``select``: the
     time whose law pieces apply (None: each evaluation at its own time).
@@ -56,6 +60,7 @@ class Evaluator:
     def __init__(self, problem: Problem):
         self.problem = problem
         self.n = problem.n
+        self.n_contacts = len(problem.contact_names)
         self.J = None
         self.select = None
         self.dense = True
@@ -113,6 +118,29 @@ class Evaluator:
 
     def stop_values(self, t, y):
         return self.problem.stop_values(t, y, self.problem.law_values(t, self.select))
+
+    def energies(self, t, y, qdd, relative=False):
+        """``(T, V, V_g, V_s, T_rel)`` [J] in the segment's mode (not counted)."""
+        p, n = self.problem, self.n
+        lv, J = self._lv_J(t, y[:n], y[n:2 * n])
+        T, V, Vg, Vs = (float(x) for x in p.post(t, y, list(qdd), lv, J)[:4])
+        Trel = 0.0
+        if relative:
+            M, _ = p.mass_matrix_and_rhs(t, y[:n], y[n:2 * n], lv, J)
+            v = np.asarray(y[n:2 * n])
+            Trel = 0.5 * float(v @ M @ v)
+        return T, V, Vg, Vs, Trel
+
+    @staticmethod
+    def dynamic_energy_scale(T_rel):
+        return checking.dynamic_energy_scale(T_rel)
+
+    def step_functions(self):
+        return self.problem.step_functions()
+
+    def count(self, rhs=0, jac=0):
+        self.n_rhs += rhs
+        self.n_jac += jac
 
 
 @dataclass
@@ -200,34 +228,6 @@ def _check_positive(name, value):
         raise InputError(f"{name} must be a finite number > 0, got {value!r}")
 
 
-def _hermite_gap_root(problem, ev, t0, y0, t1, y1, idx, n):
-    """Time in (t0, t1) where gap ``idx`` crosses zero, on the cubic Hermite interpolant of q."""
-    h = t1 - t0
-    q0, v0, q1, v1 = y0[:n], y0[n:2 * n], y1[:n], y1[n:2 * n]
-
-    def yat(s):
-        th = (s - t0) / h
-        h00 = 2 * th**3 - 3 * th**2 + 1
-        h10 = th**3 - 2 * th**2 + th
-        h01 = -2 * th**3 + 3 * th**2
-        h11 = th**3 - th**2
-        q = h00 * q0 + h10 * h * v0 + h01 * q1 + h11 * h * v1
-        return np.concatenate([q, np.zeros(n + 2)])
-
-    g0 = ev.gaps(t0, yat(t0))[idx]
-    lo, hi = t0, t1
-    for _ in range(100):
-        mid = 0.5 * (lo + hi)
-        gm = ev.gaps(mid, yat(mid))[idx]
-        if (gm > 0) == (g0 > 0):
-            lo = mid
-        else:
-            hi = mid
-        if hi - lo < 1e-14 * max(1.0, abs(t1)):
-            break
-    return hi
-
-
 def _deflated_gap(ev, i, t0, y0, n):
     """Event function of gap ``i`` for a segment that starts on its own zero at ``t0``.
 
@@ -250,6 +250,7 @@ def _deflated_gap(ev, i, t0, y0, n):
     return fn
 
 
+_event = skeleton._event
 _CHATTER = f"more than {MAX_EVENTS} contact switches (chattering)"
 
 
@@ -317,126 +318,6 @@ def _missed_switch(ev, J, res, t0, switched):
     return None
 
 
-def _state_J(problem, t, y, h):
-    """Contact states at the start of a step; a gap at zero (just landed) takes the side it moves to."""
-    n = problem.n
-    u = problem.gaps(t, y)
-    if not u:
-        return ()
-    y_ahead = np.array(y, float)
-    y_ahead[:n] += 1e-6 * h * y_ahead[n:2 * n]
-    u2 = problem.gaps(t + 1e-6 * h, y_ahead)
-    J = []
-    for a, b in zip(u, u2):
-        if abs(a) < 1e-13:
-            J.append(1.0 if b > a else 0.0)
-        else:
-            J.append(1.0 if a > 0 else 0.0)
-    return J
-
-
-class _Diverged(Exception):
-    pass
-
-
-def _fixed_step_loop(setup: Setup, solver, ev: Evaluator, h: float, t_end: float,
-                     breakpoint_aware: bool, land_on_events: bool, progress):
-    problem = setup.problem
-    n = problem.n
-    y0 = np.concatenate([setup.q0, setup.qd0, [0.0, 0.0]])
-    N = int(round(t_end / h))
-    ts, ys = [0.0], [y0.copy()]
-    events = []
-    status, message = "ok", ""
-    try:
-        state = solver.start(ev, 0.0, y0)
-    except (SingularMassMatrix, OverflowError, ZeroDivisionError, FloatingPointError):
-        return (np.array(ts), np.array(ys), events, "diverged",
-                "singular mass matrix or overflow at t = 0 s", {"n_steps": 0, "n_rejected": 0}, None)
-    split = breakpoint_aware or land_on_events
-    bps = problem.breakpoints(0.0, N * h + 0.5 * h) if split else []
-    gaps_prev = problem.gaps(0.0, y0)
-    landed = None  # (contact, state) of a switch the last step was cut to land on
-    n_steps = 0
-    t_last_print = time.perf_counter()
-    for k in range(N):
-        ta, tb = k * h, (k + 1) * h
-        cuts = [b for b in bps if ta + 1e-12 < b < tb - 1e-12]
-        edges = [ta] + cuts + [tb]
-        try:
-            for a, b in zip(edges[:-1], edges[1:]):
-                sub_t = a
-                while sub_t < b - 1e-13:
-                    hh = b - sub_t
-                    if split:
-                        ev.select = sub_t + 0.5 * hh
-                    if land_on_events:
-                        ev.J = _state_J(problem, sub_t, state.y, hh)
-                        if landed is not None:
-                            # the step ended on a located switch: the RK state's gap is only
-                            # near zero (either side), so apply the flip instead of re-reading it
-                            ev.J[landed[0]] = landed[1]
-                            landed = None
-                    new = solver.step(ev, sub_t, state, hh)
-                    n_steps += 1
-                    if not np.all(np.isfinite(new.y)):
-                        raise _Diverged(sub_t + hh)
-                    t_new = sub_t + hh
-                    if land_on_events and problem.contact_names:
-                        u_new = problem.gaps(t_new, new.y)
-                        J_new = [1.0 if u > 0 else 0.0 for u in u_new]
-                        flips = [i for i, (j0, j1) in enumerate(zip(ev.J, J_new)) if j0 != j1]
-                        if flips:
-                            # land on the earliest switch in this step
-                            roots = [(_hermite_gap_root(problem, ev, sub_t, state.y, t_new, new.y, i, n), i)
-                                     for i in flips]
-                            t_star, i_star = min(roots)
-                            if t_star - sub_t > 1e-12 * max(1.0, h):
-                                new = solver.step(ev, sub_t, state, t_star - sub_t)
-                                n_steps += 1
-                                t_new = t_star
-                            events.append(_event(t_new, problem.contact_names[i_star],
-                                                 "opening" if ev.J[i_star] > 0 else "closing"))
-                            landed = (i_star, 0.0 if ev.J[i_star] > 0 else 1.0)
-                    state = new
-                    sub_t = t_new
-                    ts.append(sub_t)
-                    ys.append(state.y.copy())
-        except ConvergenceError as exc:
-            status, message = "failed", f"{exc} (failed at t = {exc.t:.6g} s)"
-            break
-        except (_Diverged, SingularMassMatrix, OverflowError, ZeroDivisionError, FloatingPointError) as exc:
-            t_bad = exc.args[0] if isinstance(exc, _Diverged) else ta
-            status, message = "diverged", f"non-finite state or singular mass matrix at t = {t_bad:.6g} s"
-            break
-        ts[-1] = tb  # the grid is t_n = n h exactly (no accumulated round-off)
-        if not land_on_events and problem.contact_names:
-            g = problem.gaps(tb, state.y)
-            for i, (u0, u1) in enumerate(zip(gaps_prev, g)):
-                if (u0 > 0) != (u1 > 0):
-                    frac = u0 / (u0 - u1) if u0 != u1 else 1.0
-                    events.append(_event(ta + frac * h, problem.contact_names[i],
-                                         "opening" if u0 > 0 else "closing", located=False))
-            gaps_prev = g
-        if problem.stop_names:
-            sv = problem.stop_values(tb, state.y)
-            hit = [i for i, s in enumerate(sv) if s >= 0]
-            if hit:
-                status = problem.stop_status[hit[0]]
-                message = (f"{problem.stop_names[hit[0]]} at t = {tb:.6g} s (first step point past it); "
-                           f"state {problem.describe_state(state.y)}")
-                break
-        if progress and time.perf_counter() - t_last_print > 1.0:
-            progress(tb, t_end)
-            t_last_print = time.perf_counter()
-    return (np.array(ts), np.array(ys), events, status, message,
-            {"n_steps": n_steps, "n_rejected": 0}, None)
-
-
-def _event(t, contact, kind, located=True):
-    return {"t": float(t), "contact": contact, "kind": kind, "located": located}
-
-
 def _adaptive_loop(setup: Setup, solver, ev: Evaluator, t_end: float, progress):
     problem = setup.problem
     y = np.concatenate([setup.q0, setup.qd0, [0.0, 0.0]])
@@ -450,6 +331,7 @@ def _adaptive_loop(setup: Setup, solver, ev: Evaluator, t_end: float, progress):
     n_steps = n_rej = 0
     nc = len(problem.contact_names)
     switched = None  # (contact index, time) of the switch the current segment starts at
+    carry, run_stats = None, {}  # what the solver carries between segments, its statistics
     while t < t_end - 1e-14:
         seg_end = next(b for b in edges if b > t + 1e-14)
         ev.select = 0.5 * (t + seg_end)
@@ -469,12 +351,15 @@ def _adaptive_loop(setup: Setup, solver, ev: Evaluator, t_end: float, progress):
             fn.direction = 1.0
             evs.append(fn)
         try:
-            res = solver.integrate(ev, t, y, seg_end, evs)
+            res = solver.integrate(ev, t, y, seg_end, evs,
+                                   **({} if carry is None else {"carry": carry}))
         except (SingularMassMatrix, OverflowError, ZeroDivisionError, FloatingPointError):
             status, message = "diverged", f"singular mass matrix or overflow after t = {t:.6g} s"
             break
         n_steps += res.n_steps
         n_rej += res.n_rejected
+        carry = getattr(res, "carry", None)
+        run_stats = getattr(res, "stats", None) or run_stats
         miss = (_missed_switch(ev, J, res, t, switched)
                 if nc and res.status != "failed" and np.all(np.isfinite(res.y[-1])) else None)
         if miss is not None:
@@ -523,46 +408,76 @@ def _adaptive_loop(setup: Setup, solver, ev: Evaluator, t_end: float, progress):
         if progress:
             progress(t, t_end)
     return (np.array(ts), np.array(ys), events, status, message,
-            {"n_steps": n_steps, "n_rejected": n_rej}, dense)
+            {"n_steps": n_steps, "n_rejected": n_rej, "run_stats": run_stats}, dense)
 
 
-# ---------------------------------------------------------------------------------------------
-def _postprocess(problem: Problem, ts, ys):
-    """Energies, C and the case outputs at each sample (contacts from the state, laws at t)."""
-    n = problem.n
-    m = len(ts)
-    T = np.empty(m)
-    V = np.empty(m)
-    Vg = np.empty(m)
-    Vs = np.empty(m)
-    T2 = np.empty(m)
-    outs = np.empty((m, len(problem.output_names)))
-    no = len(problem.output_names)
-    for k in range(m):
-        t, y = float(ts[k]), ys[k]
-        lv = problem.law_values(t)
-        J = problem.contact_state(t, y, lv)
+def _identity(fn):
+    return fn
+
+
+def _state_kernel(solver, ev):
+    """The loop skeleton's kernel functions for a solver without a kernel (rule 3 of
+    :mod:`solvers.base`): its ``start``/``step`` called through the evaluator, interpreted."""
+    failure = {}
+
+    def alloc(y0, par):
+        return [None, None]
+
+    def start(ws, t0, y0, par, stats):
         try:
-            qdd, _, _ = problem.accel(t, y, lv, J)
-        except (SingularMassMatrix, OverflowError, ValueError):
-            qdd = [math.nan] * n
+            ws[0] = solver.start(ev, t0, y0.copy())
+        except (SingularMassMatrix, OverflowError, ZeroDivisionError, FloatingPointError):
+            return 2
+        return 0
+
+    def step(ws, par, stats, t, y, h, sel, split, J, jfree, ynew):
+        ev.select = sel if split else None
+        ev.J = None if jfree else J[:ev.n_contacts].tolist()
         try:
-            vals = problem.post(t, y, qdd, lv, J)
-            M, _ = problem.mass_matrix_and_rhs(t, y[:n], y[n:2 * n], lv, J)
-        except (OverflowError, ValueError, ZeroDivisionError):
-            vals = [math.nan] * (4 + no + len(problem.stop_names))
-            M = np.full((n, n), math.nan)
-        T[k], V[k], Vg[k], Vs[k] = vals[:4]
-        outs[k] = vals[4:4 + no]
-        v = np.asarray(y[n:2 * n])
-        T2[k] = 0.5 * v @ M @ v
-    E = checking.energy(T, V)
-    ZT, Z = ys[:, 2 * n], ys[:, 2 * n + 1]
-    C = checking.checking_function(E, ZT, Z)
-    cols = {"T": T, "V": V, "E": E, "Z_T": ZT, "Z": Z, "C": C, "V_g": Vg, "V_s": Vs, "T_rel": T2}
-    for j, nm in enumerate(problem.output_names):
-        cols[nm] = outs[:, j]
-    return cols
+            new = solver.step(ev, t, ws[0], h)
+        except ConvergenceError as exc:
+            failure["exc"] = exc
+            return 4
+        except (SingularMassMatrix, OverflowError, ZeroDivisionError, FloatingPointError):
+            return 2
+        ynew[:] = new.y
+        ws[1] = new
+        return 0
+
+    def commit(ws, par, y, h):
+        ws[0] = ws[1]
+
+    return (alloc, start, step, commit), (lambda code, t, h: failure["exc"])
+
+
+#: the kernel of solvers that have none: their start/step (no counters of its own)
+_STATE_KERNEL = StepKernel("state", None, stats=())
+
+
+def _fixed_step(setup: Setup, solver, ev: Evaluator, h: float, t_end: float, breakpoint_aware: bool,
+                land_on_events: bool, runner):
+    """A fixed-step run on the loop skeleton (:mod:`harness.fast.skeleton`): the compiled loop of
+    ``runner``, or the interpreted one with the solver's kernel (or its start/step)."""
+    problem = setup.problem
+    y0 = np.concatenate([setup.q0, setup.qd0, [0.0, 0.0]])
+    kernel = getattr(solver, "kernel", None)
+    if runner is not None:
+        loop, par, failure = runner.loop, runner.par, solver.kernel_failure
+    elif kernel is not None:
+        fns = problem.step_functions()
+        loop = skeleton.make_loop(kernel.make(fns, _identity), fns, _identity)
+        par, failure = solver.kernel_params(), solver.kernel_failure
+    else:
+        kernel = _STATE_KERNEL
+        kfns, failure = _state_kernel(solver, ev)
+        loop, par = skeleton.make_loop(kfns, problem.step_functions(), _identity), np.zeros(0)
+    ts, ys, events, status, message, n_steps, kstats = skeleton.run_loop(
+        problem, loop, kernel, par, y0, h, t_end, breakpoint_aware, land_on_events, failure)
+    ev.count(rhs=int(kstats.pop("n_rhs", 0)), jac=int(kstats.pop("n_jac", 0)))
+    st = {"n_steps": n_steps, "n_rejected": 0}
+    if kernel is not _STATE_KERNEL:
+        st["run_stats"] = solver.run_stats(kstats)
+    return ts, ys, events, status, message, st, None
 
 
 def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: float | None = None,
@@ -652,23 +567,20 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
     # step (_missed_switch) evaluates the gaps on it
     ev.dense = output_dt is not None or (bool(problem.contact_names) and MISS_SAMPLES > 0)
     wall0 = time.perf_counter()
-    if runner is not None:
-        ts, ys, events, status, message, st, dense, ev.n_rhs = runner(setup, h, t_end, breakpoint_aware)
-    elif slv.adaptive:
+    if slv.adaptive:
         ts, ys, events, status, message, st, dense = _adaptive_loop(setup, slv, ev, t_end, progress)
     else:
-        ts, ys, events, status, message, st, dense = _fixed_step_loop(
-            setup, slv, ev, h, t_end, breakpoint_aware, land_on_events, progress)
+        ts, ys, events, status, message, st, dense = _fixed_step(
+            setup, slv, ev, h, t_end, breakpoint_aware, land_on_events, runner)
     wall = time.perf_counter() - wall0
-    if runner is not None:
-        ev.n_jac = runner.n_jac
+    run_stats = st.pop("run_stats", {})
     stats = {**st, "n_rhs": ev.n_rhs, "n_jac": ev.n_jac, "wall_s": wall,
              "h": h, "breakpoint_aware": bool(breakpoint_aware), "land_on_events": bool(land_on_events),
              "backend": "python" if runner is None and not hasattr(ev, "jit_s") else "numba"}
     if runner is not None or hasattr(ev, "jit_s"):
         stats.update(jit_s=(runner or ev).jit_s, load_s=(runner or ev).load_s)
-    stats.update((runner.last_stats if runner is not None else getattr(slv, "last_stats", {})) or {})
-    postprocess = dispatch.postprocessor(problem, runner, _postprocess)
+    stats.update(run_stats)
+    postprocess = dispatch.postprocessor(problem, runner)
 
     step_cols = postprocess(problem, ts, ys)
     n = problem.n

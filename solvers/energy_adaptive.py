@@ -7,7 +7,7 @@ integrated with the run; contact states and law pieces of the segment), and
 
 * **halves** the step and retakes it while the run's measure after the step exceeds ``eps``
   (``delta_E = sup|C| / sup max(|E|, |Z_T|, |Z|)``, or with ``measure=delta_K`` the oracle's
-  ``delta_K``, whose scale :func:`harness.checking.dynamic_energy_scale` is applied to the running
+  ``delta_K``, whose scale (``ev.dynamic_energy_scale``, the oracle's) is applied to the running
   ``sup T_rel`` and ``V_s`` range), or while the growth of ``|C|`` over the step exceeds its share of the
   budget, ``|C_{n+1} - C_n| > safety * eps * S * h / t_ref`` (``S`` the running scale of the measure,
   ``t_ref`` the setting or, by default, the end of the current segment measured from ``t = 0``);
@@ -16,17 +16,17 @@ integrated with the run; contact states and law pieces of the segment), and
   per step goes as ``h^5`` or faster), while the run's measure is below ``eps / 2``; an accepted step
   never shrinks the next one.
 
-The steps are :func:`solvers.rk4.rk4_increment` added with :func:`solvers.rk4.compensated_add` (as
-``rk4``'s default), so that a small ``eps`` is not met by round-off growing with the step count.
+The steps are RK4's kernel added with the compensated sum (:func:`solvers.rk4.compensated_rk4_step`,
+as ``rk4``'s default), so that a small ``eps`` is not met by round-off growing with the step count.
 
 The first trial step is automatic (``0.01 |y| / |y'|`` at the start, as scipy's first guess) unless
-``h0`` is set: no a-priori step size is needed.  ``last_stats`` (merged into ``Run.stats``) reports the measure reached
+``h0`` is set: no a-priori step size is needed.  ``SegmentResult.stats`` (merged into ``Run.stats``) reports the measure reached
 (``energy_measure``), ``eps``, the smallest and largest step used and the number of halvings; the
 steps themselves are ``Run.step_sizes``.
 
 It is an :class:`solvers.base.AdaptiveSolver`: the driver restarts it at law breakpoints and contact
-switches; the run's ``E(0)``, ``sup|C|`` and scale are carried from one segment to the next (a run
-starts at ``t0 = 0``).  Events are handled as ``solve_ivp`` does: after each accepted step the event
+switches; the run's ``E(0)``, ``sup|C|``, scale and step are carried from one segment to the next in
+``SegmentResult.carry`` (rule 4 of :mod:`solvers.base`).  Events are handled as ``solve_ivp`` does: after each accepted step the event
 functions are evaluated, a sign change in the event's ``direction`` (0: either) is located by Brent's
 method on the step's cubic Hermite interpolant, and the first terminal one ends the segment; the dense
 output is the piecewise cubic Hermite interpolant of the accepted steps.  Non-terminal events are not
@@ -40,11 +40,9 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
-from harness import checking
-from harness.problem import SingularMassMatrix
-
 from .base import AdaptiveSolver, Param, SegmentResult, positive, register
-from .rk4 import compensated_add, rk4_increment
+from .errors import SingularMassMatrix
+from .rk4 import compensated_rk4_step
 
 
 def _hermite(t0, y0, f0, t1, y1, f1, s):
@@ -96,11 +94,6 @@ class RK4Energy(AdaptiveSolver):
                         "fraction of the budget a step may use"),
     }
 
-    def __init__(self, **settings):
-        super().__init__(**settings)
-        self._run = None
-        self.last_stats = {}
-
     # -- the run's energy bookkeeping ----------------------------------------------------------
     def _sample(self, ev, t, y, qdd):
         """``(E, Z_T, Z, T_rel, V_s)`` at one state, as the driver's post-processing computes them but
@@ -108,53 +101,42 @@ class RK4Energy(AdaptiveSolver):
         contact switch then sees the smooth continuation, not the jump of ``V_s`` a flipped state would
         add (which no step size could make small, and would stall the controller before the switch).
         On the accepted points, which never lie past a switch, both give the same values."""
-        p = ev.problem
         n = ev.n
-        lv = p.law_values(t, ev.select)
-        J = ev.J if ev.J is not None else p.contact_state(t, y, lv)
-        vals = p.post(t, y, list(qdd), lv, J)
-        T, V, _, Vs = (float(x) for x in vals[:4])
-        Trel = 0.0
-        if self.settings["measure"] == "delta_K":
-            M, _ = p.mass_matrix_and_rhs(t, y[:n], y[n:2 * n], lv, J)
-            v = np.asarray(y[n:2 * n])
-            Trel = 0.5 * float(v @ M @ v)
+        T, V, _, Vs, Trel = ev.energies(t, y, qdd, relative=self.settings["measure"] == "delta_K")
         return T + V, float(y[2 * n]), float(y[2 * n + 1]), Trel, Vs
 
     def _start_run(self, ev, t0, y0, f0):
         E, ZT, Z, Trel, Vs = self._sample(ev, t0, y0, f0[ev.n:2 * ev.n])
-        self._run = {"E0": E, "supC": 0.0, "C": ZT + Z, "scaleE": max(abs(E), abs(ZT), abs(Z)),
+        return {"E0": E, "supC": 0.0, "C": ZT + Z, "scaleE": max(abs(E), abs(ZT), abs(Z)),
                      "supT": abs(Trel), "Vmin": Vs, "Vmax": Vs, "h": None,
                      "h_used_min": math.inf, "h_used_max": 0.0, "n_halvings": 0}
 
-    def _after(self, sample):
-        """``(C, supC, scale)`` of the run if ``sample`` were accepted."""
+    def _after(self, ev, r, sample):
+        """``(C, supC, scale)`` of the run ``r`` if ``sample`` were accepted."""
         E, ZT, Z, Trel, Vs = sample
-        r = self._run
         C = E - r["E0"] + ZT + Z
         supC = max(r["supC"], abs(C))
         if self.settings["measure"] == "delta_E":
             scale = max(r["scaleE"], abs(E), abs(ZT), abs(Z))
         else:
-            scale = checking.dynamic_energy_scale([r["supT"], Trel], [r["Vmin"], r["Vmax"], Vs])
+            scale = ev.dynamic_energy_scale([r["supT"], Trel])
         return C, supC, scale
 
-    def _commit(self, sample, C, supC):
+    @staticmethod
+    def _commit(r, sample, C, supC):
         E, ZT, Z, Trel, Vs = sample
-        r = self._run
         r["C"], r["supC"] = C, supC
         r["scaleE"] = max(r["scaleE"], abs(E), abs(ZT), abs(Z))
         r["supT"] = max(r["supT"], abs(Trel))
         r["Vmin"], r["Vmax"] = min(r["Vmin"], Vs), max(r["Vmax"], Vs)
 
-    def _scale(self):
-        r = self._run
+    def _scale(self, ev, r):
         if self.settings["measure"] == "delta_E":
             return r["scaleE"]
-        return checking.dynamic_energy_scale([r["supT"]], [r["Vmin"], r["Vmax"]])
+        return ev.dynamic_energy_scale([r["supT"]])
 
     # -- the contract --------------------------------------------------------------------------
-    def integrate(self, ev, t0, y0, t1, events):
+    def integrate(self, ev, t0, y0, t1, events, carry=None):
         eps, safety = self.settings["eps"], self.settings["safety"]
         h_min = self.settings["h_min"]
         t_ref = self.settings["t_ref"] or max(t1, t1 - t0)
@@ -165,12 +147,11 @@ class RK4Energy(AdaptiveSolver):
             f = ev.F(t, y)
         except (SingularMassMatrix, OverflowError, ZeroDivisionError) as exc:
             return SegmentResult(np.array([t]), y[None, :], None, status="failed", message=str(exc))
-        if self._run is None or t0 == 0.0:
-            self._start_run(ev, t, y, f)
-        r = self._run
+        # the run's energy bookkeeping: started on its first segment, then carried (rule 4)
+        r = self._start_run(ev, t, y, f) if carry is None else dict(carry)
         h = r["h"] or self.settings["h0"] or self._initial_step(y, f, n, t1 - t0)
         ts, ys, fs = [t], [y], [f]
-        carry = np.zeros_like(y)  # the compensated sum's rounding error (as rk4's default)
+        comp = np.zeros_like(y)  # the compensated sum's rounding error (as rk4's default)
         g_prev = [e(t, y) for e in events]
         n_steps = n_rej = 0
         status, message = "ok", ""
@@ -179,14 +160,14 @@ class RK4Energy(AdaptiveSolver):
         while t < t1 - 1e-12 * max(1.0, abs(t1)):
             hs = h if t + h < t1 - 1e-9 * h else t1 - t
             try:
-                y_new, carry_new = compensated_add(y, rk4_increment(ev.F, t, y, hs, f), carry)
+                y_new, carry_new = compensated_rk4_step(ev.F, t, y, hs, f, comp)
                 f_new = ev.F(t + hs, y_new) if np.all(np.isfinite(y_new)) else None
                 sample = self._sample(ev, t + hs, y_new, f_new[n:2 * n]) if f_new is not None else None
             except (SingularMassMatrix, OverflowError, ZeroDivisionError, FloatingPointError, ValueError):
                 f_new = sample = None
             ok = sample is not None and all(math.isfinite(x) for x in sample)
             if ok:
-                C, supC, scale = self._after(sample)
+                C, supC, scale = self._after(ev, r, sample)
                 budget = safety * eps * scale * hs / t_ref
                 growth = abs(C - r["C"])
                 ok = supC <= eps * scale and growth <= budget
@@ -212,8 +193,8 @@ class RK4Energy(AdaptiveSolver):
                 ye = _hermite(t, y, f, t_new, y_new, f_new, te)
                 fe = ev.F(te, ye)
                 se = self._sample(ev, te, ye, fe[n:2 * n])
-                Ce, supCe, _ = self._after(se)
-                self._commit(se, Ce, supCe)
+                Ce, supCe, _ = self._after(ev, r, se)
+                self._commit(r, se, Ce, supCe)
                 ts.append(t_new)
                 ys.append(y_new)
                 fs.append(f_new)
@@ -221,12 +202,12 @@ class RK4Energy(AdaptiveSolver):
                 ts[-1], ys[-1], fs[-1] = te, ye, fe
                 status, ev_index, ev_t, ev_y = "event", k, te, ye
                 break
-            self._commit(sample, C, supC)
+            self._commit(r, sample, C, supC)
             if hs == h and supC <= 0.5 * eps * scale:
                 # grow towards the budget (RK4's energy error per step ~ h^5), at most doubling
                 ratio = budget / growth if growth > 0 else math.inf
                 h = h * min(2.0, max(1.0, 0.9 * ratio ** 0.2))
-            t, y, f, carry = t_new, y_new, f_new, carry_new
+            t, y, f, comp = t_new, y_new, f_new, carry_new
             ts.append(t)
             ys.append(y)
             fs.append(f)
@@ -234,14 +215,14 @@ class RK4Energy(AdaptiveSolver):
         r["h"] = h
         if status != "event":
             dense = HermiteDense(ts, ys, fs)
-        scale = self._scale()
-        self.last_stats = {"energy_measure": r["supC"] / scale if scale > 0 else 0.0,
-                           "energy_measure_name": self.settings["measure"], "eps": eps,
-                           "h_used_min": r["h_used_min"], "h_used_max": r["h_used_max"],
-                           "n_halvings": r["n_halvings"]}
+        scale = self._scale(ev, r)
+        stats = {"energy_measure": r["supC"] / scale if scale > 0 else 0.0,
+                 "energy_measure_name": self.settings["measure"], "eps": eps,
+                 "h_used_min": r["h_used_min"], "h_used_max": r["h_used_max"],
+                 "n_halvings": r["n_halvings"]}
         return SegmentResult(t=np.array(ts), y=np.array(ys), sol=dense, status=status,
                              event_index=ev_index, event_t=ev_t, event_y=ev_y, message=message,
-                             n_steps=n_steps, n_rejected=n_rej)
+                             n_steps=n_steps, n_rejected=n_rej, carry=r, stats=stats)
 
     @staticmethod
     def _initial_step(y, f, n, span):

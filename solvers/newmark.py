@@ -30,14 +30,22 @@ name                alpha_m                    alpha_f      beta, gamma
 ==================  =========================  ===========  ==============================
 
 Newton's method on ``a_{n+1}`` uses the problem's analytic Jacobians ``(M, dr/dq, dr/dq', d(M a)/dq)``:
-``K = (1 - alpha_m) M + (1 - alpha_f) (beta h^2 (d(M a)/dq - dr/dq) - gamma h dr/dq')``.
+``K = (1 - alpha_m) M + (1 - alpha_f) (beta h^2 (d(M a)/dq - dr/dq) - gamma h dr/dq')`` (``M`` the
+residual's own mass matrix).
 It stops when ``|da|_inf <= tol (1 + |a|_inf)`` [m/s^2, rad/s^2] or, from the second iteration, when the
 residual ``|M a - r|_inf <= tol (|M a|_inf + |r|_inf)`` [N]; after ``max_iter`` iterations it raises
 :class:`solvers.base.ConvergenceError` (the driver reports status ``failed`` with the time).
 
 ``Z_T`` and ``Z`` (paper eqs. 3, 4) are integrated by the trapezoidal rule on the step, with the rates
-``ev.rates(t, q, q', q'')`` at the true accelerations ``q'' = M^{-1} r`` of both step ends (second order,
-as the schemes; ``newmark-damped`` is first order anyway).
+``Z_T' = Z_T0 + (Z_T coefficients) . q''`` and ``Z'`` at the true accelerations ``q'' = M^{-1} r`` of
+both step ends (second order, as the schemes; ``newmark-damped`` is first order anyway).
+
+Contacts are frozen across the Newton iterations (a gated damper makes the residual jump, so iterates
+that switch a contact back and forth need not converge): first the states at the step's start, then,
+if the converged balance point lies on the other side, once more with the states found there.
+
+The step is one kernel (:func:`alpha_kernel`, rule 7 of :mod:`solvers.base`): the interpreted and
+the compiled backend run the same code.
 
 Driver interplay (cut steps, changed law pieces or contacts): the start of every step evaluates the
 true acceleration under the evaluator's *current* mode; if it differs from the one the previous step
@@ -57,9 +65,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harness.problem import SingularMassMatrix
-
-from .base import ConvergenceError, FixedStepSolver, Param, StepState, in_range, positive, register
+from .base import (ConvergenceError, KernelSolver, Param, StepKernel, in_range, positive,
+                   register)
 
 
 @dataclass(frozen=True)
@@ -112,151 +119,259 @@ _NEWTON = {"tol": Param(1e-10, positive, "Newton tolerance (relative, see module
            "max_iter": Param(20, lambda v: None if v >= 1 else "must be >= 1",
                              "Newton iteration cap per step", kind=int)}
 
-
-def _norm(x):
-    return float(np.max(np.abs(x))) if len(x) else 0.0
-
-
-def _solve(A, b):
-    """``A^-1 b``; a division for one degree of freedom (numpy's solve dominates small steps)."""
-    if A.shape == (1, 1):
-        if A[0, 0] == 0.0 or not np.isfinite(A[0, 0]):
-            raise np.linalg.LinAlgError("singular matrix")
-        return b / A[0, 0]
-    return np.linalg.solve(A, b)
+#: the work state's carried part: a_n, the true q'' at t_n, its rate, [h_prev, has h_prev, has q''_n]
+_A, _QDD, _JERK, _HIST = 0, 1, 2, 3
 
 
-class GeneralizedAlpha(FixedStepSolver):
-    """One implementation of the generalized-alpha step; the presets only choose coefficients."""
+def alpha_kernel(fns, jit):
+    """The generalized-alpha step (:class:`solvers.base.StepKernel`), Newton and frozen contacts
+    included; ``par = [alpha_m, alpha_f, beta, gamma, tol, max_iter]``; stats ``n_rhs`` (evaluations
+    of M, r), ``n_jac``, Newton iterations and Newton steps."""
+    eom, jac, gaps, solve = fns.eom, fns.jac, fns.gaps, fns.solve
+    n, nc, m = fns.n, fns.nc, fns.m
+    nn = n * n
+    ne = nn + 2 * n + 2
+
+    def alloc(y0, par):
+        return (np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(3), np.zeros(n), np.zeros(n),
+                np.zeros(n), np.zeros(n), np.zeros(max(nc, 1)), np.zeros(max(nc, 1)), np.zeros(m),
+                np.zeros(ne), np.zeros(4 * nn), np.zeros((n, n)), np.zeros(n), np.zeros((n, n)),
+                np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n),
+                np.zeros(n), np.zeros(n), np.zeros(n))
+
+    @jit
+    def mass_rhs(t, q, v, sel, J, jfree, ws):
+        """M, r at (t, q, v) into the work state; returns (Z_T0, Z'), the Z_T coefficients in E."""
+        yb, E, M, r = ws[10], ws[11], ws[13], ws[14]
+        for i in range(n):
+            yb[i] = q[i]
+            yb[n + i] = v[i]
+        eom(t, yb, sel, J, jfree, E)
+        for i in range(n):
+            for j in range(n):
+                M[i, j] = E[i * n + j]
+            r[i] = E[nn + i]
+        return E[nn + n], E[ne - 1]
+
+    @jit
+    def accel(t, q, v, sel, J, jfree, stats, ws, qdd):
+        """qdd <- q''(t) from M q'' = r; returns (solved, Z_T', Z')."""
+        zt, z = mass_rhs(t, q, v, sel, J, jfree, ws)
+        stats[0] += 1.0
+        if not solve(ws[13], ws[14], qdd):
+            return False, 0.0, z
+        return True, zt + np.dot(ws[11][nn + n + 1:nn + 2 * n + 1], qdd), z
+
+    @jit
+    def newton(h, ta, sq, q, v, a, J, jfree, par, stats, ws):
+        """Newton on the balance at ``ta`` from ``a``: returns (converged, iterations) and leaves
+        a_{n+1}, q_{n+1}, v_{n+1} in the work state as the iteration ends them."""
+        am, af, beta, gamma, tol, max_iter = par[0], par[1], par[2], par[3], par[4], int(par[5])
+        a1, yb, Jo, M, r, K, aa, qa, va, q1, v1, Ma, R, mR, da = (
+            ws[5], ws[10], ws[12], ws[13], ws[14], ws[15], ws[16], ws[17], ws[18], ws[19], ws[20],
+            ws[21], ws[22], ws[23], ws[24])
+        for i in range(n):
+            a1[i] = a[i]
+        conv = False
+        iters = 0
+        for it in range(max_iter + 1):
+            for i in range(n):
+                q1[i] = q[i] + h * v[i] + h * h * ((0.5 - beta) * a[i] + beta * a1[i])
+                v1[i] = v[i] + h * ((1.0 - gamma) * a[i] + gamma * a1[i])
+                qa[i] = (1.0 - af) * q1[i] + af * q[i]
+                va[i] = (1.0 - af) * v1[i] + af * v[i]
+                aa[i] = (1.0 - am) * a1[i] + am * a[i]
+            mass_rhs(ta, qa, va, sq, J, jfree, ws)
+            stats[0] += 1.0
+            Ma[:] = M @ aa
+            fin = True
+            nR = 0.0
+            nMa = 0.0
+            nr = 0.0
+            for i in range(n):
+                R[i] = Ma[i] - r[i]
+                if not np.isfinite(R[i]):
+                    fin = False
+                nR = max(nR, abs(R[i]))
+                nMa = max(nMa, abs(Ma[i]))
+                nr = max(nr, abs(r[i]))
+            if not fin:
+                break
+            if it > 0 and nR <= tol * (nMa + nr):
+                conv = True
+                break
+            if it == max_iter:
+                break
+            for i in range(n):
+                yb[i] = qa[i]
+                yb[n + i] = va[i]
+            jac(ta, yb, aa, sq, J, jfree, Jo)
+            stats[1] += 1.0
+            for i in range(n):
+                for j in range(n):
+                    K[i, j] = ((1.0 - am) * M[i, j] + (1.0 - af) * (
+                        beta * h * h * (Jo[3 * nn + i * n + j] - Jo[nn + i * n + j])
+                        - gamma * h * Jo[2 * nn + i * n + j]))
+                mR[i] = -R[i]
+            if not solve(K, mR, da):
+                break
+            fin = True
+            nda = 0.0
+            na1 = 0.0
+            for i in range(n):
+                a1[i] = a1[i] + da[i]
+                if not np.isfinite(a1[i]):
+                    fin = False
+                nda = max(nda, abs(da[i]))
+                na1 = max(na1, abs(a1[i]))
+            iters += 1
+            if not fin:
+                break
+            if nda <= tol * (1.0 + na1):
+                conv = True
+                for i in range(n):
+                    q1[i] = q[i] + h * v[i] + h * h * ((0.5 - beta) * a[i] + beta * a1[i])
+                    v1[i] = v[i] + h * ((1.0 - gamma) * a[i] + gamma * a1[i])
+                break
+        return conv, iters
+
+    def start(ws, t0, y0, par, stats):
+        """a_0 = q''(t_0) from the equations of motion (laws at t_0, contacts from the state)."""
+        ok, _, _ = accel(t0, y0[:n], y0[n:2 * n], t0, ws[8], True, stats, ws, ws[_A])
+        ws[_QDD][:] = ws[_A]
+        ws[_HIST][1] = 0.0
+        ws[_HIST][2] = 1.0
+        return 0 if ok else 2
+
+    def step(ws, par, stats, t, y, h, sel, split, J, jfree, ynew):
+        am, af = par[0], par[1]
+        a, qdd_prev, jerk, hist = ws[_A], ws[_QDD], ws[_JERK], ws[_HIST]
+        a0, q1, v1, qdd0, qdd1, Jt, g, yb = ws[4], ws[19], ws[20], ws[6], ws[7], ws[8], ws[9], ws[10]
+        q = y[:n]
+        v = y[n:2 * n]
+        s0 = sel if split else t
+        # the true acceleration at the step's start, under the step's mode; a jump from the one the
+        # previous step ended with (new law piece or contact state) shifts the carried a_n
+        ok, rz0, z0 = accel(t, q, v, s0, J, jfree, stats, ws, qdd0)
+        if not ok:
+            return 2
+        for i in range(n):
+            a0[i] = a[i]
+        if hist[2] != 0.0:
+            for i in range(n):
+                a0[i] += qdd0[i] - qdd_prev[i]
+        if hist[1] != 0.0 and h != hist[0] and am != af:
+            for i in range(n):
+                a0[i] += (am - af) * (h - hist[0]) * jerk[i]
+        tq = t + (1.0 - af) * h
+        sq = sel if split else tq
+        if nc > 0 and jfree:
+            for i in range(m):
+                yb[i] = y[i]
+            gaps(t, yb, s0, g)
+            for i in range(nc):
+                Jt[i] = 1.0 if g[i] > 0.0 else 0.0
+            iters = 0
+            conv = False
+            for rep in range(2):
+                conv, k_ = newton(h, tq, sq, q, v, a0, Jt, False, par, stats, ws)
+                iters += k_
+                if not conv:
+                    break
+                for i in range(n):
+                    yb[i] = (1.0 - af) * q1[i] + af * q[i]
+                gaps(tq, yb, sq, g)
+                same = True
+                for i in range(nc):
+                    je = 1.0 if g[i] > 0.0 else 0.0
+                    if je != Jt[i]:
+                        same = False
+                    Jt[i] = je
+                if same:
+                    break
+        else:
+            conv, iters = newton(h, tq, sq, q, v, a0, J, jfree, par, stats, ws)
+        stats[2] += iters
+        stats[3] += 1.0
+        if not conv:
+            return 4
+        t1 = t + h
+        ok, rz1, z1 = accel(t1, q1, v1, sel if split else t1, J, jfree, stats, ws, qdd1)
+        if not ok:
+            return 2
+        for i in range(n):
+            ynew[i] = q1[i]
+            ynew[n + i] = v1[i]
+        ynew[2 * n] = y[2 * n] + 0.5 * h * (rz0 + rz1)
+        ynew[2 * n + 1] = y[2 * n + 1] + 0.5 * h * (z0 + z1)
+        return 0
+
+    def commit(ws, par, y, h):
+        a, qdd_prev, jerk, hist = ws[_A], ws[_QDD], ws[_JERK], ws[_HIST]
+        a1, qdd0, qdd1 = ws[5], ws[6], ws[7]
+        for i in range(n):
+            a[i] = a1[i]
+            qdd_prev[i] = qdd1[i]
+            jerk[i] = (qdd1[i] - qdd0[i]) / h
+        hist[0] = h
+        hist[1] = 1.0
+        hist[2] = 1.0
+
+    return alloc, start, step, commit
+
+
+ALPHA_KERNEL = StepKernel("ga", alpha_kernel, stats=("n_rhs", "n_jac", "newton_iterations",
+                                                      "newton_steps"),
+                          uses_jacobian=True, work_per_step=20.0)
+
+
+class GeneralizedAlpha(KernelSolver):
+    """One implementation of the generalized-alpha step; the presets only choose coefficients.
+
+    ``StepState.extra`` (rule 3): ``a`` (the algorithmic acceleration ``a_n``), ``qdd`` (the true
+    ``q''`` the previous step ended with; None: no jump shift), ``h`` and ``jerk`` (the previous step
+    and the rate of ``q''`` over it; None: no step-size shift)."""
 
     implicit = True
     second_order = True
     params = dict(_NEWTON)
+    step_kernel = ALPHA_KERNEL
 
     def _validate(self):
         self.coef = c = PRESETS[self.name][0](self.settings)
         # second order iff gamma = 1/2 - alpha_m + alpha_f (e.g. newmark:gamma=0.6 is first order)
         self.order = 2 if abs(c.gamma - 0.5 + c.alpha_m - c.alpha_f) < 1e-12 else 1
-        self.last_stats = {"newton_iterations": 0, "newton_steps": 0}
 
-    # -- helpers -------------------------------------------------------------------------------
-    @staticmethod
-    def _true_accel(ev, t, q, v):
-        M, r = ev.mass_matrix_and_rhs(t, q, v)
-        try:
-            return _solve(M, np.asarray(r, dtype=float))
-        except np.linalg.LinAlgError as exc:
-            raise SingularMassMatrix(f"singular mass matrix at t = {t:.6g} s") from exc
-
-    @staticmethod
-    def _rates(ev, t, q, v, a):
-        zt, z = ev.rates(t, q, v, a)
-        return float(zt), float(z)
-
-    # -- the contract --------------------------------------------------------------------------
-    def start(self, ev, t0, y0):
-        """State at ``t0``: ``a_0 = q''(t_0)`` from the equations of motion."""
-        self.last_stats = {"newton_iterations": 0, "newton_steps": 0}
-        y0 = np.array(y0, dtype=float)
-        n = ev.n
-        a0 = self._true_accel(ev, t0, y0[:n], y0[n:2 * n])
-        return StepState(y0, {"a": a0, "qdd": a0.copy(), "h": None, "jerk": None})
-
-    def _newton(self, ev, h, ta, q, v, a):
-        """Newton on the balance at ``ta``: returns ``(a1, q1, v1, iterations, converged)``."""
+    def kernel_params(self):
         c = self.coef
-        am, af, beta, gamma = c.alpha_m, c.alpha_f, c.beta, c.gamma
-        tol, max_iter = self.settings["tol"], self.settings["max_iter"]
-        a1 = a.copy()
-        converged = False
-        iters = 0
-        for it in range(max_iter + 1):
-            q1 = q + h * v + h * h * ((0.5 - beta) * a + beta * a1)
-            v1 = v + h * ((1.0 - gamma) * a + gamma * a1)
-            qa = (1.0 - af) * q1 + af * q
-            va = (1.0 - af) * v1 + af * v
-            aa = (1.0 - am) * a1 + am * a
-            M, r = ev.mass_matrix_and_rhs(ta, qa, va)
-            Ma = M @ aa
-            R = Ma - r
-            if not np.all(np.isfinite(R)):
-                break
-            if it > 0 and _norm(R) <= tol * (_norm(Ma) + _norm(r)):
-                converged = True
-                break
-            if it == max_iter:
-                break
-            _, dr_dq, dr_dv, dMa_dq = ev.second_order_jacobians(ta, qa, va, aa)
-            K = (1.0 - am) * M + (1.0 - af) * (beta * h * h * (dMa_dq - dr_dq) - gamma * h * dr_dv)
-            try:
-                da = _solve(K, -R)
-            except np.linalg.LinAlgError:
-                break
-            a1 = a1 + da
-            iters += 1
-            if not np.all(np.isfinite(a1)):
-                break
-            if _norm(da) <= tol * (1.0 + _norm(a1)):
-                converged = True
-                q1 = q + h * v + h * h * ((0.5 - beta) * a + beta * a1)
-                v1 = v + h * ((1.0 - gamma) * a + gamma * a1)
-                break
-        return a1, q1, v1, iters, converged
+        return np.array([c.alpha_m, c.alpha_f, c.beta, c.gamma, float(self.settings["tol"]),
+                         float(self.settings["max_iter"])])
 
-    def step(self, ev, t, state, h):
-        """One step ``t -> t + h`` (``state`` is not modified; the driver may re-step from it)."""
-        c = self.coef
-        am, af, beta, gamma = c.alpha_m, c.alpha_f, c.beta, c.gamma
-        tol, max_iter = self.settings["tol"], self.settings["max_iter"]
-        n = ev.n
-        y = state.y
-        q, v = y[:n], y[n:2 * n]
-        ex = state.extra
-        a = np.array(ex["a"], dtype=float)
-        qdd0 = self._true_accel(ev, t, q, v)
-        if ex.get("qdd") is not None:
-            a += qdd0 - ex["qdd"]  # a jump of the true acceleration (new law piece or contact state)
-        if ex.get("h") is not None and ex.get("jerk") is not None and h != ex["h"] and am != af:
-            a += (am - af) * (h - ex["h"]) * ex["jerk"]
-        rate0 = self._rates(ev, t, q, v, qdd0)
+    def kernel_failure(self, code, t, h):
+        return ConvergenceError(t, f"{self.name}: Newton did not converge in {self.settings['max_iter']} "
+                                   f"iterations on the step [{t:.6g}, {t + h:.6g}] s (h = {h:.3g} s)")
 
-        ta = t + (1.0 - af) * h
-        if ev.J is None and getattr(ev.problem, "contact_names", None):
-            # Contacts are frozen across the Newton iterations (a gated damper makes the residual
-            # jump, so iterates that switch a contact back and forth need not converge): first the
-            # state at the step's start, then, if the converged balance point lies on the other
-            # side, once more with the states found there.
-            J_try = ev.contact_state(t, q, v)
-            iters = 0
-            for _ in range(2):
-                with ev.contacts_frozen(J_try):
-                    a1, q1, v1, k, converged = self._newton(ev, h, ta, q, v, a)
-                iters += k
-                if not converged:
-                    break
-                J_end = ev.contact_state(ta, (1.0 - af) * q1 + af * q, (1.0 - af) * v1 + af * v)
-                if J_end == J_try:
-                    break
-                J_try = J_end
-        else:
-            a1, q1, v1, iters, converged = self._newton(ev, h, ta, q, v, a)
-        st = self.last_stats
-        st["newton_iterations"] += iters
-        st["newton_steps"] += 1
-        st["newton_per_step"] = st["newton_iterations"] / st["newton_steps"]
-        if not converged:
-            raise ConvergenceError(t, f"{self.name}: Newton did not converge in {max_iter} iterations "
-                                      f"on the step [{t:.6g}, {t + h:.6g}] s (h = {h:.3g} s)")
+    def run_stats(self, stats):
+        st = super().run_stats(stats)
+        if st["newton_steps"]:
+            st["newton_per_step"] = st["newton_iterations"] / st["newton_steps"]
+        return st
 
-        t1 = t + h
-        qdd1 = self._true_accel(ev, t1, q1, v1)
-        rate1 = self._rates(ev, t1, q1, v1, qdd1)
-        y1 = np.empty_like(y)
-        y1[:n] = q1
-        y1[n:2 * n] = v1
-        y1[2 * n] = y[2 * n] + 0.5 * h * (rate0[0] + rate1[0])
-        y1[2 * n + 1] = y[2 * n + 1] + 0.5 * h * (rate0[1] + rate1[1])
-        return StepState(y1, {"a": a1, "qdd": qdd1, "h": h, "jerk": (qdd1 - qdd0) / h})
+    def extra_from_work(self, ws):
+        hist = ws[_HIST]
+        return {"a": ws[_A].copy(), "qdd": ws[_QDD].copy() if hist[2] else None,
+                "h": float(hist[0]) if hist[1] else None, "jerk": ws[_JERK].copy() if hist[1] else None}
+
+    def work_from_extra(self, ws, extra):
+        ws[_A][:] = extra["a"]
+        hist = ws[_HIST]
+        hist[2] = extra.get("qdd") is not None
+        if hist[2]:
+            ws[_QDD][:] = extra["qdd"]
+        hist[1] = extra.get("h") is not None and extra.get("jerk") is not None
+        if hist[1]:
+            hist[0] = extra["h"]
+            ws[_JERK][:] = extra["jerk"]
 
 
 def _preset(name, extra_params=None):

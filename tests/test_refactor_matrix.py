@@ -22,6 +22,25 @@ with open(FIXTURE, encoding="utf-8") as _fh:
     DATA = json.load(_fh)
 EXACT = DATA["environment"] == rm.environment()
 
+_CRANE_HHT = 'crane|hht:alpha=-0.1|{"h": 0.005, "t_end": 1.0}|'
+_SINGULAR_NM = "singular|newmark-avg|{}|"
+#: the changes the refactor made on purpose: run id -> (why, the fields that differ from the record)
+INTENDED = {
+    # the compiled Newton matrix used M from the Jacobian kernel, the interpreted one the residual's
+    # own M (their cse differ in the last bit on the crane); both use the residual's now, and the
+    # compiled run equals the interpreted one bit for bit (it was 1.7e-21 apart)
+    _CRANE_HHT + "numba": ("Newton matrix from the residual's M",
+                           {k: v for k, v in DATA["runs"][_CRANE_HHT + "python"].items() if k != "backend"}),
+    # a failed start is worded once for both backends (the interpreted wording)
+    _SINGULAR_NM + "numba": ("one message for a failed start",
+                             {"message": DATA["runs"][_SINGULAR_NM + "python"]["message"]}),
+}
+
+
+def expected(run_id: str) -> dict:
+    """The recorded fingerprint with the intended changes applied."""
+    return {**DATA["runs"][run_id], **INTENDED.get(run_id, ("", {}))[1]}
+
 
 def _params():
     out = []
@@ -36,12 +55,13 @@ def test_run_is_bit_identical_to_the_recorded_one(entry):
     if entry["backend"] == "numba":
         pytest.importorskip("numba")
     got = rm.fingerprint(rm.execute(entry))
-    bad = rm.differences(DATA["runs"][entry["id"]], got, EXACT)
+    bad = rm.differences(expected(entry["id"]), got, EXACT)
     assert not bad, "\n".join(bad)
 
 
 def test_every_run_has_a_fingerprint():
     assert sorted(DATA["runs"]) == sorted(e["id"] for e in rm.runs())
+    assert set(INTENDED) <= set(DATA["runs"])
 
 
 def test_fingerprints_see_a_one_ulp_change_and_another_run():

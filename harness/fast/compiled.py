@@ -1,21 +1,38 @@
 """Loading the generated numba module of a problem (compiled on first use, cached on disk).
 
-The module source (:func:`harness.fast.source.numba_module`) is written once to the code cache
-(:func:`harness.cache.module_file`) and imported from there, so that numba's ``cache=True`` keeps the
-machine code beside it: a second process loads it instead of compiling.  With the cache disabled the
-file goes to a temporary folder (compiled in every process).
+The module source (:func:`harness.fast.source.numba_module`, the model's kernels) is written once
+to the code cache (:func:`harness.cache.module_file`) and imported from there, so that numba's
+``cache=True`` keeps the machine code beside it: a second process loads it instead of compiling.
+With the cache disabled the file goes to a temporary folder (compiled in every process).
+
+A fixed-step method's loop is the skeleton of :mod:`harness.fast.skeleton` with the method's step
+kernel (:class:`solvers.base.StepKernel`), both plain Python: :func:`bind` jits them (inlined, with
+the model's ``rhs`` inlined as well) behind an entry point ``loop_<kernel>`` that is appended to the
+module's text, so that its machine code is cached beside the model's kernels.  The text carries a
+fingerprint of the kernel's and the skeleton's source (numba's cache would not see an edit there).
 """
 from __future__ import annotations
 
+import hashlib
 import importlib.util
-import os
+import inspect
 import sys
 import tempfile
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 _loaded: dict = {}
 _TMP = None
+
+#: the entry point of a method's loop in the model's module (its body is the bound skeleton)
+_ENTRY = '''
+
+# step kernel {name}: source {fingerprint}
+@njit(cache=True, error_model='numpy')
+def loop_{name}(y0, h, N, bps, split, land, par, stats, ts, ys, G, EV, info):
+    _loop_{name}(y0, h, N, bps, split, land, par, stats, ts, ys, G, EV, info)
+'''
 
 
 def numba_available() -> bool:
@@ -23,31 +40,47 @@ def numba_available() -> bool:
     return importlib.util.find_spec("numba") is not None
 
 
-def module_source(problem, kind: str = "rk4") -> str:
-    """The numba module text: the kernels and the RK4 loop; for ``kind='ga'`` also the Jacobian
-    kernel and the generalized-alpha loop (generated on first use, kept in the code cache)."""
-    if kind == "rk4":
-        return problem._numba_src
-    from .. import cache
-    from .loops import GA_LOOP
-    from .source import jacobian_kernel
+def _fingerprint(kernel) -> str:
+    from . import linalg, skeleton
 
-    entry = cache.load(problem._cache_text) if problem._cache_text else None
-    jac = (entry or {}).get("numba_jac") or getattr(problem, "_numba_jac", None)
-    if jac is None:
-        jac = jacobian_kernel(problem.eq, problem.model)
-        problem._numba_jac = jac
-        if entry is not None:
-            cache.store(problem._cache_text, {**{k: v for k, v in entry.items() if k != "key_text"},
-                                              "numba_jac": jac})
-    return problem._numba_src + "\n\n" + jac + "\n\n" + GA_LOOP
+    h = hashlib.sha256()
+    for obj in (kernel.make, skeleton, linalg, sys.modules[__name__]):
+        try:
+            h.update(inspect.getsource(obj).encode())
+        except (OSError, TypeError):
+            h.update(repr(obj).encode())
+    h.update(repr((kernel.name, kernel.stats, kernel.uses_jacobian)).encode())
+    return h.hexdigest()[:16]
+
+
+def module_source(problem, kernel=None) -> str:
+    """The numba module text: the model's kernels; with a step ``kernel`` also its loop's entry
+    point and, if the kernel uses it, the Jacobian kernel (generated on first use, kept in the code
+    cache)."""
+    if kernel is None:
+        return problem.numba_source
+    src = problem.numba_source
+    if kernel.uses_jacobian:
+        from .. import cache
+        from .source import jacobian_kernel
+
+        entry = cache.load(problem.cache_key_text) if problem.cache_key_text else None
+        jac = (entry or {}).get("numba_jac") or getattr(problem, "_numba_jac", None)
+        if jac is None:
+            jac = jacobian_kernel(problem.eq, problem.model)
+            problem._numba_jac = jac
+            if entry is not None:
+                cache.store(problem.cache_key_text, {**{k: v for k, v in entry.items() if k != "key_text"},
+                                                  "numba_jac": jac})
+        src += "\n\n" + jac
+    return src + _ENTRY.format(name=kernel.name, fingerprint=_fingerprint(kernel))
 
 
 def _module_path(problem, src) -> Path:
     from .. import cache
 
-    text = problem._cache_text or problem.model.name
-    path = cache.module_file(text, src) if problem._cache_text else None
+    text = problem.cache_key_text or problem.model.name
+    path = cache.module_file(text, src) if problem.cache_key_text else None
     if path is None:
         global _TMP
         if _TMP is None:
@@ -58,32 +91,30 @@ def _module_path(problem, src) -> Path:
     return path
 
 
-def is_compiled(problem, kind: str = "rk4") -> bool:
-    """True if numba's on-disk cache already holds the loop of this problem's module."""
-    if problem._numba_src is None:
+def is_compiled(problem, kernel) -> bool:
+    """True if numba's on-disk cache already holds the loop of ``kernel`` for this problem."""
+    if problem.numba_source is None:
         return False
     from .. import cache
 
-    if cache.cache_dir() is None or problem._cache_text is None:
+    if cache.cache_dir() is None or problem.cache_key_text is None:
         return False
-    if kind == "rk4":
-        src = problem._numba_src
-    else:
-        entry = cache.load(problem._cache_text)
+    if kernel.uses_jacobian:
+        entry = cache.load(problem.cache_key_text)
         if not entry or not entry.get("numba_jac"):
             return False
-        src = module_source(problem, kind)
-    path = cache.cache_dir() / f"nb_{cache.key_of(problem._cache_text + src)}.py"
+    src = module_source(problem, kernel)
+    path = cache.cache_dir() / f"nb_{cache.key_of(problem.cache_key_text + src)}.py"
     pyc = path.parent / "__pycache__"
-    return path.exists() and pyc.is_dir() and any(pyc.glob(f"{path.stem}.{kind}_loop-*.nbi"))
+    return path.exists() and pyc.is_dir() and any(pyc.glob(f"{path.stem}.loop_{kernel.name}-*.nbi"))
 
 
-def load(problem, kind: str = "rk4"):
-    """The problem's compiled module (imported once per process).  ``module.load_s`` is the import
-    time, ``module.jit_s`` the time of the first (compiling or cache-loading) call of its loop."""
-    if problem._numba_src is None:
+def load(problem, kernel=None):
+    """The problem's compiled module (imported once per process), with the loop of ``kernel``
+    bound if given.  ``module.load_s`` is the import time."""
+    if problem.numba_source is None:
         raise RuntimeError("this problem has no generated numba module")
-    path = _module_path(problem, module_source(problem, kind))
+    path = _module_path(problem, module_source(problem, kernel))
     key = str(path)
     if key in _loaded:
         return _loaded[key]
@@ -93,21 +124,53 @@ def load(problem, kind: str = "rk4"):
     mod = importlib.util.module_from_spec(spec)
     sys.modules[name] = mod
     spec.loader.exec_module(mod)
+    if kernel is not None:
+        bind(mod, kernel)
     mod.load_s = time.perf_counter() - t0
-    mod.jit_rk4 = mod.jit_ga = None
+    mod.jit_s = None
     _loaded[key] = mod
     return mod
 
 
-def warm(mod, problem, kind: str = "rk4"):
+def model_functions(mod, jit, inline):
+    """The model's functions in kernel form from its compiled module: ``rhs`` inlined (one call
+    site a stage, so the straight-line code is compiled once, inside the loop), the others called."""
+    from .linalg import make_solve_compiled
+
+    return SimpleNamespace(rhs=inline(mod.rhs_nb.py_func), eom=mod.eom_nb,
+                           jac=getattr(mod, "jac_nb", None), gaps=mod.gaps_nb, stops=mod.stops_nb,
+                           solve=make_solve_compiled(jit), n=mod.N_Q, m=2 * mod.N_Q + 2, nc=mod.N_C,
+                           ns=mod.N_S)
+
+
+def bind(mod, kernel):
+    """Bind ``kernel``'s loop in ``mod``: the skeleton and the kernel's functions jitted (inlined
+    into the entry point ``loop_<name>``); returns the entry point."""
+    from numba import njit
+
+    from .skeleton import make_loop
+
+    def jit(fn):
+        return njit(error_model="numpy")(fn)
+
+    def inline(fn):
+        return njit(inline="always", error_model="numpy")(fn)
+
+    fns = model_functions(mod, jit, inline)
+    kfns = tuple(inline(f) for f in kernel.make(fns, jit))
+    setattr(mod, f"_loop_{kernel.name}", inline(make_loop(kfns, fns, jit)))
+    return getattr(mod, f"loop_{kernel.name}")
+
+
+def warm(mod, problem, kernel, par):
     """Compile (or load from numba's cache) the module's loop and post-processing; returns s."""
-    if getattr(mod, "jit_" + kind, None) is not None:
+    if mod.jit_s is not None:
         return 0.0
     t0 = time.perf_counter()
     with _jit_lock(mod):
-        _warm_calls(mod, problem, kind)
-    setattr(mod, "jit_" + kind, time.perf_counter() - t0)
-    return getattr(mod, "jit_" + kind)
+        _warm_calls(mod, problem, kernel, par)
+    mod.jit_s = time.perf_counter() - t0
+    return mod.jit_s
 
 
 class _jit_lock:
@@ -138,18 +201,16 @@ class _jit_lock:
         return False
 
 
-def _warm_calls(mod, problem, kind):
+def _warm_calls(mod, problem, kernel, par):
     import numpy as np
+
+    from .skeleton import buffers
 
     n = problem.n
     y0 = np.zeros(2 * n + 2)
     y0[:n] = 1.0  # any state: the loop runs no step (N = 0)
-    nc = len(problem.contact_names)
-    if kind == "rk4":
-        mod.rk4_loop(y0, 1.0, 0, np.empty(0), False, True, np.empty(1), np.empty((1, 2 * n + 2)),
-                     np.empty((1, nc)), np.zeros(7))
-    else:
-        mod.ga_loop(y0, 1.0, 0, np.empty(0), False, 0.0, 0.0, 0.25, 0.5, 1e-10, 20, np.empty(1),
-                    np.empty((1, 2 * n + 2)), np.empty((1, nc)), np.zeros(11))
+    _, bps, ts, ys, G, EV, info = buffers(problem, 1.0, 0.0, False, False)
+    getattr(mod, f"loop_{kernel.name}")(y0, 1.0, 0, bps, False, False, par,
+                                        np.zeros(len(kernel.stats)), ts, ys, G, EV, info)
     mod.post_all(np.empty(0), np.empty((0, 2 * n + 2)),
                  np.empty((0, 5 + len(problem.output_names) + len(problem.stop_names))))

@@ -5,37 +5,21 @@ import time
 
 import numpy as np
 
-from . import BACKENDS, compiled, loops
+from solvers.errors import SingularMassMatrix
+
+from . import BACKENDS, compiled, postprocess
 
 #: estimated numba compile time [s] = JIT_BASE_S + JIT_PER_LINE_S * (lines of the generated module),
-#: times JIT_GA_FACTOR for the generalized-alpha module (measured on 2 loaded cores: excavator RK4
-#: module ~10-20 s, its generalized-alpha module ~20-30 s)
-JIT_BASE_S, JIT_PER_LINE_S, JIT_GA_FACTOR = 3.0, 0.01, 2.5
-#: RHS-equivalents of interpreted work a step: RK4 4 stages + post-processing; generalized alpha
-#: about 4 M,r evaluations, 2 Jacobians (~4 RHS each) and the numpy solves
-WORK_PER_STEP = {"rk4": 8, "ga": 20}
-
-
-def _supported(solver) -> str | None:
-    """The compiled loop's name for ``solver``, or None."""
-    from solvers.rk4 import RK4
-
-    if type(solver) is RK4:
-        return "rk4"
-    try:
-        from solvers.newmark import GeneralizedAlpha
-    except ImportError:  # pragma: no cover
-        return None
-    if isinstance(solver, GeneralizedAlpha) and type(solver).step is GeneralizedAlpha.step:
-        return "ga"
-    return None
+#: times JIT_JAC_FACTOR for a kernel that uses the Jacobian kernel (measured on 2 loaded cores:
+#: excavator RK4 loop ~10-20 s, its generalized-alpha loop ~20-30 s)
+JIT_BASE_S, JIT_PER_LINE_S, JIT_JAC_FACTOR = 3.0, 0.01, 2.5
 
 
 def _why_not(problem, solver, land_on_events) -> str | None:
-    if problem._numba_src is None:
+    if problem.numba_source is None:
         return "this model has no generated numba module (a law type without generated form)"
-    if _supported(solver) is None:
-        return f"the compiled loops cover rk4 and the Newmark family, not {solver.name}"
+    if getattr(solver, "kernel", None) is None:
+        return f"{solver.name} declares no step kernel (solvers.base, rule 7)"
     if land_on_events:
         return "land_on_events runs on the interpreted driver"
     if not compiled.numba_available():
@@ -43,36 +27,27 @@ def _why_not(problem, solver, land_on_events) -> str | None:
     return None
 
 
-def _interpreted_estimate_s(problem, y0, n_steps, kind="rk4") -> float:
+def _interpreted_estimate_s(problem, y0, n_steps, kernel) -> float:
     """Seconds the interpreted loop and post-processing would take (one RHS timed)."""
     t0 = time.perf_counter()
     for _ in range(5):
         problem.rhs(0.0, y0)
-    return (time.perf_counter() - t0) / 5 * WORK_PER_STEP[kind] * n_steps
+    return (time.perf_counter() - t0) / 5 * kernel.work_per_step * n_steps
 
 
 class CompiledRunner:
     """A fixed-step run on the compiled loop: ``__call__`` is the loop, ``post`` the post-processing."""
 
-    def __init__(self, problem, kind, solver):
-        self.problem, self.kind, self.solver = problem, kind, solver
-        self.mod = compiled.load(problem, kind)
+    def __init__(self, problem, solver):
+        self.problem, self.solver, self.kernel = problem, solver, solver.kernel
+        self.par = solver.kernel_params()
+        self.mod = compiled.load(problem, self.kernel)
         self.load_s = self.mod.load_s
-        self.jit_s = compiled.warm(self.mod, problem, kind)
-        self.n_jac = 0
-        self.last_stats = {}
-
-    def __call__(self, setup, h, t_end, breakpoint_aware):
-        y0 = np.concatenate([setup.q0, setup.qd0, [0.0, 0.0]])
-        if self.kind == "rk4":
-            return loops.rk4_compiled(self.mod, self.problem, y0, h, t_end, breakpoint_aware,
-                                      self.solver.compensated)
-        *out, self.n_jac, self.last_stats = loops.ga_compiled(self.mod, self.problem, self.solver, y0,
-                                                              h, t_end, breakpoint_aware)
-        return tuple(out)
+        self.jit_s = compiled.warm(self.mod, problem, self.kernel, self.par)
+        self.loop = getattr(self.mod, f"loop_{self.kernel.name}")
 
     def post(self, problem, ts, ys):
-        return loops.postprocess_compiled(self.mod, problem, ts, ys)
+        return postprocess.columns(problem, ts, ys, postprocess.compiled_table(self.mod))
 
 
 def compiled_runner(problem, solver, backend: str, land_on_events: bool, h: float, t_end: float,
@@ -90,24 +65,24 @@ def compiled_runner(problem, solver, backend: str, land_on_events: bool, h: floa
         if backend == "numba":
             raise InputError(f"backend='numba' is not available here: {why} (use backend='auto' or 'python')")
         return None
-    kind = _supported(solver)
-    if backend == "auto" and not compiled.is_compiled(problem, kind):
-        n_lines = problem._numba_src.count("\n")
+    kernel = solver.kernel
+    if backend == "auto" and not compiled.is_compiled(problem, kernel):
+        n_lines = problem.numba_source.count("\n")
         if y0 is None:
             return None
-        est = _interpreted_estimate_s(problem, y0, int(round(t_end / h)), kind)
-        jit = (JIT_BASE_S + JIT_PER_LINE_S * n_lines) * (JIT_GA_FACTOR if kind == "ga" else 1.0)
+        est = _interpreted_estimate_s(problem, y0, int(round(t_end / h)), kernel)
+        jit = (JIT_BASE_S + JIT_PER_LINE_S * n_lines) * (JIT_JAC_FACTOR if kernel.uses_jacobian else 1.0)
         if est < jit:
             return None
-    return CompiledRunner(problem, kind, solver)
+    return CompiledRunner(problem, solver)
 
 
 def _kernel_compiled(problem) -> bool:
     from .. import cache
 
-    if problem._numba_src is None or problem._cache_text is None or cache.cache_dir() is None:
+    if problem.numba_source is None or problem.cache_key_text is None or cache.cache_dir() is None:
         return False
-    path = cache.cache_dir() / f"nb_{cache.key_of(problem._cache_text + problem._numba_src)}.py"
+    path = cache.cache_dir() / f"nb_{cache.key_of(problem.cache_key_text + problem.numba_source)}.py"
     pyc = path.parent / "__pycache__"
     return pyc.is_dir() and any(pyc.glob(f"{path.stem}.rhs_nb-*.nbi"))
 
@@ -122,7 +97,7 @@ def adaptive_evaluator(problem, backend: str):
 
     if backend not in BACKENDS:
         raise InputError(f"backend={backend!r} is not one of {', '.join(BACKENDS)}")
-    if backend == "python" or problem._numba_src is None or not compiled.numba_available():
+    if backend == "python" or problem.numba_source is None or not compiled.numba_available():
         if backend == "numba":
             raise InputError("backend='numba' is not available here: numba is not importable or the "
                              "model has no generated numba module (use backend='auto' or 'python')")
@@ -170,8 +145,6 @@ class CompiledEvaluator(_evaluator_class()):
                 self._J_list, self._J_arr = J, np.array(J, float) if len(J) else self._J0
             err = self._kernel(t, y, sel, self._J_arr, False, out)
         if err:
-            from ..problem import SingularMassMatrix
-
             raise SingularMassMatrix(f"mass matrix not positive definite at t = {t:.6g} s")
         return out
 
@@ -190,11 +163,9 @@ class CompiledEvaluator(_evaluator_class()):
     def stop_values(self, t, y):
         return self._values(self._stops_k, self._ns, t, y)
 
-def postprocessor(problem, runner, reference):
-    """The post-processing of a run: the compiled one of a compiled run, the generated one-call
-    version for the interpreted backends, ``reference`` for problems without generated code."""
+def postprocessor(problem, runner):
+    """The post-processing of a run (:func:`harness.fast.postprocess.columns`): the compiled table
+    of a compiled run, the generated one-call version for the interpreted backend."""
     if runner is not None:
         return runner.post
-    if problem._fast is not None and "post_at" in problem._fast:
-        return lambda p, ts, ys: loops.postprocess_python(p, ts, ys, reference)
-    return reference
+    return lambda p, ts, ys: postprocess.columns(p, ts, ys, postprocess.interpreted_table)

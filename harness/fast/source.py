@@ -6,15 +6,16 @@ Two texts come out of one set of ``cse`` blocks:
   the lv-taking functions of the :class:`~harness.problem.Problem` API (``accel, eom, post, gaps``)
   and the *fused* functions that evaluate the laws themselves (``laws, rhs, eom_at, gaps_at,
   stops_at``), so that one ``F(t, y)`` is one Python call without lists of law values;
-* :func:`numba_module` - the same statements as ``@njit(cache=True)`` functions writing into arrays,
-  plus the compiled fixed-step time loops of :mod:`harness.fast.loops`.
+* :func:`numba_module` - the same statements as ``@njit(cache=True)`` functions writing into arrays
+  (the compiled time loops come from :mod:`harness.fast.skeleton` and the methods' step kernels).
 
 Conventions of the fused functions (the same as :meth:`harness.problem.Problem.rhs`): ``sel`` is the
 time whose law pieces apply (the plain convention passes ``sel = t``), ``jfree`` true takes the
 contact states from the state (``J_i = 1`` iff ``u_i > 0``), false takes them from ``J``.
 
 Law pieces are if-chains on ``sel + BREAKPOINT_TOL`` with the same comparisons as
-:meth:`harness.laws.TimeLaw.piece_index` and the same arithmetic as the law's own ``_piece``, so the
+:meth:`harness.laws.TimeLaw.piece_index` on the law's public description (:meth:`harness.laws.TimeLaw.form`)
+and the same arithmetic as its ``evaluate``, so the
 generated code reproduces the law objects to the last bit (PiecewisePolynomial) or to round-off
 (Smooth, printed from its sympy expression).
 """
@@ -23,11 +24,11 @@ from __future__ import annotations
 import sympy as sp
 
 from ..codegen import _printer, _pyname, emit_spd_solve
-from ..laws import BREAKPOINT_TOL, Constant, PiecewisePolynomial, Smooth
+from ..laws import BREAKPOINT_TOL
 from ..symdiff import Replacer
 
 #: bump when the generated text changes (part of the disk-cache key)
-GENERATOR_VERSION = 7
+GENERATOR_VERSION = 8
 
 
 class Unsupported(Exception):
@@ -38,11 +39,22 @@ def _lit(x: float) -> str:
     return repr(float(x))
 
 
-def _smooth_lines(law, x, d1, d2) -> list[str]:
+def _smooth_lines(form, x, d1, d2) -> list[str]:
     tsym = sp.Symbol("t")
-    e = law.expr.xreplace({law.t_symbol: tsym})
+    e = form.expr.xreplace({form.t_symbol: tsym})
     return [f"{name} = float({_printer.doprint(ex)})" if ex.free_symbols else f"{name} = {_lit(float(ex))}"
             for name, ex in ((x, e), (d1, sp.diff(e, tsym)), (d2, sp.diff(e, tsym, 2)))]
+
+
+def _forms(model) -> list:
+    """Every law's :class:`harness.laws.LawForm` (``Unsupported`` if one has none)."""
+    out = []
+    for ls in model.laws:
+        form = ls.law.form()
+        if form is None:
+            raise Unsupported(f"law {ls.name!r} of type {type(ls.law).__name__} has no generated form")
+        out.append(form)
+    return out
 
 
 def law_lines(model, S, sel: str = "sel", memo: dict | None = None) -> list[str]:
@@ -51,38 +63,33 @@ def law_lines(model, S, sel: str = "sel", memo: dict | None = None) -> list[str]
     do not depend on ``sel``)."""
     memo = {} if memo is None else memo
     lines = []
-    for i, ls in enumerate(model.laws):
+    for i, form in enumerate(_forms(model)):
         x, d1, d2 = _pyname(S.law[i]), _pyname(S.law_d[i]), _pyname(S.law_dd[i])
-        law = ls.law
-        if isinstance(law, Constant):
-            lines += [f"{x} = {_lit(law.c)}", f"{d1} = 0.0", f"{d2} = 0.0"]
-        elif isinstance(law, PiecewisePolynomial):
-            breaks = list(law._breaks)
-
+        if form.kind == "constant":
+            lines += [f"{x} = {_lit(form.c)}", f"{d1} = 0.0", f"{d2} = 0.0"]
+        elif form.kind == "piecewise":
             def piece(k, ind):
-                cs = law._coeffs[k]
-                o = _lit(law._origins[k])
+                cs = form.coeffs[k]
+                o = _lit(form.origins[k])
                 tx = [f"0.0"] + [f"{_lit(c)} * ps_**{j}" for j, c in enumerate(cs)]
                 t1 = ["0.0"] + [f"{j} * {_lit(c)} * ps_**{j - 1}" for j, c in enumerate(cs) if j >= 1]
                 t2 = ["0.0"] + [f"{j * (j - 1)} * {_lit(c)} * ps_**{j - 2}"
                                 for j, c in enumerate(cs) if j >= 2]
                 return [ind + f"ps_ = t - {o}", ind + f"{x} = {' + '.join(tx)}",
                         ind + f"{d1} = {' + '.join(t1)}", ind + f"{d2} = {' + '.join(t2)}"]
-            if not breaks:
+            if not form.breaks:
                 lines += piece(0, "")
             else:
                 lines.append(f"ks_ = {sel} + {_lit(BREAKPOINT_TOL)}")
-                for k, b in enumerate(breaks):
+                for k, b in enumerate(form.breaks):
                     lines.append(("if" if k == 0 else "elif") + f" ks_ < {_lit(b)}:")
                     lines += piece(k, "    ")
                 lines.append("else:")
-                lines += piece(len(breaks), "    ")
-        elif isinstance(law, Smooth) and getattr(law, "expr", None) is not None:
-            if i not in memo:
-                memo[i] = _smooth_lines(law, x, d1, d2)
-            lines += memo[i]
+                lines += piece(len(form.breaks), "    ")
         else:
-            raise Unsupported(f"law {ls.name!r} of type {type(law).__name__} has no generated form")
+            if i not in memo:
+                memo[i] = _smooth_lines(form, x, d1, d2)
+            lines += memo[i]
     return lines
 
 
@@ -93,14 +100,15 @@ def folded_laws(model, S) -> dict:
     of example A, the constant arm and bucket angles' rates, ...)."""
     fold = {}
     for i, ls in enumerate(model.laws):
-        law = ls.law
-        if isinstance(law, Constant):
-            fold.update({S.law[i]: sp.Float(float(law.c)), S.law_d[i]: sp.S.Zero, S.law_dd[i]: sp.S.Zero})
-        elif isinstance(law, PiecewisePolynomial):
-            deg = max(len(cs) for cs in law._coeffs) - 1
-            if deg <= 1:
+        form = ls.law.form()
+        if form is None:
+            continue
+        if form.kind == "constant":
+            fold.update({S.law[i]: sp.Float(float(form.c)), S.law_d[i]: sp.S.Zero, S.law_dd[i]: sp.S.Zero})
+        elif form.kind == "piecewise":
+            if form.degree <= 1:
                 fold[S.law_dd[i]] = sp.S.Zero
-            if deg <= 0:
+            if form.degree <= 0:
                 fold[S.law_d[i]] = sp.S.Zero
     return fold
 
@@ -252,8 +260,11 @@ def _guarded_solve(B: Blocks, err="return 1"):
     return out
 
 
-def numba_module(B: Blocks, loops_text: str) -> str:
-    """``@njit(cache=True)`` source: array-writing kernels plus the compiled time loops."""
+def numba_module(B: Blocks) -> str:
+    """``@njit(cache=True)`` source of the model's kernels: ``rhs_nb``, ``eom_nb``, ``gaps_nb``,
+    ``stops_nb`` (array-writing forms of the fused functions) and ``post_all`` (the
+    post-processing of every sample).  The time loops are not generated: :mod:`harness.fast.compiled`
+    appends an entry point that runs :mod:`harness.fast.skeleton` with a method's kernel."""
     n = B.n
     nj = "@njit(cache=True, error_model='numpy')\n"
     parts = ["import math\nimport numpy as np\nfrom numba import njit\n",
@@ -272,18 +283,15 @@ def numba_module(B: Blocks, loops_text: str) -> str:
             B.unpack_q + B.laws + B.gap_lines + go + ["return 0"]))
     else:
         parts.append(nj + "def gaps_nb(t, y, sel, out):\n    return 0\n")
+    jl = (B.gap_lines + B.J_from_gaps) if B.nc else []
     if B.ns:
-        jl = (B.gap_lines + B.J_from_gaps) if B.nc else []
         so = [f"out[{i}] = {s}" for i, s in enumerate(B.stop_res)]
         parts.append(nj + "def stops_nb(t, y, sel, out):\n" + _body(
             B.unpack_y + B.laws + jl + B.stop_lines + so + ["return 0"]))
     else:
         parts.append(nj + "def stops_nb(t, y, sel, out):\n    return 0\n")
-    # the loops, with the right-hand side and the post-processing written out in place
-    jl = (B.gap_lines + B.J_from_gaps) if B.nc else []
-    kout = [f"K[st, {i}] = tmp[{n + i}]" for i in range(n)] + [f"K[st, {n + i}] = a_{i}" for i in range(n)]
-    kout += [f"K[st, {2 * n}] = {B.zt}", f"K[st, {2 * n + 1}] = {B.z}"]
-    rhs = B.unpack("tmp") + B.laws_loop + jl + B.eom_lines + _guarded_solve(B, "bad_ = True") + kout
+    # post-processing of every sample: T, V, V_g, V_s, outputs, stops, T_rel (laws at t, contacts
+    # from the state; a non-positive pivot gives q'' = nan)
     po = [f"out[k, {i}] = {v}" for i, v in enumerate(B.post_res)]
     body = B.unpack("yk") + B.laws_loop + jl + B.eom_lines + ["trel_ = 0.0"]
     for i in range(n):
@@ -294,9 +302,10 @@ def numba_module(B: Blocks, loops_text: str) -> str:
     body += ["if sing_:"] + [f"    a_{i} = math.nan" for i in range(n)]
     body += [f"{_pyname(a)} = a_{i}" for i, a in enumerate(B.S.qdd)]
     body += B.post_lines + po
-    ind = lambda lines, k: "\n".join(" " * k + ln for ln in lines)  # noqa: E731
-    loops_text = loops_text.replace("@RHS@", ind(rhs, 20)).replace("@POST@", ind(body, 8))
-    parts.append(loops_text)
+    parts.append(nj + "def post_all(ts, ys, out):\n"
+                 + '    """Per sample: T, V, V_g, V_s, outputs, stops, T_rel."""\n'
+                 + "    for k in range(ts.shape[0]):\n        t = ts[k]\n        sel_ = t\n        yk = ys[k]\n"
+                 + "\n".join(" " * 8 + ln for ln in body) + "\n")
     return "\n\n".join(parts)
 
 
