@@ -267,7 +267,8 @@ _ARITH = (ValueError, ZeroDivisionError, OverflowError)
 
 
 def _step_functions(p: Problem):
-    """:meth:`Problem.step_functions`: wrappers writing into ``out`` and returning a code."""
+    """:meth:`Problem.step_functions`: wrappers writing into ``out`` and returning a code (1: the
+    evaluation failed, ``out`` nan)."""
     from types import SimpleNamespace
 
     from .fast.linalg import solve_interpreted
@@ -281,70 +282,61 @@ def _step_functions(p: Problem):
     if fast is not None:
         f_rhs, f_eom, f_gaps, f_stops = fast["rhs"], fast["eom_at"], fast.get("gaps_at"), fast.get("stops_at")
 
-        def rhs(t, y, sel, J, jfree, out):
-            try:
-                out[:] = f_rhs(t, y.tolist(), sel, None if jfree else J.tolist(), jfree)
-            except _ARITH:
-                return 1
-            return 0
+        def rhs_v(t, y, sel, J, jfree):
+            return f_rhs(t, y.tolist(), sel, None if jfree else J.tolist(), jfree)
 
-        def eom(t, y, sel, J, jfree, out):
-            try:
-                out[:] = f_eom(t, y.tolist(), sel, None if jfree else J.tolist(), jfree)
-            except _ARITH:
-                out[:] = math.nan
-                return 1
-            return 0
+        def eom_v(t, y, sel, J, jfree):
+            return f_eom(t, y.tolist(), sel, None if jfree else J.tolist(), jfree)
 
-        def gaps(t, y, sel, out):
-            if nc:
-                out[:nc] = f_gaps(t, y.tolist(), sel)
-            return 0
+        def gaps_v(t, y, sel):
+            return f_gaps(t, y.tolist(), sel)
 
-        def stops(t, y, sel, out):
-            if ns:
-                out[:ns] = f_stops(t, y.tolist(), sel)
-            return 0
+        def stops_v(t, y, sel):
+            return f_stops(t, y.tolist(), sel)
     else:
-        def rhs(t, y, sel, J, jfree, out):
-            try:
-                out[:] = p.rhs(t, y, None if jfree else J.tolist(), sel)
-            except (SingularMassMatrix, *_ARITH):
-                return 1
-            return 0
+        def rhs_v(t, y, sel, J, jfree):
+            return p.rhs(t, y, None if jfree else J.tolist(), sel)
 
-        def eom(t, y, sel, J, jfree, out):
+        def eom_v(t, y, sel, J, jfree):
             lv = p.law_values(t, sel)
-            try:
-                out[:] = p._eom(t, y.tolist(), lv, contacts(t, y, lv, J, jfree))
-            except _ARITH:
-                out[:] = math.nan
-                return 1
-            return 0
+            return p._eom(t, y.tolist(), lv, contacts(t, y, lv, J, jfree))
 
-        def gaps(t, y, sel, out):
-            if nc:
-                out[:nc] = p.gaps(t, y, p.law_values(t, sel))
-            return 0
+        def gaps_v(t, y, sel):
+            return p.gaps(t, y, p.law_values(t, sel))
 
-        def stops(t, y, sel, out):
-            if ns:
-                out[:ns] = p.stop_values(t, y, p.law_values(t, sel))
-            return 0
+        def stops_v(t, y, sel):
+            return p.stop_values(t, y, p.law_values(t, sel))
 
-    def jac(t, y, a, sel, J, jfree, out):
+    def jac_v(t, y, a, sel, J, jfree):
         if p._jac is None:
             p._jac = _cached_jacobians(p)
         lv = p.law_values(t, sel)
-        try:
-            out[:] = p._jac(t, list(y[:2 * n]), list(a), lv, contacts(t, list(y[:2 * n]), lv, J, jfree))
-        except _ARITH:
-            out[:] = math.nan
-            return 1
+        yl = list(y[:2 * n])
+        return p._jac(t, yl, list(a), lv, contacts(t, yl, lv, J, jfree))
+
+    def fill(fn):
+        def kernel_form(*args):
+            out = args[-1]
+            try:
+                out[:] = fn(*args[:-1])
+            except (SingularMassMatrix, *_ARITH):
+                out[:] = math.nan
+                return 1
+            return 0
+        return kernel_form
+
+    def gaps(t, y, sel, out):
+        if nc:
+            out[:nc] = gaps_v(t, y, sel)
         return 0
 
-    return SimpleNamespace(rhs=rhs, eom=eom, jac=jac, gaps=gaps, stops=stops, solve=solve_interpreted,
-                           n=n, m=2 * n + 2, nc=nc, ns=ns)
+    def stops(t, y, sel, out):
+        if ns:
+            out[:ns] = stops_v(t, y, sel)
+        return 0
+
+    return SimpleNamespace(rhs=fill(rhs_v), eom=fill(eom_v), jac=fill(jac_v), gaps=gaps, stops=stops,
+                           solve=solve_interpreted, n=n, m=2 * n + 2, nc=nc, ns=ns)
 
 
 def _mass_function(p: Problem):

@@ -36,27 +36,6 @@ LIFT8 = {"example": "B", "boom_scale": 8, "shear": "f"}
 LIFT4 = {"example": "B", "boom_scale": 4.0, "shear": "f"}
 
 
-def _singular_case():
-    from harness.case import Case
-    from harness.model import Model
-
-    class Singular(Case):
-        """A coordinate that moves no mass: M is singular at t = 0."""
-
-        name, params, t_end, h = "singular", {}, 0.1, 0.01
-
-        def build_model(self, p):
-            m = Model("singular")
-            x, _ = m.coordinates("x y")
-            m.add_body("a", 1.0, (x, 0))
-            m.add_spring("k", x, 10.0)
-            return m
-
-        def initial_state(self, problem, p):
-            return [0.1, 0.0], [0.0, 0.0]
-    return Singular()
-
-
 def _case(name):
     if name == "ball":
         from testmodels import BouncingBall
@@ -67,7 +46,9 @@ def _case(name):
 
         return Bouncer()
     if name == "singular":
-        return _singular_case()
+        from testmodels import SingularMass
+
+        return SingularMass()
     return name
 
 

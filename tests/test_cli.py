@@ -80,22 +80,8 @@ def test_blow_up_is_a_status_not_a_traceback(tmp_path):
 
 def test_singular_mass_matrix_is_a_status_for_every_solver_kind():
     """A coordinate that moves no mass (M singular): status diverged, never an exception."""
-    from harness.case import Case
-    from harness.model import Model
     from harness.simulate import run
-
-    class Singular(Case):
-        name, params, t_end, h = "singular", {}, 0.1, 0.01
-
-        def build_model(self, p):
-            m = Model("singular")
-            x, _ = m.coordinates("x y")
-            m.add_body("a", 1.0, (x, 0))
-            m.add_spring("k", x, 10.0)
-            return m
-
-        def initial_state(self, problem, p):
-            return [0.1, 0.0], [0.0, 0.0]
+    from testmodels import SingularMass as Singular
 
     for solver in ("rk4", "DOP853", "Radau", "newmark-avg"):
         r = run(Singular(), solver, backend="python") if solver in ("rk4", "newmark-avg") else run(Singular(), solver)

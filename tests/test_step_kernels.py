@@ -106,7 +106,7 @@ def test_heun_start_and_step_follow_from_the_kernel():
     ev = Evaluator(setup.problem)
     s = Heun()
     st = s.start(ev, 0.0, np.array([setup.q0[0], setup.qd0[0], 0.0, 0.0]))
-    for k in range(10):
-        st = s.step(ev, k * 0.01, st, 0.01)
+    for k in range(10):  # the driver's grid t_k = k h
+        st = s.step(ev, k * 0.01, st, (k + 1) * 0.01 - k * 0.01)
     r = run(case, s, h=0.01, t_end=0.1, backend="python")
     assert np.array_equal(st.y, r.step_y[-1]) and ev.n_rhs == 20

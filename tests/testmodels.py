@@ -80,3 +80,19 @@ def bounce_times(k=1e4, z0=0.5, g=9.81):
     t1 = math.sqrt(2 * z0 / g)
     t2 = t1 + (math.pi + 2 * math.atan(g / (w * v))) / w
     return [t1, t2, t2 + 2 * v / g]
+
+
+class SingularMass(Case):
+    """A coordinate that moves no mass (``y``): the mass matrix is singular at t = 0."""
+
+    name, params, t_end, h = "singular", {}, 0.1, 0.01
+
+    def build_model(self, p):
+        m = Model("singular")
+        x, _ = m.coordinates("x y")
+        m.add_body("a", 1.0, (x, 0))
+        m.add_spring("k", x, 10.0)
+        return m
+
+    def initial_state(self, problem, p):
+        return [0.1, 0.0], [0.0, 0.0]
