@@ -266,6 +266,23 @@ class Problem:
 _ARITH = (ValueError, ZeroDivisionError, OverflowError)
 
 
+def _zeros(n):
+    return [0.0] * n
+
+
+def _zeros2(r, c):
+    return [[0.0] * c for _ in range(r)]
+
+
+def _copy(a):
+    return _floats(a) if isinstance(a, np.ndarray) else list(a)
+
+
+#: work vectors of the interpreted backend: lists of floats (indexed element by element, several
+#: times faster than numpy arrays in plain Python); a 2-d one is a list of rows, indexed ``K[i][j]``
+VECTORS = {"zeros": _zeros, "zeros2": _zeros2, "copy": _copy}
+
+
 def _step_functions(p: Problem):
     """:meth:`Problem.step_functions`: wrappers writing into ``out`` and returning a code (1: the
     evaluation failed, ``out`` nan)."""
@@ -277,29 +294,29 @@ def _step_functions(p: Problem):
     fast = p._fast
 
     def contacts(t, y, lv, J, jfree):
-        return p.contact_state(t, y, lv) if jfree else J.tolist()
+        return p.contact_state(t, y, lv) if jfree else list(J)
 
     if fast is not None:
         f_rhs, f_eom, f_gaps, f_stops = fast["rhs"], fast["eom_at"], fast.get("gaps_at"), fast.get("stops_at")
 
         def rhs_v(t, y, sel, J, jfree):
-            return f_rhs(t, y.tolist(), sel, None if jfree else J.tolist(), jfree)
+            return f_rhs(t, _floats(y), sel, None if jfree else list(J), jfree)
 
         def eom_v(t, y, sel, J, jfree):
-            return f_eom(t, y.tolist(), sel, None if jfree else J.tolist(), jfree)
+            return f_eom(t, _floats(y), sel, None if jfree else list(J), jfree)
 
         def gaps_v(t, y, sel):
-            return f_gaps(t, y.tolist(), sel)
+            return f_gaps(t, _floats(y), sel)
 
         def stops_v(t, y, sel):
-            return f_stops(t, y.tolist(), sel)
+            return f_stops(t, _floats(y), sel)
     else:
         def rhs_v(t, y, sel, J, jfree):
-            return p.rhs(t, y, None if jfree else J.tolist(), sel)
+            return p.rhs(t, np.asarray(y, dtype=float), None if jfree else list(J), sel)
 
         def eom_v(t, y, sel, J, jfree):
             lv = p.law_values(t, sel)
-            return p._eom(t, y.tolist(), lv, contacts(t, y, lv, J, jfree))
+            return p._eom(t, _floats(y), lv, contacts(t, y, lv, J, jfree))
 
         def gaps_v(t, y, sel):
             return p.gaps(t, y, p.law_values(t, sel))
@@ -320,7 +337,7 @@ def _step_functions(p: Problem):
             try:
                 out[:] = fn(*args[:-1])
             except (SingularMassMatrix, *_ARITH):
-                out[:] = math.nan
+                out[:] = [math.nan] * len(out)
                 return 1
             return 0
         return kernel_form
@@ -336,7 +353,7 @@ def _step_functions(p: Problem):
         return 0
 
     return SimpleNamespace(rhs=fill(rhs_v), eom=fill(eom_v), jac=fill(jac_v), gaps=gaps, stops=stops,
-                           solve=solve_interpreted, n=n, m=2 * n + 2, nc=nc, ns=ns)
+                           solve=solve_interpreted, n=n, m=2 * n + 2, nc=nc, ns=ns, **VECTORS)
 
 
 def _mass_function(p: Problem):

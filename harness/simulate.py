@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from solvers.base import StepKernel
+from solvers.base import StepKernel, no_jit
 from solvers.errors import ConvergenceError, SingularMassMatrix
 
 from . import checking
@@ -411,10 +411,6 @@ def _adaptive_loop(setup: Setup, solver, ev: Evaluator, t_end: float, progress):
             {"n_steps": n_steps, "n_rejected": n_rej, "run_stats": run_stats}, dense)
 
 
-def _identity(fn):
-    return fn
-
-
 def _state_kernel(solver, ev):
     """The loop skeleton's kernel functions for a solver without a kernel (rule 3 of
     :mod:`solvers.base`): its ``start``/``step`` called through the evaluator, interpreted."""
@@ -454,23 +450,37 @@ def _state_kernel(solver, ev):
 _STATE_KERNEL = StepKernel("state", None, stats=())
 
 
+def _ticker(progress, t_end):
+    """``tick(t)`` of the interpreted loop: ``progress(t, t_end)`` at most once a second."""
+    last = [time.perf_counter()]
+
+    def tick(t):
+        if progress and time.perf_counter() - last[0] > 1.0:
+            progress(float(t), t_end)
+            last[0] = time.perf_counter()
+        return 0
+    return tick
+
+
 def _fixed_step(setup: Setup, solver, ev: Evaluator, h: float, t_end: float, breakpoint_aware: bool,
-                land_on_events: bool, runner):
+                land_on_events: bool, runner, progress=None):
     """A fixed-step run on the loop skeleton (:mod:`harness.fast.skeleton`): the compiled loop of
     ``runner``, or the interpreted one with the solver's kernel (or its start/step)."""
     problem = setup.problem
     y0 = np.concatenate([setup.q0, setup.qd0, [0.0, 0.0]])
     kernel = getattr(solver, "kernel", None)
+    tick = _ticker(progress, t_end)
     if runner is not None:
         loop, par, failure = runner.loop, runner.par, solver.kernel_failure
     elif kernel is not None:
         fns = problem.step_functions()
-        loop = skeleton.make_loop(kernel.make(fns, _identity), fns, _identity)
-        par, failure = solver.kernel_params(), solver.kernel_failure
+        loop = skeleton.make_loop(kernel.make(fns, no_jit), fns, no_jit, tick, land_on_events)
+        par, failure = solver.kernel_params().tolist(), solver.kernel_failure
     else:
         kernel = _STATE_KERNEL
         kfns, failure = _state_kernel(solver, ev)
-        loop, par = skeleton.make_loop(kfns, problem.step_functions(), _identity), np.zeros(0)
+        loop = skeleton.make_loop(kfns, problem.step_functions(), no_jit, tick, land_on_events)
+        par = np.zeros(0)
     ts, ys, events, status, message, n_steps, kstats = skeleton.run_loop(
         problem, loop, kernel, par, y0, h, t_end, breakpoint_aware, land_on_events, failure)
     ev.count(rhs=int(kstats.pop("n_rhs", 0)), jac=int(kstats.pop("n_jac", 0)))
@@ -571,7 +581,7 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
         ts, ys, events, status, message, st, dense = _adaptive_loop(setup, slv, ev, t_end, progress)
     else:
         ts, ys, events, status, message, st, dense = _fixed_step(
-            setup, slv, ev, h, t_end, breakpoint_aware, land_on_events, runner)
+            setup, slv, ev, h, t_end, breakpoint_aware, land_on_events, runner, progress)
     wall = time.perf_counter() - wall0
     run_stats = st.pop("run_stats", {})
     stats = {**st, "n_rhs": ev.n_rhs, "n_jac": ev.n_jac, "wall_s": wall,

@@ -142,7 +142,11 @@ class StepKernel:
     * ``jac(t, y, a, sel, J, jfree, out) -> code``: ``out <- [M, dr/dq, dr/dq', d(M a)/dq]``, each
       n x n row-major (only if ``uses_jacobian``);
     * ``gaps(t, y, sel, out) -> code``: the contact deformations ``u_i`` (positive: closed);
-    * ``solve(A, b, x) -> bool``: ``x <- A^-1 b``, False if ``A`` is singular.
+    * ``solve(A, b, x) -> bool``: ``x <- A^-1 b``, False if ``A`` is singular (``A`` a numpy
+      array);
+    * ``zeros(n)``, ``zeros2(r, c)``, ``copy(a)``: work vectors (lists of floats on the interpreted
+      backend, where element access on numpy arrays is slow; arrays when compiled).  Index a 2-d
+      one as ``K[i][j]`` (numba compiles it as ``K[i, j]``).
 
     ``sel`` is the time whose law pieces apply; ``jfree`` true takes the contact states from the
     state, false from ``J``.
@@ -241,7 +245,8 @@ class FixedStepSolver(Solver):
         raise NotImplementedError
 
 
-def _identity(fn):
+def no_jit(fn):
+    """The ``jit`` of the interpreted backend (:class:`StepKernel`): the function itself."""
     return fn
 
 
@@ -284,7 +289,7 @@ class KernelSolver(FixedStepSolver):
 
     def _run_kernel(self, ev, t, y, fn):
         k = self.step_kernel
-        alloc, start, step, commit = k.make(ev.step_functions(), _identity)
+        alloc, start, step, commit = k.make(ev.step_functions(), no_jit)
         par = self.kernel_params()
         stats = np.zeros(len(k.stats))
         ws = alloc(y, par)

@@ -2,7 +2,7 @@
 
 The paper (section 4): "the time step is reduced as soon as ``delta_E > eps``, where ``eps`` is the
 assumed accuracy".  ``rk4-energy`` takes classical RK4 steps and computes ``C(t)`` after each one,
-as :func:`harness.simulate._postprocess` does (``E = T + V`` from ``problem.post``; ``Z_T``, ``Z``
+as the driver's post-processing does (``E = T + V`` from ``ev.energies``; ``Z_T``, ``Z``
 integrated with the run; contact states and law pieces of the segment), and
 
 * **halves** the step and retakes it while the run's measure after the step exceeds ``eps``

@@ -61,6 +61,7 @@ J. Appl. Mech. 60 (1993) 371-375; M. Arnold, O. Bruls, Multibody Syst. Dyn. 18 (
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -127,17 +128,16 @@ def alpha_kernel(fns, jit):
     """The generalized-alpha step (:class:`solvers.base.StepKernel`), Newton and frozen contacts
     included; ``par = [alpha_m, alpha_f, beta, gamma, tol, max_iter]``; stats ``n_rhs`` (evaluations
     of M, r), ``n_jac``, Newton iterations and Newton steps."""
-    eom, jac, gaps, solve = fns.eom, fns.jac, fns.gaps, fns.solve
+    eom, jac, gaps, solve, z = fns.eom, fns.jac, fns.gaps, fns.solve, fns.zeros
     n, nc, m = fns.n, fns.nc, fns.m
     nn = n * n
     ne = nn + 2 * n + 2
 
     def alloc(y0, par):
-        return (np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(3), np.zeros(n), np.zeros(n),
-                np.zeros(n), np.zeros(n), np.zeros(max(nc, 1)), np.zeros(max(nc, 1)), np.zeros(m),
-                np.zeros(ne), np.zeros(4 * nn), np.zeros((n, n)), np.zeros(n), np.zeros((n, n)),
-                np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n),
-                np.zeros(n), np.zeros(n), np.zeros(n))
+        # M and K are numpy arrays (matrix product, solve); the rest work vectors
+        return (z(n), z(n), z(n), z(3), z(n), z(n), z(n), z(n), z(max(nc, 1)), z(max(nc, 1)), z(m),
+                z(ne), z(4 * nn), np.zeros((n, n)), z(n), np.zeros((n, n)), z(n), z(n), z(n), z(n),
+                z(n), z(n), z(n), z(n), z(n))
 
     @jit
     def mass_rhs(t, q, v, sel, J, jfree, ws):
@@ -190,7 +190,7 @@ def alpha_kernel(fns, jit):
             nr = 0.0
             for i in range(n):
                 R[i] = Ma[i] - r[i]
-                if not np.isfinite(R[i]):
+                if not math.isfinite(R[i]):
                     fin = False
                 nR = max(nR, abs(R[i]))
                 nMa = max(nMa, abs(Ma[i]))
@@ -220,7 +220,7 @@ def alpha_kernel(fns, jit):
             na1 = 0.0
             for i in range(n):
                 a1[i] = a1[i] + da[i]
-                if not np.isfinite(a1[i]):
+                if not math.isfinite(a1[i]):
                     fin = False
                 nda = max(nda, abs(da[i]))
                 na1 = max(na1, abs(a1[i]))

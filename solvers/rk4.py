@@ -20,50 +20,55 @@ def rk4_kernel(fns, jit):
     Kahan's compensated summation (the rounding error of ``y_n + incr`` is carried in the work state
     and subtracted from the next increment).
 
-    Work state ``(K, tmp, carry, cnew, first)``: the stages, a stage state, the compensation and its
-    next value, and ``first[0] != 0`` when ``K[0]`` already holds ``F(t, y)`` (a caller that has
-    it, e.g. rk4-energy, saves one evaluation).  ``stats[0]`` counts the RHS evaluations.
+    Work state: one 8 x m array ``W`` (one array, so that the compiled step takes one reference a
+    step, not one per array): rows 0-3 the stages ``k1..k4``, 4 the stage state, 5 the compensation
+    and 6 its next value; ``W[7][0] != 0`` when ``W[0]`` already holds ``F(t, y)`` (a caller that
+    has it, e.g. rk4-energy, saves one evaluation).  ``stats[0]`` counts the RHS evaluations.
     """
-    rhs, m = fns.rhs, fns.m
+    rhs, m, zeros, zeros2 = fns.rhs, fns.m, fns.zeros, fns.zeros2
 
     def alloc(y0, par):
-        return (np.zeros((4, m)), np.empty(m), np.zeros(m), np.zeros(m), np.zeros(1))
+        return (zeros2(8, m), zeros(m))
 
     def start(ws, t0, y0, par, stats):
         return 0
 
     def step(ws, par, stats, t, y, h, sel, split, J, jfree, ynew):
-        K, tmp, carry, cnew, first = ws
+        W, ko = ws
         for st in range(4):
             if st == 0:
-                if first[0] != 0.0:
+                if W[7][0] != 0.0:
                     continue
                 ts = t
                 for i in range(m):
-                    tmp[i] = y[i]
+                    W[4][i] = y[i]
             else:
                 c = h if st == 3 else 0.5 * h
                 ts = t + c
                 for i in range(m):
-                    tmp[i] = y[i] + c * K[st - 1, i]
+                    W[4][i] = y[i] + c * W[st - 1][i]
             stats[0] += 1.0
-            if rhs(ts, tmp, sel if split else ts, J, jfree, K[st]) != 0:
+            if rhs(ts, W[4], sel if split else ts, J, jfree, ko) != 0:
                 return 2
+            for i in range(m):
+                W[st][i] = ko[i]
         c6 = h / 6.0
         comp = par[0] != 0.0
         for i in range(m):
-            inc = c6 * (((K[0, i] + 2.0 * K[1, i]) + 2.0 * K[2, i]) + K[3, i])
+            inc = c6 * (((W[0][i] + 2.0 * W[1][i]) + 2.0 * W[2][i]) + W[3][i])
             if comp:
-                d = inc - carry[i]
+                d = inc - W[5][i]
                 ynew[i] = y[i] + d
-                cnew[i] = (ynew[i] - y[i]) - d
+                W[6][i] = (ynew[i] - y[i]) - d
             else:
                 ynew[i] = y[i] + inc
         return 0
 
     def commit(ws, par, y, h):
         if par[0] != 0.0:
-            ws[2][:] = ws[3]
+            W = ws[0]
+            for i in range(m):
+                W[5][i] = W[6][i]
 
     return alloc, start, step, commit
 
@@ -75,19 +80,22 @@ def compensated_rk4_step(F, t, y, h, k1, carry):
     """One RK4 step of ``y' = F(t, y)`` from ``(t, y)`` with ``k1 = F(t, y)`` given, added with the
     compensated sum: returns ``(y_new, carry_new)`` (the kernel's arithmetic, interpreted; ``F``
     returns an ndarray and counts itself)."""
-    y = np.asarray(y, dtype=float)
+    y = np.asarray(y, dtype=float).tolist()
 
     def rhs(ts, yy, sel, J, jfree, out):
-        out[:] = F(ts, yy)
+        out[:] = F(ts, np.array(yy))
         return 0
-    alloc, _, step, commit = rk4_kernel(SimpleNamespace(rhs=rhs, m=len(y)), None)
+    fns = SimpleNamespace(rhs=rhs, m=len(y), zeros=lambda n: [0.0] * n,
+                          zeros2=lambda r, c: [[0.0] * c for _ in range(r)])
+    alloc, _, step, commit = rk4_kernel(fns, None)
     ws = alloc(y, None)
-    ws[0][0] = k1
-    ws[2][:] = carry
-    ws[4][0] = 1.0
-    y_new = np.empty_like(y)
-    step(ws, np.ones(1), np.zeros(1), t, y, h, 0.0, False, np.zeros(0), True, y_new)
-    return y_new, ws[3].copy()
+    W = ws[0]
+    W[0][:] = np.asarray(k1, dtype=float).tolist()
+    W[5][:] = np.asarray(carry, dtype=float).tolist()
+    W[7][0] = 1.0
+    y_new = [0.0] * len(y)
+    step(ws, [1.0], [0.0], t, y, h, 0.0, False, (), True, y_new)
+    return np.array(y_new), np.array(W[6])
 
 
 @register
@@ -121,8 +129,8 @@ class RK4(KernelSolver):
         return np.array([1.0 if self.compensated else 0.0])
 
     def extra_from_work(self, ws):
-        return {"carry": ws[2].copy()} if self.compensated else {}
+        return {"carry": np.array(ws[0][5])} if self.compensated else {}
 
     def work_from_extra(self, ws, extra):
         if "carry" in extra:
-            ws[2][:] = extra["carry"]
+            ws[0][5][:] = list(extra["carry"])

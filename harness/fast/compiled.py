@@ -30,8 +30,8 @@ _ENTRY = '''
 
 # step kernel {name}: source {fingerprint}
 @njit(cache=True, error_model='numpy')
-def loop_{name}(y0, h, N, bps, split, land, par, stats, ts, ys, G, EV, info):
-    _loop_{name}(y0, h, N, bps, split, land, par, stats, ts, ys, G, EV, info)
+def loop_{name}(y0, h, N, bps, split, par, stats, ts, ys, G, EV, info):
+    _loop_{name}(y0, h, N, bps, split, par, stats, ts, ys, G, EV, info)
 '''
 
 
@@ -137,10 +137,21 @@ def model_functions(mod, jit, inline):
     site a stage, so the straight-line code is compiled once, inside the loop), the others called."""
     from .linalg import make_solve_compiled
 
+    import numpy as np
+
+    def zeros(n):
+        return np.zeros(n)
+
+    def zeros2(r, c):
+        return np.zeros((r, c))
+
+    def copy(a):
+        return a.copy()
+
     return SimpleNamespace(rhs=inline(mod.rhs_nb.py_func), eom=mod.eom_nb,
                            jac=getattr(mod, "jac_nb", None), gaps=mod.gaps_nb, stops=mod.stops_nb,
                            solve=make_solve_compiled(jit), n=mod.N_Q, m=2 * mod.N_Q + 2, nc=mod.N_C,
-                           ns=mod.N_S)
+                           ns=mod.N_S, zeros=inline(zeros), zeros2=inline(zeros2), copy=inline(copy))
 
 
 def bind(mod, kernel):
@@ -210,7 +221,7 @@ def _warm_calls(mod, problem, kernel, par):
     y0 = np.zeros(2 * n + 2)
     y0[:n] = 1.0  # any state: the loop runs no step (N = 0)
     _, bps, ts, ys, G, EV, info = buffers(problem, 1.0, 0.0, False, False)
-    getattr(mod, f"loop_{kernel.name}")(y0, 1.0, 0, bps, False, False, par,
+    getattr(mod, f"loop_{kernel.name}")(y0, 1.0, 0, bps, False, par,
                                         np.zeros(len(kernel.stats)), ts, ys, G, EV, info)
     mod.post_all(np.empty(0), np.empty((0, 2 * n + 2)),
                  np.empty((0, 5 + len(problem.output_names) + len(problem.stop_names))))

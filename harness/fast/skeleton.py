@@ -33,23 +33,33 @@ NON_FINITE, SINGULAR, STOPPED, FULL = 1, 2, 3, -1
 ROOT_ITERS, ROOT_TOL = 100, 1e-14
 
 
-def make_loop(kernel_fns, fns, jit):
-    """The loop ``loop(y0, h, N, bps, split, land, par, stats, ts, ys, G, EV, info)``.
+def _no_tick(t):
+    return 0
+
+
+def make_loop(kernel_fns, fns, jit, tick=_no_tick, land=False):
+    """The loop ``loop(y0, h, N, bps, split, par, stats, ts, ys, G, EV, info)``.
 
     ``kernel_fns``: the method's ``(alloc, start, step, commit)``; ``fns``: the model's functions
-    (``gaps``, ``stops``, sizes); ``jit``: the decorator of the loop's helpers (identity when
-    interpreted).  Arguments: the initial state ``y0``, step ``h`` [s], ``N`` steps, the breakpoints
-    ``bps`` (used if ``split`` or ``land``), the kernel's ``par`` and ``stats``; records ``ts``,
-    ``ys`` (room for every sub-step), ``G`` (gaps at the step points, ``N + 1`` rows), ``EV``
-    (located events: time, contact, 1 opening / 0 closing) and ``info`` (:data:`INFO`).
+    (``gaps``, ``stops``, sizes, work vectors); ``jit``: the decorator of the loop's helpers
+    (identity when interpreted); ``tick(t)`` is called at every step point (e.g. a progress
+    report); ``land``: land on contact switches (a constant of the loop, so that the compiled plain
+    loop has no branch on the contact mode inside the inlined right-hand side, for which LLVM would
+    duplicate the stages).
+
+    Arguments: the initial state ``y0``, step ``h`` [s], ``N`` steps, the breakpoints ``bps`` (cut
+    at if ``split``; ``land`` needs it), the kernel's ``par`` and ``stats``; records ``ts``, ``ys``
+    (room for every sub-step), ``G`` (gaps at the step points, ``N + 1`` rows), ``EV`` (located
+    events: time, contact, 1 opening / 0 closing) and ``info`` (:data:`INFO`).
     """
     alloc, start, step, commit = kernel_fns
-    gaps, stops = fns.gaps, fns.stops
+    gaps, stops, zeros, copy = fns.gaps, fns.stops, fns.zeros, fns.copy
+    tick = jit(tick)
     n, m, nc, ns = fns.n, fns.m, fns.nc, fns.ns
 
     @jit
     def finite(x):
-        for i in range(x.shape[0]):
+        for i in range(len(x)):
             if not math.isfinite(x[i]):
                 return False
         return True
@@ -63,7 +73,7 @@ def make_loop(kernel_fns, fns, jit):
             ya[i] = y[i]
         for i in range(n):
             ya[i] += 1e-6 * h * ya[n + i]
-        u2 = np.empty(max(nc, 1))
+        u2 = zeros(max(nc, 1))
         gaps(t + 1e-6 * h, ya, t + 1e-6 * h, u2)
         for i in range(nc):
             if abs(g[i]) < 1e-13:
@@ -102,17 +112,16 @@ def make_loop(kernel_fns, fns, jit):
                 break
         return hi
 
-    def loop(y0, h, N, bps, split, land, par, stats, ts, ys, G, EV, info):
+    def loop(y0, h, N, bps, split, par, stats, ts, ys, G, EV, info):
         cap = ts.shape[0]
-        y = y0.copy()
-        ynew = np.empty(m)
-        g = np.empty(max(nc, 1))
-        gw = np.empty(max(nc, 1))
-        sv = np.empty(max(ns, 1))
-        ya = np.empty(m)
-        J = np.zeros(max(nc, 1))
-        edges = np.empty(bps.shape[0] + 2)
-        cut_bps = split or land
+        y = copy(y0)
+        ynew = zeros(m)
+        g = zeros(max(nc, 1))
+        gw = zeros(max(nc, 1))
+        sv = zeros(max(ns, 1))
+        ya = zeros(m)
+        J = zeros(max(nc, 1))
+        edges = zeros(bps.shape[0] + 2)
         ws = alloc(y0, par)
         status = 0
         t_bad = 0.0
@@ -142,11 +151,11 @@ def make_loop(kernel_fns, fns, jit):
             ne = 0
             edges[ne] = ta
             ne += 1
-            if cut_bps:
+            if split:
                 for j in range(bps.shape[0]):
                     bp = bps[j]
                     if ta + 1e-12 < bp and bp < tb - 1e-12:
-                        edges[ne] = bp
+                        edges[ne] = float(bp)
                         ne += 1
             edges[ne] = tb
             ne += 1
@@ -156,7 +165,7 @@ def make_loop(kernel_fns, fns, jit):
                 while sub_t < eb - 1e-13:
                     hh = eb - sub_t
                     sel = sub_t + 0.5 * hh
-                    jfree = True
+                    jfree = not (land and nc > 0)
                     if land and nc > 0:
                         state_J(sub_t, y, hh, J, g, ya)
                         if landed >= 0:
@@ -164,13 +173,12 @@ def make_loop(kernel_fns, fns, jit):
                             # zero (either side), so apply the flip instead of re-reading it
                             J[landed] = landed_J
                             landed = -1
-                        jfree = False
                     hs = hh
                     t_new = sub_t + hh
                     cut = False
                     i_star = -1
                     while True:  # one call of the kernel's step; retaken once to land on a switch
-                        code = step(ws, par, stats, sub_t, y, hs, sel, cut_bps, J, jfree, ynew)
+                        code = step(ws, par, stats, sub_t, y, hs, sel, split, J, jfree, ynew)
                         if code != 0:
                             break
                         nsteps += 1
@@ -224,6 +232,7 @@ def make_loop(kernel_fns, fns, jit):
                 break
             ts[nrec - 1] = tb  # the grid is t_n = n h exactly (no accumulated round-off)
             kfull = k + 1
+            tick(tb)
             if nc > 0:
                 gaps(tb, y, tb, g)
                 G[k + 1, :] = g[:nc]
@@ -320,8 +329,7 @@ def run_loop(problem, loop, kernel, par, y0, h: float, t_end: float, split: bool
     while True:
         N, bps, ts, ys, G, EV, info = buffers(problem, h, t_end, split, land, extra)
         stats = np.zeros(len(kernel.stats))
-        loop(np.asarray(y0, float), float(h), N, bps, bool(split), bool(land), par, stats,
-             ts, ys, G, EV, info)
+        loop(np.asarray(y0, float), float(h), N, bps, bool(split or land), par, stats, ts, ys, G, EV, info)
         if int(info[2]) != FULL:
             break
         extra = 2 * (extra + N + 1)  # landed sub-steps beyond the first estimate: more room, again
