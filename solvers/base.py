@@ -33,8 +33,8 @@ The contract, written once (as scipy's ``OdeSolver`` does):
    backend and jitted (inside the model's compiled module) on the ``numba`` backend, in one loop
    skeleton (:mod:`harness.fast.skeleton`).  Writing the kernel is all a method needs for the
    compiled path.  Such a solver also keeps rule 3 (``start``/``step`` run the same kernel, see
-   :class:`KernelSolver`).  A subclass that overrides ``start`` or ``step`` sets ``kernel = None``:
-   the driver then calls its ``start``/``step``.
+   :class:`KernelSolver`).  A subclass that overrides ``start`` or ``step`` (and declares no kernel
+   of its own) has ``kernel = None``: the driver then calls its ``start``/``step``.
 """
 from __future__ import annotations
 
@@ -263,8 +263,13 @@ class KernelSolver(FixedStepSolver):
 
     def __init_subclass__(cls, **kw):
         super().__init_subclass__(**kw)
-        if "step_kernel" in cls.__dict__ and "kernel" not in cls.__dict__:
+        if "kernel" in cls.__dict__:
+            return
+        if "step_kernel" in cls.__dict__:
             cls.kernel = cls.step_kernel
+        elif "start" in cls.__dict__ or "step" in cls.__dict__:
+            # a subclass that changes start/step (e.g. a seeded error) is run by them (rule 7)
+            cls.kernel = None
 
     def kernel_params(self) -> np.ndarray:
         """The float array ``par`` of the kernel's functions."""

@@ -53,8 +53,6 @@ def test_newmark_landing_keeps_order_2(spec):
 class StaleAcceleration(NewmarkAvg):
     """Seeded error: the carried acceleration is not moved by the jump at the breakpoint."""
 
-    kernel = None  # it overrides step: the driver calls it (solvers/base.py, rule 7)
-
     def step(self, ev, t, state, h):
         return super().step(ev, t, StepState(state.y, dict(state.extra, qdd=None)), h)
 

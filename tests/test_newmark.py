@@ -132,8 +132,6 @@ def test_declared_order_follows_gamma():
 class RederivedAcceleration(GenAlpha):
     """Seeded pitfall: the acceleration re-derived from the equations of motion at every step."""
 
-    kernel = None  # it overrides step: the driver calls it (solvers/base.py, rule 7)
-
     def step(self, ev, t, state, h):
         ex = dict(state.extra, a=np.array(state.extra["qdd"]), h=None)
         return super().step(ev, t, StepState(state.y, ex), h)

@@ -110,3 +110,19 @@ def test_heun_start_and_step_follow_from_the_kernel():
         st = s.step(ev, k * 0.01, st, (k + 1) * 0.01 - k * 0.01)
     r = run(case, s, h=0.01, t_end=0.1, backend="python")
     assert np.array_equal(st.y, r.step_y[-1]) and ev.n_rhs == 20
+
+
+def test_a_subclass_that_changes_step_is_run_by_its_step():
+    """Rule 7: overriding ``step`` (a seeded error, a plugin's variant) drops the inherited kernel,
+    so the driver cannot silently run the parent's arithmetic instead; a preset keeps it."""
+    from solvers.newmark import GenAlpha, HHT
+    from solvers.rk4 import RK4
+
+    class Shifted(RK4):
+        def step(self, ev, t, state, h):
+            return super().step(ev, t, state, 1.5 * h)
+
+    assert Shifted.kernel is None and RK4.kernel is not None and HHT.kernel is GenAlpha.kernel
+    a = run("pendulum", Shifted(), h=0.01, t_end=0.2, backend="python")
+    b = run("pendulum", RK4(), h=0.01, t_end=0.2, backend="python")
+    assert a.stats["n_rhs"] == b.stats["n_rhs"] and not np.array_equal(a.step_y, b.step_y)
