@@ -78,7 +78,7 @@ def check_run_out(out_dir) -> Path:
     """``run --out`` checked before the work (:func:`harness.outputs.check_target`)."""
     from .outputs import check_target
 
-    return check_target(out_dir, own=_legacy(RUN_FILES))
+    return check_target(out_dir, own=_legacy(RUN_FILES), kind="run")
 
 
 def write_run(run, out_dir: str | Path):

@@ -98,26 +98,32 @@ def _foreign(entries: list[str], own: Callable[[str], bool]) -> list[str]:
     return sorted(e for e in entries if e != MARKER and not own(e))
 
 
-def _owned(folder: Path, own: Callable[[str], bool]) -> tuple[bool, list[str]]:
-    """``(ours, foreign entries)`` of an existing folder."""
+def _owned(folder: Path, own: Callable[[str], bool], kind: str | None) -> tuple[bool, list[str]]:
+    """``(ours, what is in the way)`` of an existing folder: foreign entries, or the set of
+    another command (``run``'s files are not replaced by a ``report``)."""
     entries = os.listdir(folder)
     if MARKER in entries:
         try:
             info = json.loads((folder / MARKER).read_text(encoding="utf-8"))
             if isinstance(info, dict) and info.get("written_by") == "harness":
-                return True, []
+                other = info.get("command")
+                if kind is None or other == kind:
+                    return True, []
+                return False, [f"the output of `{other}`"]
         except (OSError, ValueError):
             pass
     bad = _foreign(entries, own)
     return not bad, bad
 
 
-def check_target(out, option: str = "--out", own: Callable[[str], bool] | None = None) -> Path:
+def check_target(out, option: str = "--out", own: Callable[[str], bool] | None = None,
+                 kind: str | None = None) -> Path:
     """Validate an output set's folder before any work; return it as an absolute path.
 
     ``own(entry)`` says whether a top-level entry of a folder without a marker is one this command
-    writes (a set of an earlier version); default: none is.  Raises :class:`InputError` (one line)
-    when the folder cannot or must not be replaced.
+    writes (a set of an earlier version); default: none is.  ``kind``: the command; a set another
+    command wrote is not replaced.  Raises :class:`InputError` (one line) when the folder cannot or
+    must not be replaced.
     """
     own = own or (lambda e: False)
     text = "" if out is None else str(out)
@@ -151,7 +157,7 @@ def check_target(out, option: str = "--out", own: Callable[[str], bool] | None =
             raise InputError(f"{option} {text}: is a file, not a folder; name a new folder (the "
                              f"harness never replaces a file it did not write)")
         try:
-            ours, bad = _owned(path, own)
+            ours, bad = _owned(path, own, kind)
         except OSError as exc:
             raise InputError(f"{option} {text}: cannot be read ({exc.strerror})") from None
         if not ours:
@@ -316,9 +322,9 @@ def write_set(target, kind: str, write: Callable[[Path], list], own: Callable[[s
     again (:func:`check_target`) under the lock, so a foreign folder that appeared meanwhile is still
     refused.
     """
-    target = check_target(target, own=own)
+    target = check_target(target, own=own, kind=kind)
     with _ParentLock(target):
-        check_target(target, own=own)
+        check_target(target, own=own, kind=kind)
         remove_stale(target)
         tmp = target.parent / f".{target.name}.harness-tmp-{os.getpid()}-{os.urandom(4).hex()}"
         try:

@@ -470,20 +470,17 @@ def add_arguments(p):
     p.add_argument("--out", help="output folder (default checks/CASE)")
 
 
-def _writable(out: Path):
-    """Refuse to replace a ``summary.json`` this command did not write (e.g. a run's own)."""
-    import json
+#: the files of a check's output set
+CHECK_FILES = ("checking.csv", "summary.json")
 
-    sj = out / "summary.json"
-    if not sj.exists():
-        return
-    try:
-        kind = json.loads(sj.read_text()).get("kind")
-    except (ValueError, OSError, AttributeError):
-        kind = None
-    if kind != KIND:
-        raise InputError(f"{sj} exists and was not written by check (a run's summary?); "
-                         f"choose another --out")
+
+def _writable(out: Path):
+    """``--out`` checked before the work: a new or empty folder or a check's own output set, never
+    another command's (a run's ``summary.json``) or foreign files (:mod:`harness.outputs`)."""
+    from .io import _legacy
+    from .outputs import check_target
+
+    check_target(out, own=_legacy(CHECK_FILES), kind="check")
 
 
 def main(args) -> int:
@@ -497,7 +494,7 @@ def main(args) -> int:
               max_delta_K=args.max_delta_K, differentiate=args.differentiate)
     write_files_atomically(out, {
         "checking.csv": r.to_dataframe().to_csv(index=False, float_format="%.12g"),
-        "summary.json": summary_json(r.summary())})
+        "summary.json": summary_json(r.summary())}, "check")
     print(r.summary_line())
     print(f"wrote {out}/checking.csv, summary.json")
     sys.stdout.flush()

@@ -19,6 +19,10 @@ def _setup_file(d):
     (d / "afile").write_text("not a folder")
 
 
+def _setup_run_set(d):
+    assert main(["run", "oscillator", "--t-end", "1", "--out", "runs/osc"]) == 0
+
+
 def _setup_bad_toml(d):
     (d / "pyproject.toml").write_text("x = [\n")
 
@@ -34,6 +38,8 @@ REPORT = ["report", "--quick", "--cases", "oscillator", "--no-gate"]
 ROWS = [
     ("report-foreign-folder", REPORT + ["--out", "results"], _setup_foreign, "did not write (notes.txt)"),
     ("report-dot", REPORT + ["--out", "."], None, "working directory"),
+    ("report-onto-a-run", REPORT + ["--out", "runs/osc"], _setup_run_set, "holds files the harness did "
+     "not write (the output of `run`)"),
     ("report-empty-name", REPORT + ["--out", ""], None, "is empty"),
     ("report-a-file", REPORT + ["--out", "afile"], _setup_file, "is a file"),
     ("run-a-file", ["run", "oscillator", "--out", "afile"], _setup_file, "is a file"),
@@ -75,6 +81,7 @@ def test_bad_input_one_line_exit_2_nothing_written(tmp_path, monkeypatch, capsys
     if setup:
         setup(tmp_path)
     before = _tree(tmp_path)
+    capsys.readouterr()
     code = main(argv)
     err = capsys.readouterr().err
     lines = [line for line in err.splitlines() if not line.startswith("[")]  # progress lines

@@ -226,7 +226,7 @@ def check_out(out) -> Path:
     """``report --out`` checked before the work (:func:`harness.outputs.check_target`)."""
     from ..outputs import check_target
 
-    return check_target(out, own=_own)
+    return check_target(out, own=_own, kind="report")
 
 
 def _write_atomic(out: Path, text: str, csvs: dict) -> Path:

@@ -104,7 +104,7 @@ def check_out(out) -> Path:
     from ..io import _legacy
     from ..outputs import check_target
 
-    return check_target(out, own=_legacy(SWEEP_FILES))
+    return check_target(out, own=_legacy(SWEEP_FILES), kind="sweep")
 
 
 def _row(case, p, task, res, ref, damp, omega, setup, dflt) -> dict:
