@@ -2,7 +2,7 @@
 from .base import (AdaptiveSolver, FixedStepSolver, Param, SegmentResult, SettingsError, Solver,
                    StepState, make_solver, register, registry)
 
-_FAMILIES = ("rk4", "scipy_ivp", "newmark", "energy_adaptive")
+_FAMILIES = ("rk4", "scipy_ivp", "newmark", "energy_adaptive", "sundials")
 
 
 def load_all():
