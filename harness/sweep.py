@@ -105,13 +105,13 @@ DEFAULT_SWEEPS: dict[str, SweepDefaults] = {
         hs=(0.04, 0.02, 0.01, 0.005),
         damping=DampingSpec("theta", window=("last", 0.3), detrend=None, method="peak")),
     "excavator": SweepDefaults(
-        solvers=("rk4", "newmark-avg", "hht", "genalpha", "DOP853"),
+        solvers=("rk4", "newmark-avg", "hht", "genalpha", "DOP853", "cvode-bdf", "ida"),
         hs=(0.03, 0.02, 0.01, 0.005, 0.0025),
         tols=(1e-6, 1e-8, 1e-10),
         damping=lambda p: DampingSpec("y", window=(0.5, 1.5) if p["example"] == "A" else (5.0, 6.0),
                                       detrend=2, method="peak")),
     "crane": SweepDefaults(
-        solvers=("rk4", "newmark-avg", "hht", "DOP853"),
+        solvers=("rk4", "newmark-avg", "hht", "DOP853", "cvode-bdf", "ida"),
         hs=(0.03, 0.02, 0.01, 0.005, 0.0025),
         tols=(1e-6, 1e-8, 1e-10),
         damping=DampingSpec("y", window=(0.0, 0.5), detrend=2, method="peak")),
@@ -803,11 +803,12 @@ def plan_sweep(case, solvers=None, hs=None, params: dict | None = None, tols=Non
                land_on_events: bool = False) -> SweepPlan:
     """Validate the inputs of :func:`sweep` (same arguments), compile the model, prepare the
     references (exact, cached or still to run) and list the run tasks."""
-    from solvers import make_solver
+    from solvers import make_solver, unavailable
 
     case_obj = get_case(case) if isinstance(case, str) else case
     dflt = defaults_for(case_obj)
-    solvers = list(dflt.solvers) if solvers is None else solvers
+    # a default solver of an optional family that is not installed is left out (naming it is an error)
+    solvers = [s for s in dflt.solvers if not unavailable(s)] if solvers is None else solvers
     objs = _validate(solvers, jobs, executor, scheduler)
     params = {**dflt.params, **(params or {})}
     p = case_obj.resolve(params)

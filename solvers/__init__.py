@@ -17,5 +17,13 @@ def load_all():
                 raise
 
 
+def unavailable(spec) -> str | None:
+    """Why the solver named in ``spec`` cannot run in this installation (an optional package is
+    missing: the message gives the install command), or None."""
+    load_all()
+    cls = registry.get(str(spec).split(":")[0].strip())
+    return getattr(cls, "missing", None)
+
+
 __all__ = ["AdaptiveSolver", "FixedStepSolver", "Param", "SegmentResult", "SettingsError", "Solver",
-           "StepState", "make_solver", "register", "registry", "load_all"]
+           "StepState", "make_solver", "register", "registry", "load_all", "unavailable"]

@@ -142,10 +142,12 @@ class SundialsSolver(AdaptiveSolver):
               "first_step": Param(0.0, _nonneg, "first step of each segment [s] (0: SUNDIALS' estimate)"),
               "max_order": Param(5, in_range(1, 5), "largest order of the multistep method", int)}
 
+    #: why the solver cannot run here (set at registration when scikit-sundae is missing), or None
+    missing = None
+
     def _validate(self):
-        if not available():
-            raise SettingsError(f"solver {self.name!r} needs the optional package scikit-sundae, "
-                                f"which is not installed: {INSTALL}")
+        if self.missing:
+            raise SettingsError(self.missing)
 
     def _options(self):
         s = self.settings
@@ -306,9 +308,11 @@ def _rate_rows(ev, t, q, v, a, cj):
 
 
 def _make(name, cls, order, desc, **attrs):
-    status = "" if available() else f" [unavailable: {INSTALL}]"
+    missing = None if available() else (f"solver {name!r} needs the optional package scikit-sundae, "
+                                        f"which is not installed: {INSTALL}")
+    status = f" [unavailable: {INSTALL}]" if missing else ""
     return register(type(name, (cls,), {"name": name, "order": order, "description": desc + status,
-                                       **attrs}))
+                                       "missing": missing, **attrs}))
 
 
 CVODE_BDF = _make("cvode-bdf", CVODESolver, 5, "SUNDIALS CVODE, variable-order BDF 1-5 (scikit-sundae)")

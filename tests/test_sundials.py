@@ -187,12 +187,20 @@ def test_bad_setting_is_one_line(capsys, tmp_path):
                      "--out", str(tmp_path / "ok")]) == 0
 
 
+def test_available_here():
+    from solvers import unavailable
+
+    assert [unavailable(s) for s in SUNDIALS] == [None] * 3
+
+
 def test_without_the_package(tmp_path):
     """``sksundae`` made unimportable: listed as unavailable with the install command; naming one is
     bad input (exit 2, one line)."""
     code = ("import sys; sys.modules['sksundae'] = None\n"
             "from harness.cli import main\n"
             "rc = main(['solvers']); print('rc', rc)\n"
+            "from solvers import unavailable\n"
+            "print('unavailable', bool(unavailable('ida:rtol=1e-9')), unavailable('DOP853'))\n"
             "print('rc', main(['run', 'oscillator', '--solver', 'cvode-bdf', '--out', sys.argv[1]]))\n")
     p = subprocess.run([sys.executable, "-c", code, str(tmp_path / "out")], cwd=ROOT,
                        capture_output=True, text=True, timeout=120)
@@ -201,6 +209,7 @@ def test_without_the_package(tmp_path):
         row = next(ln for ln in lines if ln.startswith(name + " "))
         assert f"[unavailable: {sundials.INSTALL}]" in row
     assert lines[-1] == "rc 2" and "rc 0" in lines
+    assert "unavailable True None" in lines          # the default sweeps and the report leave them out
     assert p.stderr.strip().splitlines() == [
         "error: solver 'cvode-bdf' needs the optional package scikit-sundae, which is not installed: "
         f"{sundials.INSTALL}"]

@@ -481,14 +481,14 @@ def sweep_inputs(ctx, case: str, plan: dict) -> dict:
     """The arguments of ``harness.sweep.sweep`` for one of a case's planned sweeps (the module's
     defaults for the case; the quick report: fewer step sizes, no cross-check), plus ``absent``:
     default solvers not in this build."""
-    from solvers import load_all, registry
+    from solvers import load_all, registry, unavailable
 
     mod = optional_module("harness.sweep")
     load_all()
     dflt = mod.defaults_for(get_case(case))
     params = plan.get("params") or {}
     solvers, hs, tols = list(dflt.solvers), list(dflt.hs), list(dflt.tols)
-    absent = [sv for sv in solvers if sv.split(":")[0] not in registry]
+    absent = [sv for sv in solvers if sv.split(":")[0] not in registry or unavailable(sv)]
     solvers = [sv for sv in solvers if sv not in absent]
     if ctx.quick:
         # fewer step sizes, and not the finest (the costliest): a fast look at the same table
