@@ -274,10 +274,31 @@ class IDASolver(SundialsSolver):
         kw = self._options()
         if evs.n:
             kw.update(eventsfn=evs.attach(lambda t, y, yp, out: evs.values(t, y, out)), num_events=evs.n)
-        code = IDA(residual, jacfn=jac, **kw)
         yp0 = np.asarray(ev.F(t0, y0), float)
+        if not kw["first_step"]:
+            kw["first_step"] = _initial_step(ev, t0, y0, yp0, kw["rtol"], kw["atol"])
+        code = IDA(residual, jacfn=jac, **kw)
         code.init_step(t0, y0, yp0)
         return code
+
+
+def _initial_step(ev, t0, y0, yp0, rtol, atol):
+    """First step [s] of an IDA segment: the estimate of Hairer, Norsett & Wanner (Solving ODEs I,
+    sec. II.4) for order 1, one ``F`` evaluation.
+
+    IDA's own (``0.5 / ||y'_0||`` in its error weights) is 1e-14 s where a velocity passes zero with
+    an acceleration (a restart at a contact switch at ``atol = 1e-13``): a step of a few ulps of
+    ``t``, on which the driver's check for a switch inside the step sees round-off and flips the
+    contact back and forth.
+    """
+    scale = atol + rtol * np.abs(y0)
+    d0 = np.sqrt(np.mean((y0 / scale) ** 2))
+    d1 = np.sqrt(np.mean((yp0 / scale) ** 2))
+    h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
+    yp1 = np.asarray(ev.F(t0 + h0, y0 + h0 * yp0), float)
+    d2 = np.sqrt(np.mean(((yp1 - yp0) / scale) ** 2)) / h0
+    h1 = max(1e-6, h0 * 1e-3) if max(d1, d2) <= 1e-15 else (0.01 / max(d1, d2)) ** 0.5
+    return float(min(100 * h0, h1))
 
 
 def _rate_rows(ev, t, q, v, a, cj):

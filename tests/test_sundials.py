@@ -176,6 +176,19 @@ def test_root_finding_off_twin(monkeypatch, crane_ref):
     assert missed.delta_E > 1e-9 and missed.delta_E > 100 * found.delta_E
 
 
+def test_dense_sampling_leaves_root_finding_alone(monkeypatch):
+    """Sampling SUNDIALS' interpolant between steps (for the dense output) hands its root finding the
+    step-end values: the run with the dense output takes the very steps, and locates the very
+    switches, of the run without it (MISS_SAMPLES = 0 and no output grid: no dense output)."""
+    spec_ = spec("cvode-adams", 1e-10)
+    with_dense = run("crane", spec_, t_end=T_SWITCHES)
+    monkeypatch.setattr(simulate, "MISS_SAMPLES", 0)
+    without = run("crane", spec_, t_end=T_SWITCHES)
+    assert len(with_dense.events) == 14
+    assert np.array_equal(switch_times(with_dense), switch_times(without))
+    assert np.array_equal(with_dense.step_t, without.step_t)
+
+
 # -- settings and the optional package ---------------------------------------------------------
 def test_bad_setting_is_one_line(capsys, tmp_path):
     assert cli_main(["run", "oscillator", "--solver", "cvode-bdf:rtol=-1"]) == 2
