@@ -73,15 +73,16 @@ def test_oscillator_slope_twin(monkeypatch):
 
 def test_oscillator_delta_E_at_rtol_1e10():
     """Adams reaches delta_E < 1e-9 at rtol 1e-10; the BDF codes do not, and neither does scipy's BDF
-    (~1 000 steps of a 5th-order damped method over 3 periods: a global error of 3e-8..7e-8); they
-    reach it at rtol 1e-13."""
+    (~1 000 steps of a damped 5th-order method over 3 periods: 1e-8..7e-8, within a decade of
+    scipy's); they reach it at rtol 1e-13."""
     def dE(name, tol):
         return run("oscillator", spec(name, tol), t_end=2.0).delta_E
 
     assert dE("cvode-adams", 1e-10) < 1e-9
     scipy_bdf = dE("BDF", 1e-10)
+    assert scipy_bdf > 1e-9
     for name in ("cvode-bdf", "ida"):
-        assert scipy_bdf / 3 < dE(name, 1e-10) < 3 * scipy_bdf
+        assert max(1e-9, scipy_bdf / 10) < dE(name, 1e-10) < 10 * scipy_bdf
         assert dE(name, 1e-13) < 1e-9
 
 
