@@ -5,8 +5,8 @@ Without it the solvers are still listed (``python -m harness solvers``) and nami
 whose message gives the install command.
 
 * ``cvode-bdf``, ``cvode-adams``: the first-order form ``y' = F(t, y)``, ``y = [q, q', Z_T, Z]``,
-  with the problem's analytic Jacobian ``dF/dy`` in CVODE's Newton iteration (BDF) and in its
-  Newton iteration for Adams-Moulton as well (CVODE's default nonlinear solver for both).
+  with the problem's analytic Jacobian ``dF/dy`` in CVODE's Newton iteration (its default nonlinear
+  solver, for Adams-Moulton as for BDF).
 * ``ida``: the residual (implicit) form on the same state,
   ``G(t, y, y') = [q' - v,  M(q, t) v' - r(q, v, t),  Z_T' - Z_T'(q, v, v'),  Z' - Z'(q, v)] = 0``,
   with ``dG/dy + c_j dG/dy'`` from the second-order Jacobians ``M, dr/dq, dr/dq', d(M a)/dq``; the
@@ -62,7 +62,7 @@ def available() -> bool:
 
 
 def _nonneg(v):
-    return None if v >= 0 else "must be >= 0 (0: SUNDIALS chooses)"
+    return None if v >= 0 else "must be >= 0 (0: estimated)"
 
 
 def _rtol(v):
@@ -74,11 +74,10 @@ class PiecewiseDense:
     Chebyshev-Lobatto nodes.  Called like scipy's ``OdeSolution``: a scalar ``t`` gives shape
     ``(ny,)``, an array of times ``(ny, len(t))``."""
 
-    def __init__(self, t0, ny):
+    def __init__(self, ny):
         self.ends = []        # right end of each step [s]
         self.starts = []
         self.values = []      # (DENSE_DEGREE + 1, ny) node values of each step
-        self.t0 = t0
         self.ny = ny
 
     def add(self, ta, tb, values):
@@ -106,9 +105,11 @@ class PiecewiseDense:
 class _Events:
     """The driver's event functions as one SUNDIALS root function ``g(t, y, out)``.
 
-    While the dense output samples SUNDIALS' interpolant (``sampling``), SUNDIALS also checks the
-    interval back to the sample for roots; it is handed the values of the last real evaluation (which
-    are those at the step's end), so that its root state is the one it had after the step.
+    While the dense output samples SUNDIALS' interpolant (``sampling``: normal mode, an output time
+    inside the last step), SUNDIALS also searches the interval from its last root-check time to the
+    sample for a sign change, and keeps the sample as that time.  It is handed the values of the last
+    real evaluation (those at the step's end), so that it finds nothing there and its root state after
+    the sampling is the one it had after the step.
     """
 
     def __init__(self, events):
@@ -132,6 +133,26 @@ class _Events:
         return fn
 
 
+class _Attempts:
+    """The attempts of one internal step: a SUNDIALS code evaluates its equations at one time per
+    attempt (the step's start plus the attempted step), so the distinct times past the start,
+    less one, are the retries (an error-test or a Newton failure)."""
+
+    def __init__(self):
+        self.t_start, self.times = -math.inf, set()
+
+    def start(self, t):
+        self.t_start = t
+        self.times.clear()
+
+    def record(self, t):
+        if t > self.t_start:
+            self.times.add(t)
+
+    def retries(self) -> int:
+        return max(len(self.times) - 1, 0)
+
+
 class SundialsSolver(AdaptiveSolver):
     """One segment = one SUNDIALS integration, stepped one internal step at a time."""
 
@@ -139,11 +160,15 @@ class SundialsSolver(AdaptiveSolver):
     params = {"rtol": Param(1e-8, _rtol, "relative tolerance"),
               "atol": Param(1e-10, positive, "absolute tolerance"),
               "max_step": Param(math.inf, positive, "largest step [s]"),
-              "first_step": Param(0.0, _nonneg, "first step of each segment [s] (0: SUNDIALS' estimate)"),
+              "first_step": Param(0.0, _nonneg, "first step of each segment [s] (0: estimated; CVODE "
+                                                "its own, IDA Hairer-Norsett-Wanner's)"),
               "max_order": Param(5, in_range(1, 5), "largest order of the multistep method", int)}
 
     #: why the solver cannot run here (set at registration when scikit-sundae is missing), or None
     missing = None
+    #: the first step of a segment is preceded by SUNDIALS' initial-step estimate, whose trial
+    #: evaluations of F cannot be told from attempts: its retries are not counted
+    first_step_estimated = False
 
     def _validate(self):
         if self.missing:
@@ -153,36 +178,34 @@ class SundialsSolver(AdaptiveSolver):
         s = self.settings
         return dict(rtol=s["rtol"], atol=s["atol"], first_step=s["first_step"],
                     max_step=0.0 if math.isinf(s["max_step"]) else s["max_step"],
+                    # one internal step a call: the limit of steps per call never binds
                     max_order=int(s["max_order"]), max_num_steps=100000, linsolver="dense")
 
     # -- the two SUNDIALS codes: build one for a segment -------------------------------------------
-    def _make(self, ev, t0, y0, evs, attempts, counter):  # pragma: no cover
-        """The SUNDIALS integrator of a segment, initialised at ``(t0, y0)``."""
+    def _make(self, ev, t0, y0, evs, attempts):  # pragma: no cover
+        """The SUNDIALS integrator of a segment, initialised at ``(t0, y0)``; its equations call
+        ``attempts.record(t)``."""
         raise NotImplementedError
 
     def integrate(self, ev, t0, y0, t1, events):
         y0 = np.asarray(y0, float)
         evs = _Events(events if ROOT_FINDING else [])
-        attempts = set()
-        counter = {"t_start": t0}
-        code = self._make(ev, t0, y0, evs, attempts, counter)
+        attempts = _Attempts()
+        code = self._make(ev, t0, y0, evs, attempts)
         ts, ys = [t0], [y0.copy()]
-        dense = PiecewiseDense(t0, len(y0)) if getattr(ev, "dense", True) else None
+        dense = PiecewiseDense(len(y0)) if getattr(ev, "dense", True) else None
         res = SegmentResult(t=None, y=None, sol=dense)
         n_steps = n_rej = 0
-        first = True
         while True:
-            counter["t_start"] = ts[-1]
-            attempts.clear()
+            attempts.start(ts[-1])
             out = code.step(t1, method="onestep", tstop=t1)
             if out.status < 0:
                 res.status, res.message = "failed", str(out.message)
                 break
             t_new, y_new = float(out.t), np.array(out.y, float)
             n_steps += 1
-            if not (first and self.first_step_estimated):
-                n_rej += max(len(attempts) - 1, 0)
-            first = False
+            if n_steps > 1 or not self.first_step_estimated:
+                n_rej += attempts.retries()
             root = out.status == 2              # the state is at the root's time
             last = root or out.status == 1 or t_new >= t1   # a root or the stop time (segment's end)
             if dense is not None:
@@ -198,8 +221,6 @@ class SundialsSolver(AdaptiveSolver):
         res.t, res.y = np.array(ts), np.array(ys)
         res.n_steps, res.n_rejected = n_steps, n_rej
         return res
-
-    first_step_estimated = False
 
     @staticmethod
     def _sample(code, evs, dense, ta, tb, ya, yb, last):
@@ -224,12 +245,11 @@ class CVODESolver(SundialsSolver):
     lmm = "BDF"
     first_step_estimated = True
 
-    def _make(self, ev, t0, y0, evs, attempts, counter):
+    def _make(self, ev, t0, y0, evs, attempts):
         from sksundae.cvode import CVODE
 
         def rhs(t, y, yp):
-            if t > counter["t_start"]:
-                attempts.add(t)
+            attempts.record(t)
             yp[:] = ev.F(t, y)
 
         def jac(t, y, yp, JJ):
@@ -244,14 +264,13 @@ class CVODESolver(SundialsSolver):
 
 
 class IDASolver(SundialsSolver):
-    def _make(self, ev, t0, y0, evs, attempts, counter):
+    def _make(self, ev, t0, y0, evs, attempts):
         from sksundae.ida import IDA
 
         n = ev.n
 
         def residual(t, y, yp, res):
-            if t > counter["t_start"]:
-                attempts.add(t)
+            attempts.record(t)
             q, v, a = y[:n], y[n:2 * n], yp[n:2 * n]
             M, r = ev.mass_matrix_and_rhs(t, q, v)
             zt, z = ev.rates(t, q, v, a)
