@@ -3,7 +3,7 @@
 For each case and solver the tolerance is tightened along a grid (``rtol`` from 1e-5 down, in
 half-decades, ``atol = 1e-3 rtol`` as in the default sweeps) until ``delta_E`` falls below each
 target (1e-8, 1e-10); the loosest tolerance of the grid that reaches a target is reported with its
-RHS evaluations (machine-independent), its wall time and the ratio of both to DOP853's (the
+RHS evaluations (machine-independent), its wall time (best of 3 runs) and the ratio of both to DOP853's (the
 baseline, measured in the same process).  A solver that does not reach a target by ``rtol = 1e-13``
 shows ``-``.
 
@@ -26,6 +26,8 @@ from solvers import unavailable  # noqa: E402
 SOLVERS = ("DOP853", "Radau", "BDF", "LSODA", "cvode-bdf", "cvode-adams", "ida")
 TARGETS = (1e-8, 1e-10)
 CASES = ("crane", "excavator:example=B")
+#: runs per reported point (its wall time is the best of them)
+REPEAT = 3
 
 
 def parse_case(text):
@@ -44,13 +46,20 @@ def tolerance_grid(quick):
 
 
 def work_to_reach(case, params, solver, grid):
-    """``{target: (rtol, delta_E, n_rhs, wall_s)}`` of the loosest grid tolerance reaching it."""
+    """``{target: (rtol, delta_E, n_rhs, wall_s)}`` of the loosest grid tolerance reaching it; the
+    wall time is the best of :data:`REPEAT` runs."""
+    def spec(tol):
+        return f"{solver}:rtol={tol:g}:atol={tol * 1e-3:g}"
+
+    run(case, spec(grid[0]), params=params, t_end=0.1)      # warm-up: imports, compiled kernels
     found = {}
     for tol in grid:
-        r = run(case, f"{solver}:rtol={tol:g}:atol={tol * 1e-3:g}", params=params)
+        r = run(case, spec(tol), params=params)
         for tgt in TARGETS:
             if tgt not in found and r.status in ("ok", "tipped") and r.delta_E <= tgt:
-                found[tgt] = (tol, r.delta_E, r.stats["n_rhs"], r.stats["wall_s"])
+                wall = min([r.stats["wall_s"]] + [run(case, spec(tol), params=params).stats["wall_s"]
+                                                  for _ in range(REPEAT - 1)])
+                found[tgt] = (tol, r.delta_E, r.stats["n_rhs"], wall)
         if len(found) == len(TARGETS):
             break
     return found
