@@ -1,4 +1,5 @@
-"""Command line: ``python -m harness cases|solvers|run|sweep|report|gate`` (architecture.md, contract).
+"""Command line: ``python -m harness cases|solvers|run|sweep|report|gate|check`` (docs/usage.md); the
+``harness`` console script is the same (:func:`console_main`).
 
 Exit codes: 0 success; 1 a run or gate failed its criterion; 2 bad input (one line on stderr saying
 what is wrong and what would be right; nothing written).
@@ -10,14 +11,21 @@ import importlib
 import json
 import math
 import sys
+import threading
 
-from .case import InputError, case_names, get_case
+from solvers.base import parse_number
+
+from .case import InputError, case_names, case_origin, get_case
+from .progress import Bar, wanted
+from .progress import add_arguments as add_progress_arguments
 
 #: subcommands implemented in their own modules: name -> (module, help)
 EXTERNAL = {
     "sweep": ("harness.sweep", "convergence table of (solver, h) runs on one case"),
     "report": ("harness.report", "HTML + CSV report on the built-in cases"),
     "gate": ("harness.gate", "CI gate: thresholds on delta_E; exit 0 pass, 1 fail, 2 bad config"),
+    "check": ("harness.trajectory_check", "judge a trajectory computed elsewhere: C(t), delta_E, "
+              "delta_K; exit 0, 1 a bound exceeded, 2 bad input"),
 }
 
 
@@ -41,7 +49,7 @@ def positive_float(name):
     """argparse type: a finite number > 0."""
     def conv(text):
         try:
-            v = float(text)
+            v = parse_number(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
         if not math.isfinite(v) or v <= 0:
@@ -59,7 +67,8 @@ def _with_unit(case, key) -> str:
 def cmd_cases(args):
     if args.name:
         c = get_case(args.name)
-        print(f"{c.name}: {c.description}")
+        origin = case_origin(c)
+        print(f"{c.name}: {c.description}" + ("" if origin in ("", "built-in") else f" [{origin}]"))
         rows = [("parameter", "default", "unit", "meaning")]
         rows += [(k, str(v) if v != "" else "''", c.param_unit(k), c.param_meaning(k))
                  for k, v in c.params.items()]
@@ -67,16 +76,17 @@ def cmd_cases(args):
         for k, v, u, m in rows:
             print(f"  {k:{wk}s}  {v:{wv}s}  {u:{wu}s}  {m}".rstrip())
         return 0
-    for name in case_names():
+    for name in sorted(case_names(), key=lambda n: get_case(n).order):
         c = get_case(name)
-        print(f"{name:12s} {c.description}")
+        origin = case_origin(name)
+        print(f"{name:12s} {c.description}" + ("" if origin == "built-in" else f" [{origin}]"))
         ps = ", ".join(_with_unit(c, k) for k in c.params)
         print(f"{'':12s} parameters: {ps}")
     return 0
 
 
 def cmd_solvers(args):
-    from solvers import load_all, registry
+    from solvers import load_all, origin, registry
 
     load_all()
     for name, cls in registry.items():
@@ -84,35 +94,37 @@ def cmd_solvers(args):
         if cls.implicit:
             kind += ", implicit"
         sets = ", ".join(f"{k}={p.default}" for k, p in cls.params.items()) or "-"
-        print(f"{name:16s} order {cls.order:<2d} {kind:22s} {cls.description}")
+        where = "" if origin.get(name, "built-in") == "built-in" else f" [{origin[name]}]"
+        print(f"{name:16s} order {cls.order:<2d} {kind:22s} {cls.description}{where}")
         print(f"{'':16s} settings: {sets}")
     return 0
 
 
-def _progress(t, t_end):
-    print(f"\r  t = {t:8.4f} / {t_end:g} s", end="", file=sys.stderr, flush=True)
-
-
 def cmd_run(args):
-    from .io import write_run
+    from .io import check_run_out, write_run
     from .simulate import run
 
     case = get_case(args.case)
-    r = run(case, args.solver, h=args.h, t_end=args.t_end, params=parse_sets(args.set),
-            output_dt=args.output_dt, rtol=args.rtol, atol=args.atol,
-            breakpoint_aware=args.breakpoint_aware, land_on_events=args.land_on_events,
-            progress=_progress if sys.stderr.isatty() else None, backend=args.backend)
-    if sys.stderr.isatty():
-        print(file=sys.stderr)
     out = args.out or f"runs/{case.name}"
+    check_run_out(out)
+    kw = dict(h=args.h, t_end=args.t_end, params=parse_sets(args.set), output_dt=args.output_dt,
+              rtol=args.rtol, atol=args.atol, breakpoint_aware=args.breakpoint_aware,
+              land_on_events=args.land_on_events, backend=args.backend)
+    if args.error_estimate:
+        from .error_estimate import estimate
+
+        r = estimate(case, args.solver, **kw).run
+    else:
+        with Bar(desc=f"run {case.name}", enabled=wanted(args), unit="s") as clock:
+            r = run(case, args.solver, progress=clock if clock.enabled else None, **kw)
     write_run(r, out)
     print(r.summary_line())
     print(f"wrote {out}/trajectory.csv, summary.json, events.csv")
-    return 0 if r.status in ("ok", "tipped", "stopped") else 1
+    return 0 if r.finished else 1
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="python -m harness", description=__doc__.splitlines()[0])
+def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
+    p = _Parser(prog=prog, description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", parser_class=_Parser)
     cs = sub.add_parser("cases", help="list the cases; with NAME: its parameters, units and meanings")
     cs.add_argument("name", nargs="?", metavar="NAME",
@@ -131,9 +143,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="fixed step: split steps at law breakpoints (jumps of m', p'')")
     r.add_argument("--land-on-events", action="store_true",
                    help="fixed step: cut steps at breakpoints and located contact switches")
+    r.add_argument("--error-estimate", action="store_true",
+                   help="repeat the run at h/2 (adaptive: tolerances/100) and report err_est, "
+                        "events_agree and the delta_E ratio (docs/limits.md)")
     r.add_argument("--out", help="output folder (default runs/CASE)")
     r.add_argument("--backend", choices=("auto", "python", "numba"), default="auto",
                    help="fixed step: compiled (numba) time loop or the interpreted driver (default auto)")
+    add_progress_arguments(r)
     for name, (mod, hlp) in EXTERNAL.items():
         sp = sub.add_parser(name, help=hlp)
         try:
@@ -148,13 +164,17 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv=None) -> int:
+def main(argv=None, prog: str = "python -m harness") -> int:
     from solvers.base import SettingsError
 
     from .model import ModelError
+    from .outputs import OutputError
+    from .processes import exit_code, handle_termination
 
+    if threading.current_thread() is threading.main_thread():
+        handle_termination()
     try:
-        parser = build_parser()
+        parser = build_parser(prog)
         args = parser.parse_args(argv)
         if args.command is None:
             parser.print_help()
@@ -167,6 +187,26 @@ def main(argv=None) -> int:
     except (InputError, SettingsError, ModelError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+    except OutputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt as exc:
+        print(f"interrupted ({exc or 'SIGINT'}); no partial output left", file=sys.stderr)
+        return exit_code(exc)
+
+
+def console_main() -> int:
+    """The ``harness`` console script and ``python -m harness``: :func:`main`, plus a quiet end when
+    the reader of stdout goes away (``harness cases | head -1``: exit 141, as for SIGPIPE)."""
+    import os
+
+    prog = "harness" if os.path.splitext(os.path.basename(sys.argv[0]))[0] == "harness" \
+        else "python -m harness"
+    try:
+        code = main(prog=prog)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        # silence the flush at exit too
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        code = 141
+    return code

@@ -20,6 +20,7 @@ table or a plain file whose top level is the table.  Each check is one ``[[...ch
     delta_E_max = 1e-4           # bounds: measured <= bound (dimensionless) ...
     delta_K_max = 1e-4
     err_ref_max = 1e-6           # ... max error against the sweep's reference [m, rad]
+    err_est_max = 1e-6           # ... reference-free estimate, run at h/2 (harness.error_estimate)
     order_min = 3.8              # ... observed order >= bound (needs an h list)
     name = "free text"           # label in the tables (optional)
 
@@ -31,21 +32,18 @@ from __future__ import annotations
 
 import math
 import os
-import sys
-import time
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .case import InputError, get_case
+from .case import InputError, case_key, get_case
 
 #: bound keys -> (quantity measured, kind): "max" means measured <= bound, "min" measured >= bound
 BOUNDS = {"delta_E_max": ("delta_E", "max"), "delta_K_max": ("delta_K", "max"),
-          "err_ref_max": ("err_ref", "max"), "order_min": ("order", "min")}
+          "err_ref_max": ("err_ref", "max"), "order_min": ("order", "min"),
+          "err_est_max": ("err_est", "max")}
 OPTION_KEYS = {"case", "solver", "h", "params", "t_end", "breakpoint_aware", "land_on_events",
                "status", "name"}
-#: run statuses that count as a finished run when no ``status`` is given
-FINISHED = ("ok", "tipped", "stopped")
 
 
 @dataclass
@@ -116,9 +114,25 @@ def find_pyproject(start: str | Path | None = None) -> Path | None:
     return None
 
 
+def _read_toml(path: Path) -> dict:
+    """The TOML document at ``path``; anything unreadable or malformed is bad input (one line)."""
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"--config {path}: no such file") from None
+    except IsADirectoryError:
+        raise InputError(f"--config {path}: is a folder; name a TOML file") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a text file (not UTF-8); name a TOML file") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot be read ({exc.strerror})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: not valid TOML ({exc})") from None
+
+
 def _default_config_path() -> Path:
     f = find_pyproject()
-    if f is None or "gate" not in tomllib.loads(f.read_text()).get("tool", {}).get("harness", {}):
+    if f is None or "gate" not in _read_toml(f).get("tool", {}).get("harness", {}):
         # run from elsewhere: the project's own pyproject (beside the package)
         f = Path(__file__).resolve().parent.parent / "pyproject.toml"
     return f
@@ -131,12 +145,7 @@ def _is_number(v) -> bool:
 def load_config(path: str | Path | None = None) -> list[Check]:
     """Parse and validate a gate configuration; bad input raises :class:`InputError` naming the key."""
     path = Path(path) if path else _default_config_path()
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"--config {path}: no such file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML ({exc})") from None
+    data = _read_toml(path)
     prefix = "tool.harness.gate"
     table = data.get("tool", {}).get("harness", {}).get("gate")
     if table is None:
@@ -205,8 +214,11 @@ def _parse_check(key: str, e) -> Check:
     if t_end is not None and (not _is_number(t_end) or t_end <= 0):
         raise InputError(f"{key}.t_end: {t_end!r} is not a time > 0 [s]")
     status = e.get("status")
-    if status is not None and not isinstance(status, str):
-        raise InputError(f"{key}.status: must be a string such as 'ok' or 'tipped'")
+    if status is not None:
+        valid = run_statuses(case, params)
+        if status not in valid:
+            raise InputError(f"{key}.status: {status!r} is not a status of case {case.name!r} "
+                             f"(valid: {', '.join(valid)})")
     bounds = {}
     for bk, (qty, kind) in BOUNDS.items():
         if bk in e:
@@ -220,7 +232,7 @@ def _parse_check(key: str, e) -> Check:
         raise InputError(f"{key}: no bound (give one of {', '.join(BOUNDS)})")
     if "order" in bounds and len(hs) < 2:
         raise InputError(f"{key}.order_min: an observed order needs a list of at least two h")
-    chk = Check(key=key, case=case.name, solver=e["solver"], hs=hs, params=dict(params),
+    chk = Check(key=key, case=case_key(case), solver=e["solver"], hs=hs, params=dict(params),
                 t_end=t_end, breakpoint_aware=e.get("breakpoint_aware", False),
                 land_on_events=e.get("land_on_events", False), status=status,
                 name=str(e.get("name", "")), bounds=bounds)
@@ -231,7 +243,17 @@ def _parse_check(key: str, e) -> Check:
             raise InputError(f"{key}.t_end: case {case.name!r} has no t_end parameter for the sweep")
         if chk.land_on_events:
             raise InputError(f"{key}.land_on_events: not available with err_ref_max/order_min (sweep)")
+        if "err_est" in bounds:
+            raise InputError(f"{key}.err_est_max: give it in a check of its own, not with "
+                             f"err_ref_max/order_min (sweep)")
     return chk
+
+
+def run_statuses(case, params=None) -> list[str]:
+    """The statuses a run of ``case`` can end with: ``ok``, ``diverged``, ``failed`` and those of
+    the model's stop conditions."""
+    stops = [st.status for st in case.setup(params or None).problem.model.stops]
+    return list(dict.fromkeys(["ok", "diverged", "failed", *stops]))
 
 
 def _sweep_module():
@@ -249,10 +271,12 @@ def _setting(h):
     return "adaptive" if h is None else f"h={h:g}"
 
 
-def evaluate(checks: list[Check], progress=None) -> list[Result]:
+def evaluate(checks: list[Check], progress=None, on_run=None) -> list[Result]:
     """Run every check; one :class:`Result` per (check, h, bound).
 
-    ``progress(text)`` (optional) is called before each check.
+    ``progress(text)`` (optional) is called before each check; ``on_run(check, h, run)``
+    (optional) with each :class:`harness.simulate.Run` of a check without a sweep (the failure
+    texts of :mod:`harness.gate_output` say where ``|C|`` peaked).
     """
     from .simulate import run
 
@@ -276,7 +300,18 @@ def evaluate(checks: list[Check], progress=None) -> list[Result]:
             for h in c.hs:
                 r = run(c.case, c.solver, h=h, params=c.params or None, t_end=c.t_end,
                         breakpoint_aware=c.breakpoint_aware, land_on_events=c.land_on_events)
-                rows.append((h, r.status, {"delta_E": r.delta_E, "delta_K": r.delta_K}))
+                if on_run:
+                    on_run(c, h, r)
+                vals = {"delta_E": r.delta_E, "delta_K": r.delta_K}
+                if "err_est" in c.bounds:
+                    from .error_estimate import estimate
+
+                    vals["err_est"] = estimate(c.case, c.solver, h=h, params=c.params or None,
+                                               t_end=c.t_end, breakpoint_aware=c.breakpoint_aware,
+                                               land_on_events=c.land_on_events, coarse=r).err_est
+                rows.append((h, r.status, vals))
+        # a run without an expected status must end as the case intends (ok, or a declared stop)
+        finished = get_case(c.case).setup(c.params or None).problem.finished_statuses
         for h, status, vals in rows:
             base = dict(check=c.label, case=c.case, solver=c.solver, setting=_setting(h), status=status)
             if c.status is not None:
@@ -284,7 +319,7 @@ def evaluate(checks: list[Check], progress=None) -> list[Result]:
                 out.append(Result(**base, quantity="status", kind="eq", bound=math.nan,
                                   measured=math.nan, passed=ok,
                                   note="" if ok else f"status {status!r}, expected {c.status!r}"))
-            elif status not in FINISHED:
+            elif status not in finished:
                 out.append(Result(**base, quantity="status", kind="eq", bound=math.nan,
                                   measured=math.nan, passed=False, note=f"run {status}"))
             for qty, (kind, bound) in c.bounds.items():
@@ -325,23 +360,34 @@ def format_table(results: list[Result]) -> str:
 
 # ---------------------------------------------------------------------------------------------
 def add_arguments(parser):
+    from . import gate_output
+    from .progress import add_arguments as add_progress_arguments
+
     parser.add_argument("--config", metavar="FILE",
                         help="TOML file with the thresholds (default: [tool.harness.gate] in pyproject.toml)")
-    parser.add_argument("--quiet", action="store_true", help="print only the failures")
+    add_progress_arguments(parser, quiet_help="print only the failures; no progress")
+    gate_output.add_arguments(parser)
 
 
 def main(args) -> int:
+    from . import gate_output
+    from .progress import wanted
+
+    paths = gate_output.targets(args)            # an unusable output path: exit 2 before any run
     checks = load_config(args.config)
-    t0 = time.perf_counter()
-    results = evaluate(checks, progress=lambda s: print(s, file=sys.stderr, flush=True))
+    rep = gate_output.evaluate_all(checks, progress=wanted(args), config=args.config or "")
+    results = rep.results
     failed = [r for r in results if not r.passed]
-    wall = time.perf_counter() - t0
     if not getattr(args, "quiet", False):
         print(format_table(results))
         print()
+    for line in gate_output.write(rep, paths):
+        print(line)
+    n = len(rep.thresholds)          # a run that did not finish: its row "status" is no threshold
     if failed:
-        print(f"gate FAILED: {len(failed)} of {len(results)} thresholds ({wall:.1f} s)")
+        print(f"gate FAILED: {rep.count('failed')} failed, {rep.count('error')} errors of {n} "
+              f"thresholds ({rep.wall_s:.1f} s)")
         print(format_table(failed))
         return 1
-    print(f"gate passed: {len(results)} thresholds in {len(checks)} checks ({wall:.1f} s)")
+    print(f"gate passed: {n} thresholds in {len(checks)} checks ({rep.wall_s:.1f} s)")
     return 0

@@ -56,7 +56,15 @@ class Problem:
     _cache_text: object = field(repr=False, default=None)
     cache_hit: bool = False
 
+    @property
+    def finished_statuses(self) -> tuple:
+        """The statuses of a run that ended as the case intends: ``ok`` and those of the stop
+        conditions declared ``finished`` (:class:`harness.model.StopCondition`)."""
+        stops = [s.status for s in self.model.stops if getattr(s, "finished", True)]
+        return tuple(dict.fromkeys(["ok", *stops]))
+
     # -- laws and contacts ---------------------------------------------------------------------
+
     def law_values(self, t: float, select: float | None = None) -> list:
         """``[L..., L'..., L''...]`` of every law at ``t`` (pieces chosen at ``select``)."""
         if self._fast is not None:
@@ -147,10 +155,17 @@ class Problem:
         y = list(q) + list(v)
         if J is None:
             J = self.contact_state(t, y, lv)
+        _, _, zt0, coef, z = self.balance_terms(t, y, lv, J)
+        return zt0 + float(np.dot(coef, a)), z
+
+    def balance_terms(self, t, y, lv, J):
+        """``(M, r, Z_T'_0, c, Z')`` at the state ``y = [q, q', ...]`` from one evaluation: the
+        equations ``M q'' = r`` (M row-major, a flat tuple of n*n) and the rates, ``Z_T' = Z_T'_0 +
+        c . q''`` [W] and ``Z'`` [W] (for callers that batch the solve, e.g. harness check)."""
         out = self._eom(t, y, lv, J)
         n = self.n
-        zt0, coef, z = out[n * n + n], out[n * n + n + 1:n * n + 2 * n + 1], out[-1]
-        return zt0 + float(np.dot(coef, a)), z
+        return (out[:n * n], out[n * n:n * n + n], out[n * n + n],
+                out[n * n + n + 1:n * n + 2 * n + 1], out[-1])
 
     def second_order_jacobians(self, t, q, v, a, lv=None, J=None):
         """``(M, dr/dq, dr/dq', d(M a)/dq)`` at ``(q, q', a, t)``, each (n, n)."""

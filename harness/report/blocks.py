@@ -6,11 +6,12 @@ caption that says what to see, and the commands that regenerate it.
 from __future__ import annotations
 
 import re
-import sys
 import time
 from dataclasses import dataclass, field
 
 import pandas as pd
+
+from ..progress import Bar
 
 
 def slug(text: str) -> str:
@@ -67,11 +68,11 @@ class Section:
 class Context:
     """State of one report build: options, progress on stderr, a cache of runs."""
 
-    def __init__(self, quick: bool = False, jobs: int | None = None, progress: bool = True,
+    def __init__(self, quick: bool = False, jobs: int | None = None, progress: bool | None = True,
                  cases_cmd: str = ""):
         self.quick = quick
         self.jobs = jobs
-        self.show_progress = progress
+        self.status = Bar(None, "report", enabled=progress)   # harness.progress: the stage shown
         self.t0 = time.perf_counter()
         self.runs: dict = {}
         self.cases_cmd = cases_cmd
@@ -81,9 +82,7 @@ class Context:
         self.pending_sweeps: dict = {}
 
     def progress(self, text: str):
-        if self.show_progress:
-            print(f"[report {time.perf_counter() - self.t0:6.1f} s] {text}", file=sys.stderr,
-                  flush=True)
+        self.status.update(text)
 
     @staticmethod
     def run_key(case, solver, h, params, kw) -> tuple:
@@ -115,10 +114,8 @@ class Context:
         and every run the sections will ask for, the longest first, so that both cores stay busy
         while the main process builds the figures.  A section run that is also a sweep task is
         run once.  The models are compiled here first, so the forked workers inherit them."""
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor
-
         from ..case import get_case
+        from ..processes import new_pool
 
         try:
             from .. import sweep as S
@@ -134,8 +131,6 @@ class Context:
                 plan = S.plan_sweep(a["case"], a["solvers"], a["hs"], params=a["params"],
                                     tols=a["tols"], jobs=a["jobs"], **a["kw"])
                 sweeps.append((a, plan))
-        ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
-        self.pool = ProcessPoolExecutor(max_workers=self.jobs, mp_context=ctx)
         jobs = []                                   # (cost, kind, key, fn, args)
         for a, plan in sweeps:
             ref_f = {}
@@ -157,6 +152,9 @@ class Context:
             task = {"h": h, "tol": 1e-10 if h is None else None}
             jobs.append((S.task_cost(task, setup), "run", self.run_key(c, solver, h, params, kw),
                          _pool_run, (c, solver, h, params, kw)))
+        if not jobs:
+            return
+        self.pool = new_pool(min(self.jobs, len(jobs)))
         for cost, kind, key, fn, args in sorted(jobs, key=lambda j: -j[0]):
             if kind == "ref":
                 store, k = key
@@ -175,33 +173,29 @@ class Context:
             return mod.sweep(a["case"], a["solvers"], a["hs"], params=a["params"], tols=a["tols"],
                              jobs=a["jobs"], progress=False, **a["kw"])
         plan, shared, ref_f = pend
-        ref_runs = {}
-        for key, fut in ref_f.items():
-            if fut.cancel():
-                g, which = key
-                prep = plan.refs[g]
-                spec = dict(prep.needed)[which]
-                ref_runs[key] = mod.tight_task(plan.case.name, spec, prep.params, prep.t_end, prep.dt)
-            else:
-                ref_runs[key] = fut.result()
-        results = {}
-        for t in plan.tasks:
-            key = shared[t["index"]]
-            try:
-                if key in self.runs:                     # also a section's run
-                    r = self.runs[key]
-                else:
-                    fut = self.futures.pop(key, None)
-                    r = mod.run_of_task(t) if fut is None or fut.cancel() else fut.result()
-            except Exception as exc:  # noqa: BLE001  (a failed run is a row, as in the sweep)
-                results[t["index"]] = mod.task_error(t, exc)
-                continue
-            results[t["index"]] = mod.task_result(t, r)
-        return plan.finish(results, ref_runs)
 
-    def close(self):
+        def reference_for(key, args):
+            fut = ref_f[key]
+            return mod.tight_task(*args) if fut.cancel() else fut.result()
+
+        def run_for(task):
+            key = shared[task["index"]]
+            if key in self.runs:                     # also a section's run
+                return self.runs[key]
+            fut = self.futures.pop(key, None)
+            return mod.run_of_task(task) if fut is None or fut.cancel() else fut.result()
+
+        return plan.complete(run_for, reference_for)
+
+    def close(self, kill: bool = False):
+        """Shut the pool down (``kill``: now, its workers killed, after an error or a signal)."""
         if self.pool is not None:
-            self.pool.shutdown(wait=False, cancel_futures=True)
+            from ..processes import kill_pool
+
+            if kill:
+                kill_pool(self.pool)
+            else:
+                self.pool.shutdown(wait=False, cancel_futures=True)
             self.pool = None
 
 
@@ -212,7 +206,7 @@ def _sweep_key(a: dict) -> str:
 def _pool_run(case, solver, h, params, kw):
     """A run in a worker of the report's pool (Jacobians generated before the clock starts)."""
     from ..simulate import run
-    from ..sweep import _warm_case
+    from ..sweep import warm_case as _warm_case
 
     _warm_case(case, params or None)
     return run(case, solver, h=h, params=params or None, **kw)
