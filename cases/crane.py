@@ -133,7 +133,7 @@ class Crane(Case):
     state_params = ("gamma0_deg", "t_end")
     order = 30
     sweep = SweepDefaults(
-        solvers=("rk4", "newmark-avg", "hht", "DOP853"),
+        solvers=("rk4", "newmark-avg", "hht", "DOP853", "cvode-bdf", "ida"),
         hs=(0.03, 0.02, 0.01, 0.005, 0.0025),
         tols=(1e-6, 1e-8, 1e-10),
         damping=DampingSpec("y", window=(0.0, 0.5), detrend=2, method="peak"))

@@ -100,7 +100,7 @@ class Excavator(Case):
     state_params = ("t_end",)
     order = 40
     sweep = SweepDefaults(
-        solvers=("rk4", "newmark-avg", "hht", "genalpha", "DOP853"),
+        solvers=("rk4", "newmark-avg", "hht", "genalpha", "DOP853", "cvode-bdf", "ida"),
         hs=(0.03, 0.02, 0.01, 0.005, 0.0025),
         tols=(1e-6, 1e-8, 1e-10),
         damping=lambda p: DampingSpec("y", window=(0.5, 1.5) if p["example"] == "A" else (5.0, 6.0),

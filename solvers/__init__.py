@@ -2,7 +2,7 @@
 from .base import (AdaptiveSolver, FixedStepSolver, Param, SegmentResult, SettingsError, Solver,
                    StepState, make_solver, register, registry)
 
-_FAMILIES = ("rk4", "scipy_ivp", "newmark", "energy_adaptive")
+_FAMILIES = ("rk4", "scipy_ivp", "newmark", "energy_adaptive", "sundials")
 
 
 #: where each registered solver comes from: "built-in" or "plugin DIST (entry point NAME = VALUE)"
@@ -60,5 +60,13 @@ def _load_plugins():
         origin[name] = where
 
 
+def unavailable(spec) -> str | None:
+    """Why the solver named in ``spec`` cannot run in this installation (an optional package is
+    missing: the message gives the install command), or None."""
+    load_all()
+    cls = registry.get(str(spec).split(":")[0].strip())
+    return getattr(cls, "missing", None)
+
+
 __all__ = ["AdaptiveSolver", "FixedStepSolver", "Param", "SegmentResult", "SettingsError", "Solver",
-           "StepState", "make_solver", "register", "registry", "load_all"]
+           "StepState", "make_solver", "register", "registry", "load_all", "unavailable"]

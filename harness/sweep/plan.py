@@ -188,11 +188,12 @@ def plan_sweep(case, solvers=None, hs=None, params: dict | None = None, tols=Non
                land_on_events: bool = False) -> SweepPlan:
     """Validate the inputs of :func:`sweep` (same arguments), compile the model, prepare the
     references (exact, cached or still to run) and list the run tasks."""
-    from solvers import make_solver
+    from solvers import make_solver, unavailable
 
     case_obj = get_case(case)
     dflt = defaults_for(case_obj)
-    solvers = list(dflt.solvers) if solvers is None else solvers
+    # a default solver of an optional family that is not installed is left out (naming it is an error)
+    solvers = [s for s in dflt.solvers if not unavailable(s)] if solvers is None else solvers
     objs = _validate(solvers, jobs, executor, scheduler)
     params = {**dflt.params, **(params or {})}
     p = case_obj.resolve(params)
