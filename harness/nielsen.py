@@ -74,11 +74,11 @@ def total_derivative(expr, S: Symbols):
     D = _differentiator()
     expr = sp.sympify(expr)
     fs = D.free(expr)
-    out = D.diff(expr, S.t) if S.t in fs else sp.S.Zero
+    terms = [D.diff(expr, S.t)] if S.t in fs else []
     for x, xd in zip(S.q + S.qd + S.law + S.law_d, S.qd + S.qdd + S.law_d + S.law_dd):
         if x in fs:
-            out += D.diff(expr, x) * xd
-    return out
+            terms.append(D.diff(expr, x) * xd)
+    return sp.Add(*terms)  # one Add: adding term by term re-sorts the growing sum every time
 
 
 def _diff(expr, x):
@@ -122,8 +122,7 @@ def energies(model: Model, S: Symbols, mutate: dict | None = None) -> Energies:
     vel = {}
     g = -model.g if mutate.get("gravity_sign") else model.g
     for b in model.bodies:
-        v = [total_derivative(c, S) for c in b.position]
-        w = total_derivative(b.angle, S)
+        v, w = _body_velocity(b, S)
         vel[b.name] = (v, w)
         T += sp.Rational(1, 2) * b.mass * (v[0] ** 2 + v[1] ** 2)
         if b.inertia != 0:
@@ -178,6 +177,124 @@ class Equations:
     form: str = "nielsen"
 
 
+@dataclass
+class Kinetic:
+    """Nielsen's kinetic terms of ``T``, as lists of body terms, split in ``q''`` by construction.
+
+    For coordinate ``i``: ``dT/dq_i = sum(Y[i]) + sum(H[i])`` and ``dTdot/dq'_i = sum(P[i]) +
+    2 sum(Y[i]) + sum(Hd[i]) + (M q'')_i``; ``Tdot = Tdot0 + Tdot_coef . q''`` (see
+    :func:`kinetic_terms` for what each list holds).
+    """
+
+    P: list
+    Y: list
+    H: list
+    Hd: list
+    Tdot0: sp.Expr
+    Tdot_coef: list
+    M: list  # rows
+
+    @property
+    def dT_dq(self) -> list:
+        return [sp.Add(*y, *h) for y, h in zip(self.Y, self.H)]
+
+    @property
+    def dTdot0(self) -> list:
+        return [sp.Add(*p, *[2 * t for t in y], *hd) for p, y, hd in zip(self.P, self.Y, self.Hd)]
+
+    def lhs0_terms(self, factor) -> list:
+        """Terms of ``dTdot/dq' - factor dT/dq`` at ``q'' = 0``, per coordinate; at ``factor = 2``
+        (Nielsen's equation) the ``2 Y - 2 Y`` pairs are left out instead of built and cancelled."""
+        c = 2 - factor
+        return [p + ([c * t for t in y] if c != 0 else []) + hd + [-factor * t for t in h]
+                for p, y, h, hd in zip(self.P, self.Y, self.H, self.Hd)]
+
+
+def _dot(a, b):
+    return sp.Add(*[x * y for x, y in zip(a, b) if x != 0 and y != 0])
+
+
+def kinetic_terms(model: Model, S: Symbols) -> Kinetic:
+    """``dT/dq``, ``Tdot`` and ``dTdot/dq'`` of ``T = sum_k T_k``, built body by body.
+
+    Nielsen's operators are linear in ``T``, so each body's share ``T_k = 1/2 m_k |v_k|^2 +
+    1/2 j_k w_k^2`` is taken alone (a rotation ``w_k`` is treated as a one-component velocity with
+    "mass" ``j_k``).  With ``r_k`` the mass centre, ``v_k = dr_k/dt = sum_i (dr_k/dq_i) q'_i +
+    dr_k/dt|_q`` and ``a_k = dv_k/dt = a0_k + sum_j (dr_k/dq_j) q''_j`` (``a0_k``: ``q'' = 0``):
+
+    * ``dT_k/dq_i = m_k v_k . dv_k/dq_i (+ 1/2 dm_k/dq_i |v_k|^2)``;
+    * ``Tdot_k = 1/2 m_k' |v_k|^2 + m_k v_k . a_k`` (the product rule at the body level);
+    * ``dTdot_k/dq'_i = m_k (dr_k/dq_i) . a_k + m_k' v_k . dr_k/dq_i + 2 m_k v_k . dv_k/dq_i
+      (+ 1/2 dm_k'/dq'_i |v_k|^2)``, by the same product rule with ``dv_k/dq'_i = dr_k/dq_i`` and
+      ``da_k/dq'_i = 2 dv_k/dq_i`` (positions depend on ``q``, the laws and ``t`` only, so ``v_k`` is
+      linear in ``q'`` and ``da_k/dq'_i = dv_k/dq_i + d/dt(dr_k/dq_i)``).
+
+    The ``q''`` parts are read off instead of differentiated out: ``M_ij = sum_k m_k (dr_k/dq_i) .
+    (dr_k/dq_j)``, ``dTdot/dq''_j = sum_k m_k v_k . dr_k/dq_j``.  These are the functions that
+    ``total_derivative(T)`` and its gradients are; written this way each body's velocity and
+    acceleration are one shared sub-expression (not spread over ``sum_x dT/dx x'``), and the
+    ``2 dT/dq`` of Nielsen's equation cancels the ``2 m_k v_k . dv_k/dq_i`` term by term, so the
+    expressions grow like (coordinates) x (bodies) instead of the cube of a chain's length.
+    """
+    nq = len(S.q)
+    P, Y, H, Hd = ([[] for _ in range(nq)] for _ in range(4))
+    Mrows = [[[] for _ in range(nq)] for _ in range(nq)]
+    coef = [[] for _ in range(nq)]
+    Tdot0 = []
+    half = sp.Rational(1, 2)
+    D = _differentiator()
+    zero_qdd = Replacer({a: 0 for a in S.qdd}, D.free)
+    for b in model.bodies:
+        v, w = _body_velocity(b, S)
+        parts = [(b.mass, v)]
+        if b.inertia != 0:
+            parts.append((b.inertia, [w]))
+        for mass, vel in parts:
+            # scalar factors go onto the short factor of each product (a coefficient times a long
+            # sum makes sympy re-examine the whole sum), and zero rates are skipped, not multiplied
+            acc0 = [zero_qdd(total_derivative(c, S)) for c in vel]
+            mvel = [mass * c for c in vel]
+            mdot = total_derivative(mass, S)
+            v2 = sp.Add(*[c ** 2 for c in vel]) if mdot != 0 else sp.S.Zero
+            Tdot0.append(_dot(mvel, acc0))
+            if mdot != 0:
+                Tdot0.append(half * mdot * v2)
+            fv = frozenset().union(*(D.free(c) for c in vel))
+            fm = D.free(mass)
+            Jac = {}
+            for i, (qi, ui) in enumerate(zip(S.q, S.qd)):
+                if qi not in fv and ui not in fv and qi not in fm:
+                    continue
+                G = [D.diff(c, qi) for c in vel]          # dv/dq_i
+                Jc = [D.diff(c, ui) for c in vel]         # dv/dq'_i = dr/dq_i
+                mJ = [mass * c for c in Jc]
+                Y[i].append(_dot(mvel, G))
+                P[i].append(_dot(mJ, acc0))
+                if mdot != 0:
+                    P[i].append(_dot(vel, [mdot * c for c in Jc]))
+                if qi in fm:  # a mass or inertia that depends on q
+                    v2 = sp.Add(*[c ** 2 for c in vel])
+                    H[i].append(half * D.diff(mass, qi) * v2)
+                    Hd[i].append(half * D.diff(mdot, ui) * v2)
+                if any(c != 0 for c in Jc):
+                    Jac[i] = (Jc, mJ)
+                    coef[i].append(_dot(mvel, Jc))
+            for i, (Ji, mJi) in Jac.items():
+                for j, (Jj, _) in Jac.items():
+                    if j >= i:
+                        Mrows[i][j].append(_dot(mJi, Jj))
+    M = [[None] * nq for _ in range(nq)]
+    for i in range(nq):
+        for j in range(i, nq):
+            M[i][j] = M[j][i] = sp.Add(*Mrows[i][j])
+    return Kinetic(P, Y, H, Hd, sp.Add(*Tdot0), [sp.Add(*t) for t in coef], M)
+
+
+def _body_velocity(b, S):
+    """``(v, w)``: the mass centre's velocity ``(v_y, v_z)`` [m/s] and the angular velocity [rad/s]."""
+    return [total_derivative(c, S) for c in b.position], total_derivative(b.angle, S)
+
+
 def _split_linear(exprs, xs):
     """``e = e0 + A x`` for expressions linear in ``xs``: returns ``(e0 list, A rows)``."""
     at_zero = Replacer({x: 0 for x in xs}, _differentiator().free)
@@ -200,27 +317,27 @@ def derive(model: Model, form: str = "nielsen", mutate: dict | None = None) -> E
     en_eom = energies(model, S, mutate) if mutate else en
     n = len(S.q)
     T = en.T
-    dT_dq = gradient(T, S.q)
-    Tdot = total_derivative(T, S)
-    dTdot_dqd = gradient(Tdot, S.qd)
+    kin = kinetic_terms(model, S)
+    dT_dq = kin.dT_dq
 
-    Te = en_eom.T
-    dTe_dq = gradient(Te, S.q) if mutate else dT_dq
+    Te = en_eom.T  # (T does not depend on the mutation)
+    dV_dq = gradient(en_eom.V, S.q)
     if form == "nielsen":
-        Tdot_e = total_derivative(Te, S) if mutate else Tdot
-        dTdot_e = gradient(Tdot_e, S.qd) if mutate else dTdot_dqd
         factor = 1 if mutate.get("nielsen_factor_1") else 2
-        lhs = [a - factor * b for a, b in zip(dTdot_e, dTe_dq)]
+        if mutate.get("drop_dT_dq"):
+            factor -= 2
+        lhs0 = kin.lhs0_terms(factor)
+        M_rows = kin.M
     elif form == "lagrange":
-        lhs = [total_derivative(sp.diff(Te, v), S) - b for v, b in zip(S.qd, dTe_dq)]
+        lhs = [total_derivative(sp.diff(Te, v), S) - b for v, b in zip(S.qd, dT_dq)]
+        if mutate.get("drop_dT_dq"):
+            lhs = [a + b for a, b in zip(lhs, dT_dq)]
+        lhs0, M_rows = _split_linear(lhs, S.qdd)
+        lhs0 = [[e] for e in lhs0]
     else:
         raise ValueError(f"form must be 'nielsen' or 'lagrange', got {form!r}")
-    dV_dq = gradient(en_eom.V, S.q)
-    if mutate.get("drop_dT_dq"):
-        lhs = [a + (2 if form == "nielsen" else 1) * b for a, b in zip(lhs, dTe_dq)]
-    lhs0, M_rows = _split_linear(lhs, S.qdd)
     M = sp.Matrix(M_rows)
-    r = [fi - dv - l0 for fi, dv, l0 in zip(en_eom.f, dV_dq, lhs0)]
+    r = [sp.Add(fi, -dv, *[-t for t in l0]) for fi, dv, l0 in zip(en_eom.f, dV_dq, lhs0)]
     if mutate.get("drop_mass_rate"):
         # remove every term proportional to a mass/inertia rate (the N q' term)
         mass_syms = set().union(*(b.mass.free_symbols | b.inertia.free_symbols for b in model.bodies))
@@ -233,11 +350,14 @@ def derive(model: Model, form: str = "nielsen", mutate: dict | None = None) -> E
         r = [ri - sum(G[i][j] * S.qd[j] for j in range(n)) for i, ri in enumerate(r)]
 
     # checking-function rates from the correct T, V, f
-    ZT_rate = sum((v * d for v, d in zip(S.qd, dTdot_dqd)), sp.S.Zero) - Tdot
+    # Z_T' = q'^T dTdot/dq' - Tdot, linear in q'': ZT0 + ZT_coef . q''
+    ZT0 = sp.Add(*[v * t for v, p, y, hd in zip(S.qd, kin.P, kin.Y, kin.Hd) for t in p + y + y + hd],
+                 -kin.Tdot0)
+    ZT_coef = [_dot(S.qd, [kin.M[i][j] for i in range(n)]) - kin.Tdot_coef[j] for j in range(n)]
+    ZT_rate = ZT0 + _dot(ZT_coef, S.qdd)
     dV_dt = _diff(en.V, S.t) + sum((_diff(en.V, L) * Ld for L, Ld in zip(S.law, S.law_d)), sp.S.Zero)
     Z_rate = (-sum((v * fi for v, fi in zip(S.qd, en.f)), sp.S.Zero) - dV_dt
               - 2 * sum((v * d for v, d in zip(S.qd, dT_dq)), sp.S.Zero))
-    (ZT0,), (ZT_coef,) = _split_linear([ZT_rate], S.qdd)
     return Equations(S, en, M, r, ZT_rate, Z_rate, ZT0, ZT_coef, dT_dq, form)
 
 
