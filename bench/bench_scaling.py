@@ -39,7 +39,6 @@ import math
 import os
 import statistics
 import sys
-import tempfile
 import time
 import tracemalloc
 
@@ -49,11 +48,10 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import numpy as np  # noqa: E402
 import sympy as sp  # noqa: E402
 
-from cases.chain import chain_initial_state, chain_model  # noqa: E402
+from cases.chain import chain_initial_state, chain_model, chain_trajectory_check, pydy_chain  # noqa: E402
 from harness import nielsen, problem as problem_mod  # noqa: E402
 from harness.fast import source  # noqa: E402
 
-G = 9.81
 
 
 def median_time(fn, reps=5):
@@ -158,50 +156,6 @@ def pydy_available() -> bool:
     return True
 
 
-def pydy_chain(n, generator="lambdify"):
-    """``(rhs(x, t), kane s, codegen s)`` of PyDy's n-link pendulum on a cart (unit masses and
-    lengths, ``g`` = 9.81), ``x = [q0..qn, u0..un]``."""
-    from pydy.models import n_link_pendulum_on_cart
-
-    cold()
-    t0 = time.perf_counter()
-    system = n_link_pendulum_on_cart(n, cart_force=False)
-    t1 = time.perf_counter()
-    consts = {c: (G if c.name == "g" else 1.0) for c in system.constants_symbols}
-    system.constants = consts
-    cwd = os.getcwd()
-    tmp = tempfile.mkdtemp(prefix="pydy-scaling-")
-    os.chdir(tmp)  # the cython generator writes its files into the working directory
-    try:
-        rhs = system.generate_ode_function(generator=generator)
-    finally:
-        os.chdir(cwd)
-    t2 = time.perf_counter()
-    p = np.array([consts[c] for c in system.constants_symbols])
-    order = [str(c) for c in system.constants_symbols]
-    return (lambda x, t: rhs(x, t, p)), t1 - t0, t2 - t1, order
-
-
-def chain_trajectory_check(n=16, t_end=5.0, rtol=1e-12, atol=1e-12):
-    """``(max |x_ours - x_pydy| over the output grid, delta_E of our run)``: a 16-link chain both ways,
-    DOP853 with the same tolerances, from the same state near the hanging equilibrium."""
-    from scipy.integrate import solve_ivp
-
-    from cases.chain import ChainOnCart
-    from harness.simulate import run
-
-    case = ChainOnCart()
-    solver = f"DOP853:rtol={rtol:g}:atol={atol:g}"
-    r = run(case, solver, t_end=t_end, output_dt=0.05, params={"links": n})
-    q0, qd0 = chain_initial_state(n, -math.pi / 2, 0.1)
-    F, *_ = pydy_chain(n)
-    ts = np.asarray(r.t)
-    sol = solve_ivp(lambda t, x: F(x, t).copy(), (0.0, t_end), np.array(q0 + qd0, float),
-                    method="DOP853", rtol=rtol, atol=atol, t_eval=ts)
-    ours = np.hstack([np.asarray(r.q), np.asarray(r.qd)])
-    return float(np.max(np.abs(ours - sol.y.T))), float(r.delta_E)
-
-
 # -- the table ----------------------------------------------------------------------------------
 def fit_exponent(ns, vals, lo, hi):
     pts = [(math.log(n), math.log(v)) for n, v in zip(ns, vals) if lo <= n <= hi and v and v > 0]
@@ -228,6 +182,7 @@ def measure_chain(n, args, reps):
     if not args.no_memory:
         row["mem_mb"] = peak_mb(lambda: problem_mod.compile_model(chain_model(n)))
     if args.pydy and n <= args.pydy_max:
+        cold()
         F, kane, gen, _ = pydy_chain(n)
         row["pydy_kane_s"], row["pydy_codegen_s"], row["pydy_gen_s"] = kane, gen, kane + gen
         x = np.array(q0 + qd0) + 1e-3
@@ -235,7 +190,7 @@ def measure_chain(n, args, reps):
         if not args.no_memory:
             row["pydy_mem_mb"] = peak_mb(lambda: pydy_chain(n))
         if args.cython and n <= args.cython_max:
-            t0 = time.perf_counter()
+            cold()
             Fc, _, gen_c, _ = pydy_chain(n, "cython")
             row["pydy_cython_s"] = gen_c
             row["pydy_cython_us"] = us_per_call(lambda: Fc(x, 0.1), reps=reps)

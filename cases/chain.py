@@ -17,11 +17,15 @@ The case is not registered (it would add a row to every case listing); name it a
 from __future__ import annotations
 
 import math
+import os
+import tempfile
+import time
 
+import numpy as np
 import sympy as sp
 
 from harness.case import Case, InputError
-from harness.model import Model
+from harness.model import G_ACC, Model
 
 #: the largest chain the case accepts (generation grows about as n^1.5; 64 links take seconds)
 MAX_LINKS = 64
@@ -73,3 +77,48 @@ class ChainOnCart(Case):
 
     def initial_state(self, problem, p):
         return chain_initial_state(p["links"], p["angle"], p["spread"])
+
+
+# -- the same machine in PyDy (pip install pydy==0.9.4; bench/bench_scaling.py, tests/test_chain.py)
+def pydy_chain(n, generator="lambdify"):
+    """``(rhs(x, t), Kane s, codegen s, constant names)`` of PyDy's n-link pendulum on a cart (unit
+    masses and lengths, ``g = G_ACC``), state ``x = [q0..qn, u0..un]``; ``generator``: PyDy's
+    ``lambdify`` or ``cython`` (needs Cython and a C compiler; builds in a temporary folder)."""
+    from pydy.models import n_link_pendulum_on_cart
+
+    t0 = time.perf_counter()
+    system = n_link_pendulum_on_cart(n, cart_force=False)
+    t1 = time.perf_counter()
+    consts = {c: (G_ACC if c.name == "g" else 1.0) for c in system.constants_symbols}
+    system.constants = consts
+    cwd = os.getcwd()
+    tmp = tempfile.mkdtemp(prefix="pydy-scaling-")
+    os.chdir(tmp)  # the cython generator writes its files into the working directory
+    try:
+        rhs = system.generate_ode_function(generator=generator)
+    finally:
+        os.chdir(cwd)
+    t2 = time.perf_counter()
+    p = np.array([consts[c] for c in system.constants_symbols])
+    order = [str(c) for c in system.constants_symbols]
+    return (lambda x, t: rhs(x, t, p)), t1 - t0, t2 - t1, order
+
+
+def chain_trajectory_check(n=16, t_end=5.0, rtol=1e-12, atol=1e-12, m_link=1.0):
+    """``(max |x_ours - x_pydy| over a 0.05 s grid, delta_E of our run)``: the chain both ways (PyDy's
+    with unit masses and lengths, ours with links of mass ``m_link``), DOP853 with the same
+    tolerances, from the same state near the hanging equilibrium (:func:`chain_initial_state`)."""
+    from scipy.integrate import solve_ivp
+
+    from harness.simulate import run
+
+    case = ChainOnCart()
+    solver = f"DOP853:rtol={rtol:g}:atol={atol:g}"
+    r = run(case, solver, t_end=t_end, output_dt=0.05, params={"links": n, "m_link": m_link})
+    q0, qd0 = chain_initial_state(n, -math.pi / 2, 0.1)
+    F, *_ = pydy_chain(n)
+    ts = np.asarray(r.t)
+    sol = solve_ivp(lambda t, x: F(x, t).copy(), (0.0, t_end), np.array(q0 + qd0, float),
+                    method="DOP853", rtol=rtol, atol=atol, t_eval=ts)
+    ours = np.hstack([np.asarray(r.q), np.asarray(r.qd)])
+    return float(np.max(np.abs(ours - sol.y.T))), float(r.delta_E)

@@ -1,6 +1,6 @@
 """Case ``random-tree``: random planar body trees with time-varying mass, reproducible from a seed.
 
-A tree has 1 to 6 bodies.  Each body hangs on its parent (another body, the ground, or the floating
+A tree has 1 to 20 bodies (a seed alone draws 1 to 6; ``bodies`` asks for up to 20).  Each body hangs on its parent (another body, the ground, or the floating
 base) by a **revolute** or a **prismatic** joint that is either *free* (a generalized coordinate)
 or *prescribed* by a time law (smooth ``mean + A sin(w t + ph)`` or a trapezoidal velocity profile).
 Optionally the root is a **floating base** ``(y, z, phi)`` standing on two unilateral pad springs
@@ -35,6 +35,9 @@ from harness.model import Model, t
 
 #: the interval the laws are designed for [s] (masses stay >= 40 % of their start value on it)
 T_DESIGN = 2.0
+#: the largest tree the case builds (bodies including the base); a seed alone draws 1..DRAWN_MAX
+MAX_BODIES = 20
+DRAWN_MAX = 6
 #: a tight adaptive solver under which a correct tree has delta_E far below 1e-7
 TIGHT_SOLVER = "DOP853:rtol=1e-10:atol=1e-10"
 
@@ -190,12 +193,12 @@ def random_spec(seed: int, bodies: int = 0, base: str = "random", masses: str = 
     Parameters
     ----------
     seed : any non-negative integer.
-    bodies : number of bodies including the base (1..6); 0 draws it.
+    bodies : number of bodies including the base (1..MAX_BODIES); 0 draws it (1..DRAWN_MAX).
     base : ``random`` (30 % of the trees), ``yes`` or ``no``: a floating base as the root.
     masses : ``random`` or ``constant`` (every mass and inertia constant; offsets may still move).
     """
     rng = np.random.default_rng([int(seed), 7])
-    n = int(bodies) if bodies else int(rng.integers(1, 7))
+    n = int(bodies) if bodies else int(rng.integers(1, DRAWN_MAX + 1))
     has_base = {"yes": True, "no": False}.get(base, bool(rng.random() < 0.3))
     if has_base and n < 2:
         n = 2
@@ -378,7 +381,7 @@ def build_model(spec: TreeSpec, order: int = 0, offset_frame: str = "body") -> M
 @register_case
 class RandomTree(Case):
     name = "random-tree"
-    description = ("random planar body tree from a seed: 1-6 bodies, revolute/prismatic joints free or "
+    description = (f"random planar body tree from a seed: 1-{MAX_BODIES} bodies, revolute/prismatic joints free or "
                    "prescribed, varying masses, moving mass centres, optional floating base on pads")
     params = {"seed": 0, "bodies": 0, "base": "random", "masses": "random", "order": 0,
               "offset_frame": "body", "t_end": T_DESIGN}
@@ -386,7 +389,8 @@ class RandomTree(Case):
                "offset_frame": ("body", "parent", "transposed")}
     param_info = {
         "seed": ("", "seed of the tree: every body, joint, law and initial value is drawn from it"),
-        "bodies": ("", "number of bodies including the floating base, 1..6; 0: drawn from the seed"),
+        "bodies": ("", f"number of bodies including the floating base, 1..{MAX_BODIES}; 0: drawn from the "
+                       f"seed (1..{DRAWN_MAX})"),
         "base": ("", "random | yes | no: a floating base on two pads as the root (random: 30 % of "
                      "the trees)"),
         "masses": ("", "random | constant: mass and inertia laws drawn, or all constant (mass "
@@ -405,8 +409,8 @@ class RandomTree(Case):
     def check_params(self, p):
         if p["seed"] < 0:
             raise InputError(f"random-tree: seed={p['seed']} must be a non-negative integer")
-        if not (0 <= p["bodies"] <= 6):
-            raise InputError(f"random-tree: bodies={p['bodies']} must be 1..6 (0: drawn from the seed)")
+        if not (0 <= p["bodies"] <= MAX_BODIES):
+            raise InputError(f"random-tree: bodies={p['bodies']} must be 1..{MAX_BODIES} (0: drawn from the seed)")
         if p["t_end"] > 5 * T_DESIGN:
             raise InputError(f"random-tree: t_end={p['t_end']:g} s is past the laws' design range "
                              f"(<= {5 * T_DESIGN:g} s)")
@@ -422,10 +426,11 @@ class RandomTree(Case):
         return [st[nm][0] for nm in problem.names], [st[nm][1] for nm in problem.names]
 
 
-def tree_specs(max_bodies: int = 6, base: str = "random", masses: str = "random"):
-    """A hypothesis strategy of :class:`TreeSpec`: a body count in ``1..max_bodies`` and a seed, so
-    that a failing example prints the seed and the command that rebuilds the tree."""
+def tree_specs(max_bodies: int = DRAWN_MAX, base: str = "random", masses: str = "random",
+               min_bodies: int = 1):
+    """A hypothesis strategy of :class:`TreeSpec`: a body count in ``min_bodies..max_bodies`` and a
+    seed, so that a failing example prints the seed and the command that rebuilds the tree."""
     from hypothesis import strategies as st
 
-    return st.builds(random_spec, seed=st.integers(0, 2**31 - 1), bodies=st.integers(1, max_bodies),
+    return st.builds(random_spec, seed=st.integers(0, 2**31 - 1), bodies=st.integers(min_bodies, max_bodies),
                      base=st.just(base), masses=st.just(masses))

@@ -2,10 +2,12 @@
 
 A second process that compiles the same model loads the generated source instead of deriving and
 printing it again.  The key text is a canonical description of everything the equations and the
-generated law code depend on: the model's expressions (``srepr``, assumptions included), its time
-laws' numbers, the form and the seeded mutation, the harness version and a hash of the generator's
-own source files.  An entry stores its full key text and is used only if that text equals the
-current one (a hash collision or a stale file can never be returned).
+generated law code depend on: the model's expressions (each distinct sub-expression once, atoms
+by ``srepr`` with their assumptions: :class:`harness.symdiff.ExpressionText`, so the text grows
+with the model's size, not with its expression trees'), its time laws' numbers, the form and the
+seeded mutation, the harness version and a hash of the generator's own source files.  An entry
+stores its full key text and is used only if that text equals the current one (a hash collision
+or a stale file can never be returned).
 
 Location: ``$HARNESS_CODE_CACHE`` if set (``off`` disables the cache), else
 ``$XDG_CACHE_HOME/harness`` or ``~/.cache/harness``.  Entries are written atomically.
@@ -66,7 +68,9 @@ def _law_text(law) -> str | None:
 
 def model_key_text(model, form: str = "nielsen", mutate=None) -> str | None:
     """Canonical text of everything the generated code of ``model`` depends on (None: uncacheable)."""
-    S = sp.srepr
+    from .symdiff import ExpressionText
+
+    S = ExpressionText()  # expressions by reference, each distinct sub-expression defined once
     parts = [f"gen={generator_fingerprint()}", f"form={form}", f"mutate={mutate!r}",
              f"g={model.g!r} datum={model.datum!r} flow={model.mass_flow}",
              "q=" + S(list(model.q)), "qd=" + S(list(model.qd))]
@@ -92,7 +96,7 @@ def model_key_text(model, form: str = "nielsen", mutate=None) -> str | None:
         parts.append(f"stop {st.name} {S(st.expr)} {st.status}")
     for nm, ex in model.outputs.items():
         parts.append(f"output {nm} {S(ex)}")
-    return "\n".join(parts)
+    return "\n".join(parts + ["expressions:", S.text()])
 
 
 #: at most this many entries of each kind are kept (the least recently used are removed)

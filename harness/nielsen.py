@@ -316,7 +316,6 @@ def derive(model: Model, form: str = "nielsen", mutate: dict | None = None) -> E
     en = energies(model, S)
     en_eom = energies(model, S, mutate) if mutate else en
     n = len(S.q)
-    T = en.T
     kin = kinetic_terms(model, S)
     dT_dq = kin.dT_dq
 

@@ -1,4 +1,4 @@
-"""Memoised symbolic differentiation for the equation generator.
+"""Memoised symbolic differentiation for the equation generator, and a DAG text of expressions.
 
 ``sympy.diff`` re-walks the free symbols of every sub-expression each time it builds a derivative,
 and the generator differentiates the same sub-expressions (body velocities, rotation terms) many
@@ -117,3 +117,51 @@ class Replacer:
             out = e.func(*[self(a) for a in e.args])
         self._memo[e] = out
         return out
+
+
+class ExpressionText:
+    """A canonical text of sympy expressions that grows with their DAG, not with their tree.
+
+    ``W(e)`` returns a reference ``#k`` to ``e`` and records, once per distinct sub-expression, a
+    definition line ``#k = Func(#i,#j,...)`` (atoms as ``srepr``, assumptions included); ``W.text()``
+    is all definitions.  ``srepr`` prints a sub-expression each time it occurs and recurses with the
+    depth of the expression; this walks the DAG iteratively (no recursion limit) and prints each
+    node once.  Two expressions get the same reference iff they are built the same way: nodes are
+    identified by their type and their arguments' references (``Float(1.0)`` and ``1`` hash alike
+    in sympy but get different definitions).  Lists and tuples give ``[refs]``.
+    """
+
+    def __init__(self):
+        self._by_key: dict = {}
+        self._by_obj: dict = {}   # id(expr) -> ref, with the expressions kept alive in _keep
+        self._keep: list = []
+        self.lines: list = []
+
+    def __call__(self, e) -> str:
+        if isinstance(e, (list, tuple)):
+            return "[" + ",".join(self(x) for x in e) + "]"
+        e = sp.sympify(e)
+        stack = [e]
+        while stack:
+            x = stack[-1]
+            if id(x) in self._by_obj:
+                stack.pop()
+                continue
+            pending = [a for a in x.args if id(a) not in self._by_obj]
+            if pending:
+                stack.extend(pending)
+                continue
+            stack.pop()
+            key = sp.srepr(x) if not x.args else (type(x).__name__,) + tuple(self._by_obj[id(a)] for a in x.args)
+            ref = self._by_key.get(key)
+            if ref is None:
+                ref = f"#{len(self.lines)}"
+                body = key if isinstance(key, str) else f"{key[0]}({','.join(key[1:])})"
+                self.lines.append(f"{ref} = {body}")
+                self._by_key[key] = ref
+            self._by_obj[id(x)] = ref
+            self._keep.append(x)
+        return self._by_obj[id(e)]
+
+    def text(self) -> str:
+        return "\n".join(self.lines)

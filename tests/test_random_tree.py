@@ -31,7 +31,7 @@ from hypothesis import strategies as st
 
 sys.path.insert(0, os.path.dirname(__file__))
 
-from cases.random_tree import TIGHT_SOLVER, build_model, initial_state, random_spec, tree_specs  # noqa: E402
+from cases.random_tree import MAX_BODIES, TIGHT_SOLVER, build_model, initial_state, random_spec, tree_specs  # noqa: E402
 from harness.case import get_case  # noqa: E402
 from harness.mutation import accel_difference, compile_equations, mutate_equations, random_states  # noqa: E402
 from harness.nielsen import derive  # noqa: E402
@@ -253,8 +253,9 @@ def test_case_registered_and_cli_params():
 
     su = CASE.setup({"seed": "7"})
     assert su.problem.n == len(initial_state(random_spec(7)))
+    assert CASE.resolve({"bodies": MAX_BODIES})["bodies"] == MAX_BODIES
     with pytest.raises(InputError, match="bodies"):
-        CASE.resolve({"bodies": 9})
+        CASE.resolve({"bodies": MAX_BODIES + 1})
 
 
 # ---------------------------------------------------------------------------------------------
@@ -459,6 +460,31 @@ def test_slow_delta_E_falls_at_rk4_order(spec):
 
 
 _RECORD = os.environ.get("RANDOM_TREE_RECORD")
+
+
+#: the large trees of the slow profile (issue 18): (seed, bodies, base); the RK4-order check runs
+#: on the trees without a base (as the drawn profile's), generation times go to $RANDOM_TREE_RECORD
+LARGE_TREES = [(1, 12, "no"), (2, 14, "yes"), (3, 16, "no"), (4, 18, "yes"), (5, 20, "no")]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed,bodies,base", LARGE_TREES, ids=[f"s{s}-{b}{base[0]}" for s, b, base in LARGE_TREES])
+def test_slow_large_tree(seed, bodies, base, monkeypatch):
+    """12-20 bodies: the generated code (timed, disk cache off) passes Nielsen = Lagrange and
+    ``delta_E`` below the bound under the tight solver, and without a base RK4's order."""
+    import time
+
+    spec = random_spec(seed, bodies, base)
+    assert spec.n_bodies == bodies
+    monkeypatch.setenv("HARNESS_CODE_CACHE", "off")
+    t0 = time.perf_counter()
+    pn = compile_model(build_model(spec))
+    gen_s = time.perf_counter() - t0
+    _record("generation_s", spec, gen_s)
+    _record("lagrange", spec, check_nielsen_lagrange(spec, pn))
+    _record("delta_E", spec, check_delta_E(spec).delta_E)
+    if base == "no":
+        _record("convergence", spec, check_convergence(spec))
 
 
 def _record(prop, spec, value):

@@ -1,8 +1,9 @@
-"""The memoised differentiator against sympy.diff on the generator's kind of expressions."""
+"""The memoised differentiator against sympy.diff on the generator's kind of expressions; the DAG text
+of expressions (the disk cache's key) against srepr."""
 import sympy as sp
 from hypothesis import given, strategies as st
 
-from harness.symdiff import Differentiator, Replacer
+from harness.symdiff import Differentiator, ExpressionText, Replacer
 
 X = sp.symbols("x y z")
 
@@ -49,3 +50,50 @@ def test_replacer_reuses_shared_subexpressions():
     assert at_zero(shared + x) == sp.sin(y) * y ** 3 and at_zero(2 * shared) == 2 * sp.sin(y) * y ** 3
     assert shared in at_zero._memo               # rebuilt once, for both expressions
     assert at_zero(sp.cos(y)) is not None and sp.cos(y) not in at_zero._memo  # free of x: as it is
+
+
+def _text(*exprs):
+    W = ExpressionText()
+    refs = [W(e) for e in exprs]
+    return " ".join(refs) + "\n" + W.text()
+
+
+@given(exprs, exprs)
+def test_expression_text_is_equal_iff_srepr_is(a, b):
+    """The key text tells expressions apart exactly as ``srepr`` does (built separately, an equal
+    expression gets the same text; a different one, e.g. 1.0 for 1 or another assumption, not)."""
+    assert (_text(a) == _text(b)) == (sp.srepr(a) == sp.srepr(b))
+    assert _text(a) == _text(sp.sympify(sp.srepr(a)))
+
+
+def test_expression_text_separates_what_sympy_hashes_alike():
+    x, y = X[:2]
+    assert hash(sp.Float(1.0)) == hash(sp.Integer(1))  # why nodes are keyed by text, not by value
+    assert len({_text(x + 1), _text(x + sp.Float(1.0)), _text(sp.Symbol("x", real=True) + 1),
+                _text(x + y), _text([x, 1]), _text((x, sp.Float(1.0)))}) == 6
+
+
+def test_expression_text_grows_with_the_dag_and_has_no_depth_limit():
+    """A shared sub-expression is defined once (its tree doubles with each level, srepr's text with
+    it), and an expression nested deeper than Python's recursion limit still gets its text, where
+    srepr fails."""
+    import sys
+
+    x, y = X[:2]
+    e = x
+    for _ in range(40):
+        e = sp.sin(e) * sp.cos(e)   # tree of 2^40 nodes, DAG of ~120
+    W = ExpressionText()
+    W(e)
+    assert len(W.lines) < 200
+    deep = x
+    for k in range(sys.getrecursionlimit() + 100):
+        deep = sp.sin(deep + y) if k % 2 else sp.cos(deep)
+    W(deep)
+    assert len(W.lines) > sys.getrecursionlimit()
+    try:
+        sp.srepr(deep)
+    except RecursionError:
+        pass
+    else:  # pragma: no cover (the reason for the class; if srepr learns depth, the test says so)
+        raise AssertionError("srepr printed an expression deeper than the recursion limit")
