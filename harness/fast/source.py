@@ -166,7 +166,7 @@ class Blocks:
         self.eom_res = res
         self.m_names, self.r_names = res[:n * n], res[n * n:n * n + n]
         self.zt0, self.coef, self.z = res[n * n + n], res[n * n + n + 1:n * n + 2 * n + 1], res[-1]
-        self.solve = emit_spd_solve(n, self.m_names, self.r_names)
+        self.solve = emit_spd_solve(n, self.m_names, self.r_names, zero=[e == 0 for e in ex[:n * n]])
         acc = [f"a_{i}" for i in range(n)]
         self.acc = acc
         self.zt = " + ".join([self.zt0] + [f"{c}*{a}" for c, a in zip(self.coef, acc)])

@@ -1,0 +1,78 @@
+"""The unrolled SPD solve of harness/codegen.py against numpy.linalg.solve, dense and sparse."""
+import math
+
+import numpy as np
+import pytest
+
+from harness.codegen import elimination_order, emit_spd_solve
+
+
+def tree_matrix(parents, rng):
+    """An SPD matrix with the sparsity of a body tree (``M_ij != 0`` iff one of ``i, j`` is an
+    ancestor of the other), built as ``J^T J`` from each body's ancestor chain."""
+    n = len(parents)
+    chain = []
+    for k in range(n):
+        anc, p = {k}, parents[k]
+        while p >= 0:
+            anc.add(p)
+            p = parents[p]
+        chain.append(anc)
+    J = np.zeros((3 * n, n))
+    for k in range(n):
+        for i in chain[k]:
+            J[3 * k:3 * k + 3, i] = rng.uniform(-1, 1, 3)
+    return J.T @ J + 0.1 * np.eye(n)
+
+
+def solve_with(lines, M, r, n):
+    ns = {"math": math}
+    for i in range(n):
+        ns[f"r{i}"] = r[i]
+        for j in range(n):
+            ns[f"m{i}_{j}"] = M[i, j]
+    exec("\n".join(lines), ns)
+    return np.array([ns[f"a_{i}"] for i in range(n)])
+
+
+def names(n):
+    return [f"m{i}_{j}" for i in range(n) for j in range(n)], [f"r{i}" for i in range(n)]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_sparse_solve_matches_numpy_in_any_listing(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(3, 15))
+    parents = [-1] + [int(rng.integers(-1, k)) for k in range(1, n)]
+    perm = rng.permutation(n)  # the coordinates listed in another order
+    M = tree_matrix(parents, rng)[np.ix_(perm, perm)]
+    r = rng.uniform(-1, 1, n)
+    zero = [M[i, j] == 0 for i in range(n) for j in range(n)]
+    mn, rn = names(n)
+    sparse = emit_spd_solve(n, mn, rn, zero=zero)
+    x = solve_with(sparse, M, r, n)
+    assert np.allclose(x, np.linalg.solve(M, r), rtol=1e-12, atol=1e-12)
+    # a tree pattern has no fill-in in minimum-degree order: every L entry is an M entry
+    n_L = sum(ln.startswith("L_") and "math.sqrt" not in ln for ln in sparse)
+    assert n_L == (sum(not z for z in zero) - n) // 2
+    assert len("\n".join(sparse)) <= len("\n".join(emit_spd_solve(n, mn, rn)))
+
+
+def test_twin_sparse_solve_with_a_wrong_pattern_is_wrong():
+    """Marking a non-zero entry as structurally zero changes the solution: the check above sees it."""
+    rng = np.random.default_rng(0)
+    n = 6
+    M = tree_matrix([-1, 0, 1, 2, 3, 4], rng)   # a chain: dense
+    r = rng.uniform(-1, 1, n)
+    zero = [False] * (n * n)
+    zero[2 * n + 0] = zero[0 * n + 2] = True
+    mn, rn = names(n)
+    x = solve_with(emit_spd_solve(n, mn, rn, zero=zero), M, r, n)
+    assert not np.allclose(x, np.linalg.solve(M, r), rtol=1e-6)
+
+
+def test_dense_matrix_keeps_the_identity_order():
+    n = 5
+    assert elimination_order(n, [False] * n * n) == list(range(n)) == elimination_order(n, None)
+    mn, rn = names(n)
+    assert emit_spd_solve(n, mn, rn, zero=[False] * n * n) == emit_spd_solve(n, mn, rn)
