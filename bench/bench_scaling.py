@@ -29,7 +29,8 @@ n = 4..16).  The table is printed and written as CSV (``--csv``, default
 
     pip install -e .[bench]                     # pydy 0.9.4 (and cython for --cython)
     python bench/bench_scaling.py [--quick] [--links 1,2,4,8,16,32] [--trees 1,4,8,12,16,20]
-                                  [--pydy-max 16] [--cython] [--no-memory] [--csv FILE]
+                                  [--pydy-max 16] [--numba-max 16] [--cython] [--no-memory]
+                                  [--csv FILE]
 """
 from __future__ import annotations
 
@@ -37,7 +38,6 @@ import argparse
 import csv
 import math
 import os
-import statistics
 import sys
 import time
 import tracemalloc
@@ -48,19 +48,11 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import numpy as np  # noqa: E402
 import sympy as sp  # noqa: E402
 
+from bench_pipeline import median_time  # noqa: E402  (bench/ is on the path when run as a script)
 from cases.chain import chain_initial_state, chain_model, chain_trajectory_check, pydy_chain  # noqa: E402
 from harness import nielsen, problem as problem_mod  # noqa: E402
 from harness.fast import source  # noqa: E402
 
-
-
-def median_time(fn, reps=5):
-    out = []
-    for _ in range(reps):
-        t0 = time.perf_counter()
-        fn()
-        out.append(time.perf_counter() - t0)
-    return statistics.median(out)
 
 
 def us_per_call(fn, budget_s=0.05, reps=5):
@@ -177,7 +169,7 @@ def measure_chain(n, args, reps):
     y = state_ours(pr, q0, qd0)
     ys = (y + 1e-3).tolist()
     row["us_rhs"] = us_per_call(lambda: pr.rhs(0.1, ys), reps=reps)
-    if not args.no_numba:
+    if not args.no_numba and n <= args.numba_max:
         row["jit_s"], row["nb_us_rhs"] = compiled_ours(pr, y)
     if not args.no_memory:
         row["mem_mb"] = peak_mb(lambda: problem_mod.compile_model(chain_model(n)))
@@ -211,7 +203,7 @@ def measure_tree(n, args, reps, seed=0):
     y = state_ours(pr, q0, qd0)
     ys = y.tolist()
     row["us_rhs"] = us_per_call(lambda: pr.rhs(0.1, ys), reps=reps)
-    if not args.no_numba:
+    if not args.no_numba and n <= args.numba_max:
         row["jit_s"], row["nb_us_rhs"] = compiled_ours(pr, y)
     if not args.no_memory:
         row["mem_mb"] = peak_mb(lambda: problem_mod.compile_model(case.build_model(p)))
@@ -274,13 +266,14 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="n = 1, 4, 8, 16 chains and 4, 8 trees, fewer repeats")
     ap.add_argument("--links", default="1,2,4,8,12,16,24,32", help="chain sizes (links)")
-    ap.add_argument("--trees", default="1,4,8,12,16,20", help="random-tree sizes (bodies)")
+    ap.add_argument("--trees", default="4,8,12,16,20", help="random-tree sizes (bodies)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the random trees")
-    ap.add_argument("--pydy-max", type=int, default=24, help="largest chain given to PyDy")
+    ap.add_argument("--pydy-max", type=int, default=16, help="largest chain given to PyDy")
     ap.add_argument("--no-pydy", dest="pydy", action="store_false", help="skip PyDy")
     ap.add_argument("--cython", action="store_true", help="also PyDy's Cython generator (slow to compile)")
     ap.add_argument("--cython-max", type=int, default=8, help="largest chain given to PyDy's Cython")
     ap.add_argument("--no-numba", action="store_true", help="skip the compiled columns")
+    ap.add_argument("--numba-max", type=int, default=16, help="largest n compiled with numba (JIT time grows fast)")
     ap.add_argument("--no-memory", action="store_true", help="skip the memory pass")
     ap.add_argument("--no-check", action="store_true", help="skip the 16-link trajectory check")
     ap.add_argument("--fit", default="4,16", help="n range of the fitted exponents, LO,HI")

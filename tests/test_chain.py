@@ -93,11 +93,7 @@ def test_16_link_chain_agrees_with_pydy():
     1e-12 both, over 5 s: the trajectories agree to 1e-9 and our delta_E < 1e-10.  Twin: a link mass
     off by 1e-6 relative moves the trajectory by far more than the agreement found."""
     pytest.importorskip("pydy")
-    import sys
-    from pathlib import Path
-
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
-    from bench_scaling import chain_trajectory_check
+    from cases.chain import chain_trajectory_check
 
     dx, dE = chain_trajectory_check(16)
     assert dx < 1e-9 and dE < 1e-10, f"max |x - x_PyDy| = {dx:.2e}, delta_E = {dE:.2e}"
