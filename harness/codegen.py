@@ -20,9 +20,10 @@ class _Printer(PythonCodePrinter):
 
     def _print_Pow(self, expr, rational=False):
         b, e = expr.as_base_exp()
-        if e == 2:
+        if e in (2, 3, 4):
+            # products, not pow(): the same rounding in Python and in numba (whose x**3 is not libm's)
             s = self._print(b)
-            return f"({s})*({s})" if not b.is_Symbol else f"{s}*{s}"
+            return "*".join([f"({s})" if not b.is_Symbol else s] * int(e))
         if e == -1:
             return f"1.0/({self._print(b)})"
         if e == sp.Rational(1, 2):
