@@ -10,6 +10,9 @@ Two model families, n from 1 up:
 
 Everything is measured in one process.  Per model and pipeline:
 
+All times are CPU seconds of this process (``time.process_time``), so that other load on a shared
+machine does not enter them.
+
 * ``gen``: generation, cold: sympy's cache and our differentiator's memo emptied first, the disk
   cache of generated code off.  Ours: :func:`harness.problem.compile_model` (derive; cse and printing
   of the blocks; exec of the Python module), with ``derive`` and ``cse+print`` shown apart.  PyDy:
@@ -38,6 +41,7 @@ import argparse
 import csv
 import math
 import os
+import statistics
 import sys
 import time
 import tracemalloc
@@ -48,18 +52,32 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import numpy as np  # noqa: E402
 import sympy as sp  # noqa: E402
 
-from bench_pipeline import median_time  # noqa: E402  (bench/ is on the path when run as a script)
 from cases.chain import chain_initial_state, chain_model, chain_trajectory_check, pydy_chain  # noqa: E402
 from harness import nielsen, problem as problem_mod  # noqa: E402
 from harness.fast import source  # noqa: E402
 
 
 
+#: every figure is CPU time of this process: the machine may be shared, and wall time then measures
+#: the other processes' load as much as ours (numba compiles in-process, so its JIT time counts)
+clock = time.process_time
+
+
+def median_time(fn, reps=5):
+    """Median CPU seconds of ``fn()`` over ``reps`` calls."""
+    out = []
+    for _ in range(reps):
+        t0 = clock()
+        fn()
+        out.append(clock() - t0)
+    return statistics.median(out)
+
+
 def us_per_call(fn, budget_s=0.05, reps=5):
     """Median microseconds per call of ``fn``, about ``budget_s`` per repeat."""
-    t0 = time.perf_counter()
+    t0 = clock()
     fn()
-    one = max(time.perf_counter() - t0, 1e-7)
+    one = max(clock() - t0, 1e-7)
     number = max(5, min(20000, int(budget_s / one)))
     return median_time(lambda: [fn() for _ in range(number)], reps) / number * 1e6
 
@@ -79,11 +97,11 @@ class _Stage:
 
     def __enter__(self):
         def timed(*a, **k):
-            t0 = time.perf_counter()
+            t0 = clock()
             try:
                 return self.real(*a, **k)
             finally:
-                self.s += time.perf_counter() - t0
+                self.s += clock() - t0
         setattr(self.module, self.name, timed)
         return self
 
@@ -98,9 +116,9 @@ def generate_ours(build):
     cold()
     model = build()
     with _Stage(problem_mod, "derive") as d, _Stage(source, "Blocks") as b:
-        t0 = time.perf_counter()
+        t0 = clock()
         pr = problem_mod.compile_model(model)
-        total = time.perf_counter() - t0
+        total = clock() - t0
     return pr, total, d.s, b.s
 
 
@@ -121,14 +139,16 @@ def compiled_ours(pr, y0, t_loop=0.2):
         from harness.fast import compiled, loops
     except ImportError:
         return None, None
+    t0 = clock()
     mod = compiled.load(pr)
-    jit = compiled.warm(mod, pr) + mod.load_s
+    compiled.warm(mod, pr)
+    jit = clock() - t0
     h = 1e-3
     t_end = 10 * h
     loops.rk4_compiled(mod, pr, y0, h, t_end, False)
-    t0 = time.perf_counter()
+    t0 = clock()
     loops.rk4_compiled(mod, pr, y0, h, t_end, False)
-    one = time.perf_counter() - t0
+    one = clock() - t0
     steps = max(10, int(10 * t_loop / max(one, 1e-6)))
     t_end = steps * h
     wall = median_time(lambda: loops.rk4_compiled(mod, pr, y0, h, t_end, False), 3)

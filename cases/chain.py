@@ -82,13 +82,14 @@ class ChainOnCart(Case):
 # -- the same machine in PyDy (pip install pydy==0.9.4; bench/bench_scaling.py, tests/test_chain.py)
 def pydy_chain(n, generator="lambdify"):
     """``(rhs(x, t), Kane s, codegen s, constant names)`` of PyDy's n-link pendulum on a cart (unit
-    masses and lengths, ``g = G_ACC``), state ``x = [q0..qn, u0..un]``; ``generator``: PyDy's
-    ``lambdify`` or ``cython`` (needs Cython and a C compiler; builds in a temporary folder)."""
+    masses and lengths, ``g = G_ACC``; times in CPU seconds), state ``x = [q0..qn, u0..un]``;
+    ``generator``: PyDy's ``lambdify`` or ``cython`` (needs Cython and a C compiler; builds in a
+    temporary folder)."""
     from pydy.models import n_link_pendulum_on_cart
 
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     system = n_link_pendulum_on_cart(n, cart_force=False)
-    t1 = time.perf_counter()
+    t1 = time.process_time()
     consts = {c: (G_ACC if c.name == "g" else 1.0) for c in system.constants_symbols}
     system.constants = consts
     cwd = os.getcwd()
@@ -98,7 +99,7 @@ def pydy_chain(n, generator="lambdify"):
         rhs = system.generate_ode_function(generator=generator)
     finally:
         os.chdir(cwd)
-    t2 = time.perf_counter()
+    t2 = time.process_time()
     p = np.array([consts[c] for c in system.constants_symbols])
     order = [str(c) for c in system.constants_symbols]
     return (lambda x, t: rhs(x, t, p)), t1 - t0, t2 - t1, order
