@@ -27,7 +27,7 @@ machine does not enter them.
 
 Growth exponents are least-squares slopes of ``log(cost)`` on ``log(n)`` over ``--fit`` (default
 n = 4..16).  The table is printed and written as CSV (``--csv``, default
-``bench/results/scaling.csv``).  A check line compares a 16-link chain's trajectory with PyDy's
+``docs/scaling.csv``).  A check line compares a 16-link chain's trajectory with PyDy's
 (DOP853, rtol 1e-12, atol 1e-12, 5 s) and prints ``delta_E`` of our run.
 
     pip install -e .[bench]                     # pydy 0.9.4 (and cython for --cython)
@@ -297,8 +297,8 @@ def main(argv=None):
     ap.add_argument("--no-memory", action="store_true", help="skip the memory pass")
     ap.add_argument("--no-check", action="store_true", help="skip the 16-link trajectory check")
     ap.add_argument("--fit", default="4,16", help="n range of the fitted exponents, LO,HI")
-    ap.add_argument("--csv", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "results",
-                                                  "scaling.csv"))
+    ap.add_argument("--csv", default=os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                                                  "docs", "scaling.csv"))
     args = ap.parse_args(argv)
     if args.quick:
         args.links, args.trees = "1,4,8,16", "4,8"
