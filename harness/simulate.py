@@ -25,7 +25,6 @@ non-finite state or a mass matrix that is no longer positive definite ends the r
 from __future__ import annotations
 
 import math
-import sys
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -41,6 +40,7 @@ from . import budget
 from .blind_spots import stepping_warnings
 from .case import Case, InputError, Setup, get_case
 from .fast import skeleton
+from .fast.skeleton import LoopResult
 from .problem import Problem
 
 #: stop a run whose contacts switch more often than this (chattering)
@@ -421,8 +421,8 @@ def _adaptive_loop(setup: Setup, solver, ev: Evaluator, t_end: float, progress):
         t, y = seg_end, res.y[-1]
         if progress:
             progress(t, t_end)
-    return (np.array(ts), np.array(ys), events, status, message,
-            {"n_steps": n_steps, "n_rejected": n_rej, "run_stats": run_stats}, dense)
+    return LoopResult(np.array(ts), np.array(ys), events, status, message,
+                      {"n_steps": n_steps, "n_rejected": n_rej, "run_stats": run_stats}, dense)
 
 
 def _state_kernel(solver, ev):
@@ -495,13 +495,14 @@ def _fixed_step(setup: Setup, solver, ev: Evaluator, h: float, t_end: float, bre
         kfns, failure = _state_kernel(solver, ev)
         loop = skeleton.make_loop(kfns, problem.step_functions(), no_jit, tick, land_on_events)
         par = np.zeros(0)
-    ts, ys, events, status, message, n_steps, kstats = skeleton.run_loop(
-        problem, loop, kernel, par, y0, h, t_end, breakpoint_aware, land_on_events, failure)
+    res = skeleton.run_loop(problem, loop, kernel, par, y0, h, t_end, breakpoint_aware,
+                            land_on_events, failure)
+    kstats = res.stats
     ev.count(rhs=int(kstats.pop("n_rhs", 0)), jac=int(kstats.pop("n_jac", 0)))
-    st = {"n_steps": n_steps, "n_rejected": 0}
+    res.stats = {"n_steps": kstats.pop("n_steps"), "n_rejected": 0}
     if kernel is not _STATE_KERNEL:
-        st["run_stats"] = solver.run_stats(kstats)
-    return ts, ys, events, status, message, st, None
+        res.stats["run_stats"] = solver.run_stats(kstats)
+    return res
 
 
 def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: float | None = None,
@@ -591,10 +592,11 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
     ev.dense = output_dt is not None or (bool(problem.contact_names) and MISS_SAMPLES > 0)
     wall0 = time.perf_counter()
     if slv.adaptive:
-        ts, ys, events, status, message, st, dense = _adaptive_loop(setup, slv, ev, t_end, progress)
+        res = _adaptive_loop(setup, slv, ev, t_end, progress)
     else:
-        ts, ys, events, status, message, st, dense = _fixed_step(
-            setup, slv, ev, h, t_end, breakpoint_aware, land_on_events, runner, progress)
+        res = _fixed_step(setup, slv, ev, h, t_end, breakpoint_aware, land_on_events, runner, progress)
+    ts, ys, events, status, message, st, dense = (res.t, res.y, res.events, res.status, res.message,
+                                                  res.stats, res.dense)
     wall = time.perf_counter() - wall0
     run_stats = st.pop("run_stats", {})
     stats = {**st, "n_rhs": ev.n_rhs, "n_jac": ev.n_jac, "wall_s": wall,

@@ -22,6 +22,7 @@ message, the counts.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -321,10 +322,26 @@ def outcome(problem, h: float, land: bool, ts, ys, G, EV, info, failure):
     return ts, ys, events, status, message, int(d["n_steps"])
 
 
+@dataclass
+class LoopResult:
+    """What a time loop returns: the step times ``t`` [s] and states ``y = [q, q', Z_T, Z]`` at
+    them, the contact ``events``, the ``status`` and its ``message``, the counts (``stats``) and,
+    for an adaptive solver, the ``dense`` output (a list of ``(t0, t1, y(t))`` pieces)."""
+
+    t: np.ndarray
+    y: np.ndarray
+    events: list
+    status: str
+    message: str
+    stats: dict
+    dense: list | None = None
+
+
+
 def run_loop(problem, loop, kernel, par, y0, h: float, t_end: float, split: bool, land: bool,
-             failure):
+             failure) -> LoopResult:
     """Run ``loop`` (:func:`make_loop`, interpreted or compiled) over ``[0, round(t_end/h) h]``;
-    returns ``(ts, ys, events, status, message, n_steps, stats)`` with the kernel's named counts."""
+    ``stats`` holds ``n_steps`` and the kernel's named counts."""
     extra = 0
     while True:
         N, bps, ts, ys, G, EV, info = buffers(problem, h, t_end, split, land, extra)
@@ -334,4 +351,4 @@ def run_loop(problem, loop, kernel, par, y0, h: float, t_end: float, split: bool
             break
         extra = 2 * (extra + N + 1)  # landed sub-steps beyond the first estimate: more room, again
     *out, n_steps = outcome(problem, h, land, ts, ys, G, EV, info, failure)
-    return (*out, n_steps, dict(zip(kernel.stats, (float(s) for s in stats))))
+    return LoopResult(*out, {"n_steps": n_steps, **dict(zip(kernel.stats, (float(s) for s in stats)))})
