@@ -20,9 +20,12 @@ def _figure(df, n_ref):
         g = df[df["landing"] == landing].sort_values("h")
         ax.loglog(g["err_max"], g["delta_E"], mk + "-", color=col, ms=5, lw=1,
                   label=f"RK4 {landing}")
-        for _, r in g.iterrows():
+        for k, (_, r) in enumerate(g.iterrows()):
+            # alternately above and below: neighbouring plain points sit close together
             ax.annotate(f"h={r['h']:g}: {int(r['switches'])} sw", (r["err_max"], r["delta_E"]),
-                        textcoords="offset points", xytext=(dx, 2), ha=ha, fontsize=7, color=col)
+                        textcoords="offset points", xytext=(dx, 4 if k % 2 else -10), ha=ha,
+                        fontsize=7, color=col)
+    ax.margins(x=0.08, y=0.2)  # room for the labels at the plot's edges
     ax.set_xlabel("true error: max |q - q_ref| over t = n h [m, rad]")
     ax.set_ylabel("delta_E [-]")
     ax.set_title(f"delta_E against the true error (the reference has {n_ref} switches)")
