@@ -347,17 +347,19 @@ def results_frame(results: list[Result]):
                               status=r.status) for r in results])
 
 
+def table_cells(r: Result) -> tuple:
+    """The cells of one row of the gate's tables (text, Markdown): check, setting, quantity,
+    measured, bound, by."""
+    if r.quantity == "status":
+        return (r.check, r.setting, "status", r.status, "", r.note)
+    rel = "<=" if r.kind == "max" else ">="
+    return (r.check, r.setting, r.quantity, f"{r.measured:.3e}", f"{rel} {r.bound:.3e}", r.by)
+
+
 def format_table(results: list[Result]) -> str:
     """A fixed-width text table of ``results`` (measured, bound, by how much)."""
     head = ("check", "setting", "quantity", "measured", "bound", "by")
-    rows = []
-    for r in results:
-        if r.quantity == "status":
-            rows.append((r.check, r.setting, "status", r.status, "", r.note))
-        else:
-            rel = "<=" if r.kind == "max" else ">="
-            rows.append((r.check, r.setting, r.quantity, f"{r.measured:.3e}", f"{rel} {r.bound:.3e}",
-                         r.by))
+    rows = [table_cells(r) for r in results]
     w = [max(len(str(x)) for x in col) for col in zip(head, *rows)]
     line = lambda xs: "  ".join(str(x).ljust(n) for x, n in zip(xs, w)).rstrip()  # noqa: E731
     return "\n".join([line(head), line(["-" * n for n in w]), *map(line, rows)])

@@ -38,7 +38,7 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from .case import InputError
-from .gate import BOUNDS, Check, Result, _setting, evaluate
+from .gate import BOUNDS, Check, Result, _setting, evaluate, table_cells
 from .io import atomic_write_text, summary_json
 
 #: bound (quantity, kind) -> its configuration key ("delta_E", "max") -> "delta_E_max"
@@ -318,14 +318,6 @@ def junit_xml(rep: GateReport) -> str:
             el.text = _x(t.text)
     ET.indent(root)
     return '<?xml version="1.0" encoding="utf-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
-
-
-def table_cells(r: Result) -> tuple:
-    """The cells of one row of the gate's text table (:func:`harness.gate.format_table`)."""
-    if r.quantity == "status":
-        return (r.check, r.setting, "status", r.status, "", r.note)
-    rel = "<=" if r.kind == "max" else ">="
-    return (r.check, r.setting, r.quantity, f"{r.measured:.3e}", f"{rel} {r.bound:.3e}", r.by)
 
 
 def _md(cell) -> str:
