@@ -105,7 +105,18 @@ def test_code_cache_entry_corrupt(tmp_path, monkeypatch, capsys, kind):
     assert later.cache_hit and not warnings(capsys.readouterr().err)  # rewritten, healed
 
 
-@pytest.mark.parametrize("kind", ["truncated", pytest.param("empty", marks=pytest.mark.slow)])
+def _flip_a_byte(f: Path):
+    """An edit that keeps the file readable: one byte of the pickled machine code changed."""
+    data = bytearray(f.read_bytes())
+    data[len(data) // 2] ^= 0x5A
+    f.write_bytes(bytes(data))
+
+
+NUMBA_CORRUPTIONS = {"truncated": truncate, "empty": empty, "tampered": _flip_a_byte}
+
+
+@pytest.mark.parametrize("kind", ["truncated", pytest.param("empty", marks=pytest.mark.slow),
+                                  "tampered"])
 def test_numba_cache_corrupt(tmp_path, clean_oscillator, kind):
     _, ref = clean_oscillator
     r = harness(RUN + ["--backend", "numba", "--out", "o"], tmp_path)
@@ -113,11 +124,13 @@ def test_numba_cache_corrupt(tmp_path, clean_oscillator, kind):
     files = sorted((tmp_path / "xdg" / "harness" / "__pycache__").glob("*.nbc"))
     assert files
     for f in files:
-        (truncate if kind == "truncated" else empty)(f)
+        NUMBA_CORRUPTIONS[kind](f)
     r = harness(RUN + ["--backend", "auto", "--out", "o"], tmp_path)
     assert r.returncode == 0, r.stderr
     w = warnings(r.stderr)
     assert len(w) == 1 and "(numba)" in w[0] and "recomputed" in w[0], r.stderr
+    if kind == "tampered":  # readable, so only the recorded digest can tell
+        assert "does not match its digest" in w[0], r.stderr
     s = summary(tmp_path, "o")
     assert s["delta_E"] == ref["delta_E"] and s["backend"] == "numba"
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import inspect
+import json
 import os
 import sys
 import tempfile
@@ -180,6 +181,7 @@ def warm(mod, problem, kernel, par):
         return 0.0
     t0 = time.perf_counter()
     with _jit_lock(mod):
+        _verify_numba_cache(mod)
         try:
             _warm_calls(mod, problem, kernel, par)
         except Exception as exc:  # noqa: BLE001  (numba raises pickle/EOF errors on damaged files)
@@ -193,8 +195,58 @@ def warm(mod, problem, kernel, par):
             for f in damaged:
                 f.unlink(missing_ok=True)
             _warm_calls(mod, problem, kernel, par)  # an empty index: numba compiles anew
+        _record_numba_cache(mod)
     mod.jit_s = time.perf_counter() - t0
     return mod.jit_s
+
+
+def _sums_path(mod) -> Path:
+    return Path(mod.__file__).with_suffix(".nbsum")
+
+
+def _digests(files) -> dict:
+    return {f.name: hashlib.sha256(f.read_bytes()).hexdigest() for f in files}
+
+
+def _record_numba_cache(mod):
+    """The SHA-256 of numba's cache files of ``mod``, as they are after a good load or compile
+    (``<module>.nbsum`` beside the module), so that an edited file is never loaded."""
+    files = _numba_cache_files(mod)
+    if not files or not getattr(mod, "__file__", None):
+        return
+    path = _sums_path(mod)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        tmp.write_text(json.dumps(_digests(files), sort_keys=True))
+        os.replace(tmp, path)
+    except OSError:
+        tmp.unlink(missing_ok=True)  # no record: the files are still checked by numba's own index
+
+
+def _verify_numba_cache(mod):
+    """Before numba loads its cache files of ``mod``: a file whose digest differs from the one
+    recorded (:func:`_record_numba_cache`) was edited or damaged; all of the module's files are
+    removed with one warning line and numba compiles anew.  (Files numba added since, for other
+    signatures, are not judged here.)"""
+    if not getattr(mod, "__file__", None) or not _sums_path(mod).exists():
+        return
+    files = _numba_cache_files(mod)
+    try:
+        recorded = json.loads(_sums_path(mod).read_text())
+    except (OSError, ValueError):
+        recorded = None
+    current = _digests(files)
+    bad = (not isinstance(recorded, dict)
+           or any(n in recorded and recorded[n] != d for n, d in current.items()))
+    if not bad:
+        return
+    from .. import cache
+
+    cache.warn(f"cache entry {_sums_path(mod).with_suffix('')}.* (numba) does not match its "
+               f"digest (edited or damaged); recomputed")
+    for f in files:
+        f.unlink(missing_ok=True)
+    _sums_path(mod).unlink(missing_ok=True)
 
 
 class _jit_lock:
