@@ -13,7 +13,6 @@ from __future__ import annotations
 import math
 from typing import Callable
 
-import numpy as np
 
 #: where the blind spots are measured and their remedies explained
 DOC = "docs/limits.md"

@@ -55,12 +55,6 @@ def summary_json(summary: dict) -> str:
     return json.dumps(_clean(summary), indent=2, default=_json_default) + "\n"
 
 
-def _legacy(names):
-    """An entry an earlier version of the command wrote: one of ``names`` or its temporary."""
-    names = frozenset(names)
-    return lambda e: e in names or (e.startswith(".") and e.endswith(".tmp"))
-
-
 #: the files of a run's output set (``python -m harness run --out DIR``)
 RUN_FILES = ("trajectory.csv", "events.csv", "summary.json")
 
@@ -70,7 +64,7 @@ def write_files_atomically(out_dir: str | Path, files: dict, kind: str) -> list:
     (:func:`harness.outputs.write_set`): an interrupted write leaves the previous set."""
     from .outputs import write_set, write_text_files
 
-    out = write_set(out_dir, kind, lambda d: write_text_files(d, files), own=_legacy(files))
+    out = write_set(out_dir, kind, lambda d: write_text_files(d, files), files=files)
     return [out / name for name in files]
 
 
@@ -78,7 +72,7 @@ def check_run_out(out_dir) -> Path:
     """``run --out`` checked before the work (:func:`harness.outputs.check_target`)."""
     from .outputs import check_target
 
-    return check_target(out_dir, own=_legacy(RUN_FILES), kind="run")
+    return check_target(out_dir, files=RUN_FILES, kind="run")
 
 
 def write_run(run, out_dir: str | Path):

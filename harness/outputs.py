@@ -66,7 +66,7 @@ def file_mode() -> int:
     return 0o666 & ~_umask()
 
 
-def _fault_point(name: str):
+def fault_point(name: str):
     """Test hook: with ``HARNESS_FAULT_PAUSE=NAME`` the process announces that it reached point NAME
     (a line ``fault-point NAME PID`` appended to ``$HARNESS_FAULT_FILE`` or printed on stderr) and
     sleeps, so that a test can send a signal at exactly that instant."""
@@ -83,8 +83,6 @@ def _fault_point(name: str):
     time.sleep(float(os.environ.get("HARNESS_FAULT_SLEEP", "60")))
 
 
-fault_point = _fault_point
-
 
 # --- checks before the work -----------------------------------------------------------------------
 def _name_max(folder: Path) -> int:
@@ -94,11 +92,14 @@ def _name_max(folder: Path) -> int:
         return 255
 
 
-def _foreign(entries: list[str], own: Callable[[str], bool]) -> list[str]:
-    return sorted(e for e in entries if e != MARKER and not own(e))
+def _foreign(entries: list[str], files) -> list[str]:
+    """The entries an earlier version of the command did not write: neither one of its ``files``
+    nor one of its hidden temporaries (``.NAME.XXXX.tmp``)."""
+    return sorted(e for e in entries if e != MARKER and e not in files
+                  and not (e.startswith(".") and e.endswith(".tmp")))
 
 
-def _owned(folder: Path, own: Callable[[str], bool], kind: str | None) -> tuple[bool, list[str]]:
+def _owned(folder: Path, files, kind: str | None) -> tuple[bool, list[str]]:
     """``(ours, what is in the way)`` of an existing folder: foreign entries, or the set of
     another command (``run``'s files are not replaced by a ``report``)."""
     entries = os.listdir(folder)
@@ -112,20 +113,19 @@ def _owned(folder: Path, own: Callable[[str], bool], kind: str | None) -> tuple[
                 return False, [f"the output of `{other}`"]
         except (OSError, ValueError):
             pass
-    bad = _foreign(entries, own)
+    bad = _foreign(entries, files)
     return not bad, bad
 
 
-def check_target(out, option: str = "--out", own: Callable[[str], bool] | None = None,
-                 kind: str | None = None) -> Path:
+def check_target(out, option: str = "--out", files=(), kind: str | None = None) -> Path:
     """Validate an output set's folder before any work; return it as an absolute path.
 
-    ``own(entry)`` says whether a top-level entry of a folder without a marker is one this command
-    writes (a set of an earlier version); default: none is.  ``kind``: the command; a set another
+    ``files``: the top-level names the command writes, so that a folder without a marker that holds
+    nothing else is taken as the set of an earlier version.  ``kind``: the command; a set another
     command wrote is not replaced.  Raises :class:`InputError` (one line) when the folder cannot or
     must not be replaced.
     """
-    own = own or (lambda e: False)
+    files = frozenset(files)
     text = "" if out is None else str(out)
     if not text.strip():
         raise InputError(f"{option} {text!r} is empty: name a new or empty folder, or one the harness "
@@ -157,7 +157,7 @@ def check_target(out, option: str = "--out", own: Callable[[str], bool] | None =
             raise InputError(f"{option} {text}: is a file, not a folder; name a new folder (the "
                              f"harness never replaces a file it did not write)")
         try:
-            ours, bad = _owned(path, own, kind)
+            ours, bad = _owned(path, files, kind)
         except OSError as exc:
             raise InputError(f"{option} {text}: cannot be read ({exc.strerror})") from None
         if not ours:
@@ -313,8 +313,7 @@ def _swap_in(tmp: Path, target: Path):
     _rmtree(old)
 
 
-def write_set(target, kind: str, write: Callable[[Path], list], own: Callable[[str], bool] | None = None
-              ) -> Path:
+def write_set(target, kind: str, write: Callable[[Path], list], files=()) -> Path:
     """Write an output set into ``target`` as a whole; return the folder.
 
     ``write(folder)`` writes the files into the (temporary) folder and returns their relative names;
@@ -322,9 +321,9 @@ def write_set(target, kind: str, write: Callable[[Path], list], own: Callable[[s
     again (:func:`check_target`) under the lock, so a foreign folder that appeared meanwhile is still
     refused.
     """
-    target = check_target(target, own=own, kind=kind)
+    target = check_target(target, files=files, kind=kind)
     with _ParentLock(target):
-        check_target(target, own=own, kind=kind)
+        check_target(target, files=files, kind=kind)
         remove_stale(target)
         tmp = target.parent / f".{target.name}.harness-tmp-{os.getpid()}-{os.urandom(4).hex()}"
         try:

@@ -30,7 +30,7 @@ import numpy as np
 
 from . import checking, quadrature
 from .case import Case, InputError, get_case
-from .trajectory_io import Samples, samples_for
+from .trajectory_io import samples_for
 
 #: the quadrature limits the verdict when its error estimate is at least this fraction of max|C|
 LIMIT_FRACTION = 0.1
@@ -477,10 +477,9 @@ CHECK_FILES = ("checking.csv", "summary.json")
 def _writable(out: Path):
     """``--out`` checked before the work: a new or empty folder or a check's own output set, never
     another command's (a run's ``summary.json``) or foreign files (:mod:`harness.outputs`)."""
-    from .io import _legacy
     from .outputs import check_target
 
-    check_target(out, own=_legacy(CHECK_FILES), kind="check")
+    check_target(out, files=CHECK_FILES, kind="check")
 
 
 def main(args) -> int:

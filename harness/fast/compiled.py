@@ -185,15 +185,9 @@ def warm(mod, problem, kernel, par):
         try:
             _warm_calls(mod, problem, kernel, par)
         except Exception as exc:  # noqa: BLE001  (numba raises pickle/EOF errors on damaged files)
-            damaged = _numba_cache_files(mod)
-            if not damaged:
+            if not _numba_cache_files(mod):
                 raise
-            from .. import cache
-
-            cache.warn(f"cache entry {damaged[0].parent / Path(mod.__file__).stem}.* (numba) "
-                       f"unreadable ({type(exc).__name__}); recomputed")
-            for f in damaged:
-                f.unlink(missing_ok=True)
+            _discard_numba_cache(mod, f"unreadable ({type(exc).__name__})")
             _warm_calls(mod, problem, kernel, par)  # an empty index: numba compiles anew
         _record_numba_cache(mod)
     mod.jit_s = time.perf_counter() - t0
@@ -208,19 +202,30 @@ def _digests(files) -> dict:
     return {f.name: hashlib.sha256(f.read_bytes()).hexdigest() for f in files}
 
 
+def _recorded_digests(mod) -> dict | None:
+    try:
+        recorded = json.loads(_sums_path(mod).read_text())
+    except (OSError, ValueError):
+        return None
+    return recorded if isinstance(recorded, dict) else None
+
+
 def _record_numba_cache(mod):
     """The SHA-256 of numba's cache files of ``mod``, as they are after a good load or compile
-    (``<module>.nbsum`` beside the module), so that an edited file is never loaded."""
+    (``<module>.nbsum`` beside the module; rewritten only when they changed), so that an edited
+    file is never loaded."""
+    from ..io import atomic_write_text
+
     files = _numba_cache_files(mod)
-    if not files or not getattr(mod, "__file__", None):
+    if not files:
         return
-    path = _sums_path(mod)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    current = _digests(files)
+    if _recorded_digests(mod) == current:
+        return
     try:
-        tmp.write_text(json.dumps(_digests(files), sort_keys=True))
-        os.replace(tmp, path)
+        atomic_write_text(_sums_path(mod), json.dumps(current, sort_keys=True))
     except OSError:
-        tmp.unlink(missing_ok=True)  # no record: the files are still checked by numba's own index
+        pass  # no record: the files are still checked by numba's own index
 
 
 def _verify_numba_cache(mod):
@@ -230,21 +235,18 @@ def _verify_numba_cache(mod):
     signatures, are not judged here.)"""
     if not getattr(mod, "__file__", None) or not _sums_path(mod).exists():
         return
-    files = _numba_cache_files(mod)
-    try:
-        recorded = json.loads(_sums_path(mod).read_text())
-    except (OSError, ValueError):
-        recorded = None
-    current = _digests(files)
-    bad = (not isinstance(recorded, dict)
-           or any(n in recorded and recorded[n] != d for n, d in current.items()))
-    if not bad:
-        return
+    recorded = _recorded_digests(mod)
+    current = _digests(_numba_cache_files(mod))
+    if recorded is None or any(n in recorded and recorded[n] != d for n, d in current.items()):
+        _discard_numba_cache(mod, "does not match its digest (edited or damaged)")
+
+
+def _discard_numba_cache(mod, why: str):
+    """Remove numba's cache files of ``mod`` and their digests, with one warning line."""
     from .. import cache
 
-    cache.warn(f"cache entry {_sums_path(mod).with_suffix('')}.* (numba) does not match its "
-               f"digest (edited or damaged); recomputed")
-    for f in files:
+    cache.warn(f"cache entry {_sums_path(mod).with_suffix('')}.* (numba) {why}; recomputed")
+    for f in _numba_cache_files(mod):
         f.unlink(missing_ok=True)
     _sums_path(mod).unlink(missing_ok=True)
 

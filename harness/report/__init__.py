@@ -217,16 +217,15 @@ def _header(ctx, quick, cases, gate_html, wall) -> str:
     return f'{gate_html}<table class="meta">{meta}</table>'
 
 
-def _own(entry: str) -> bool:
-    """An entry of a report folder written by an earlier version (before the ownership marker)."""
-    return entry in ("index.html", "data") or (entry.startswith(".") and entry.endswith(".tmp"))
+#: the top-level names of a report's output set
+REPORT_FILES = ("index.html", "data")
 
 
 def check_out(out) -> Path:
     """``report --out`` checked before the work (:func:`harness.outputs.check_target`)."""
     from ..outputs import check_target
 
-    return check_target(out, own=_own, kind="report")
+    return check_target(out, files=REPORT_FILES, kind="report")
 
 
 def _write_atomic(out: Path, text: str, csvs: dict) -> Path:
@@ -242,4 +241,4 @@ def _write_atomic(out: Path, text: str, csvs: dict) -> Path:
         (folder / "index.html").write_text(text, encoding="utf-8")
         return ["index.html", *csvs]
 
-    return write_set(out, "report", write, own=_own) / "index.html"
+    return write_set(out, "report", write, files=REPORT_FILES) / "index.html"

@@ -101,10 +101,9 @@ SWEEP_FILES = ("convergence.csv", "orders.csv", "work_precision.csv", "reference
 
 def check_out(out) -> Path:
     """``sweep --out`` checked before the work (:func:`harness.outputs.check_target`)."""
-    from ..io import _legacy
     from ..outputs import check_target
 
-    return check_target(out, own=_legacy(SWEEP_FILES), kind="sweep")
+    return check_target(out, files=SWEEP_FILES, kind="sweep")
 
 
 def _row(case, p, task, res, ref, damp, omega, setup, dflt) -> dict:

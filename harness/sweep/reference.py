@@ -3,6 +3,7 @@ cached on disk (keyed by the case, its parameters, the grid, the solvers and eve
 can change a number; payload verified by its digest)."""
 from __future__ import annotations
 
+import functools
 import hashlib
 import inspect
 import json
@@ -31,14 +32,25 @@ def _code_files() -> list[Path]:
     return sorted(files + list((root / "solvers").glob("*.py")))
 
 
-def _code_hash(case) -> str:
-    """sha256 over the case module's source and every source file a reference depends on."""
-    hsh = hashlib.sha256()
-    for f in [Path(inspect.getfile(type(case))), *_code_files()]:
+def _digest_files(files, hsh):
+    for f in files:
         try:
             hsh.update(f.read_bytes())
         except OSError:
             hsh.update(str(f).encode())
+    return hsh
+
+
+@functools.lru_cache(maxsize=1)
+def _sources_digest() -> str:
+    """sha256 of :func:`_code_files` (read once per process: the sources do not change under it)."""
+    return _digest_files(_code_files(), hashlib.sha256()).hexdigest()
+
+
+def _code_hash(case) -> str:
+    """sha256 over the case module's source and every source file a reference depends on."""
+    hsh = _digest_files([Path(inspect.getfile(type(case)))], hashlib.sha256())
+    hsh.update(_sources_digest().encode())
     return hsh.hexdigest()[:16]
 
 
