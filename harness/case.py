@@ -405,7 +405,9 @@ def case_origin(spec) -> str:
 
 
 def case_names() -> list[str]:
-    """The registered cases' names: the built-in ones and the plugins' (not the user files)."""
+    """The registered cases' names (the built-in ones and the plugins', not the user files), in
+    their declared ``order``."""
     _load()
-    return [k for k, v in _registry.items() if k == v.name and not _origin.get(k, "").startswith(
+    names = [k for k, v in _registry.items() if k == v.name and not _origin.get(k, "").startswith(
         ("file ", "module ", "Python"))]
+    return sorted(names, key=lambda k: _registry[k].order)

@@ -75,7 +75,7 @@ def cmd_cases(args):
         for k, v, u, m in rows:
             print(f"  {k:{wk}s}  {v:{wv}s}  {u:{wu}s}  {m}".rstrip())
         return 0
-    for name in sorted(case_names(), key=lambda n: get_case(n).order):
+    for name in case_names():
         c = get_case(name)
         origin = case_origin(name)
         print(f"{name:12s} {c.description}" + ("" if origin == "built-in" else f" [{origin}]"))

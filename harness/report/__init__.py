@@ -56,7 +56,7 @@ def available_sections() -> list[str]:
     """The report's sections in reading order: the registered cases (built-in and plugins) that are
     shown in reports, by their declared ``order``, then the mutation matrix."""
     shown = [c for c in case_names() if get_case(c).in_report]
-    return sorted(shown, key=lambda c: get_case(c).order) + ["mutation"]
+    return shown + ["mutation"]
 
 
 def build_report(out="reports", quick=False, cases=None, jobs=None, gate=True, progress=None,
