@@ -140,9 +140,16 @@ def alpha_kernel(fns, jit):
                 z(n), z(n), z(n), z(n), z(n))
 
     @jit
-    def mass_rhs(t, q, v, sel, J, jfree, ws):
-        """M, r at (t, q, v) into the work state; returns (Z_T0, Z'), the Z_T coefficients in E."""
-        yb, E, M, r = ws[10], ws[11], ws[13], ws[14]
+    def flag(x):
+        """``x != 0`` as a run-time bool: compiled, a literal ``True``/``False`` argument is a type
+        of its own (floats have none), and the helper taking it would be compiled once more."""
+        return x != 0.0
+
+    # The helpers take the arrays they use, not the work-state tuple: compiled, every array taken
+    # out of a tuple passed to a called function costs a reference-count pair (atomic) a use.
+    @jit
+    def mass_rhs(t, q, v, sel, J, jfree, yb, E, M, r):
+        """M, r at (t, q, v) into ``M``, ``r``; returns (Z_T0, Z'), the Z_T coefficients in E."""
         for i in range(n):
             yb[i] = q[i]
             yb[n + i] = v[i]
@@ -154,22 +161,20 @@ def alpha_kernel(fns, jit):
         return E[nn + n], E[ne - 1]
 
     @jit
-    def accel(t, q, v, sel, J, jfree, stats, ws, qdd):
+    def accel(t, q, v, sel, J, jfree, stats, yb, E, M, r, qdd):
         """qdd <- q''(t) from M q'' = r; returns (solved, Z_T', Z')."""
-        zt, z = mass_rhs(t, q, v, sel, J, jfree, ws)
+        zt, z = mass_rhs(t, q, v, sel, J, jfree, yb, E, M, r)
         stats[0] += 1.0
-        if not solve(ws[13], ws[14], qdd):
+        if not solve(M, r, qdd):
             return False, 0.0, z
-        return True, zt + np.dot(ws[11][nn + n + 1:nn + 2 * n + 1], qdd), z
+        return True, zt + np.dot(E[nn + n + 1:nn + 2 * n + 1], qdd), z
 
     @jit
-    def newton(h, ta, sq, q, v, a, J, jfree, par, stats, ws):
+    def newton(h, ta, sq, q, v, a, J, jfree, par, stats, a1, yb, E, Jo, M, r, K, aa, qa, va, q1,
+               v1, Ma, R, mR, da):
         """Newton on the balance at ``ta`` from ``a``: returns (converged, iterations) and leaves
-        a_{n+1}, q_{n+1}, v_{n+1} in the work state as the iteration ends them."""
+        a_{n+1} in ``a1``, q_{n+1} in ``q1``, v_{n+1} in ``v1`` as the iteration ends them."""
         am, af, beta, gamma, tol, max_iter = par[0], par[1], par[2], par[3], par[4], int(par[5])
-        a1, yb, Jo, M, r, K, aa, qa, va, q1, v1, Ma, R, mR, da = (
-            ws[5], ws[10], ws[12], ws[13], ws[14], ws[15], ws[16], ws[17], ws[18], ws[19], ws[20],
-            ws[21], ws[22], ws[23], ws[24])
         for i in range(n):
             a1[i] = a[i]
         conv = False
@@ -181,9 +186,11 @@ def alpha_kernel(fns, jit):
                 qa[i] = (1.0 - af) * q1[i] + af * q[i]
                 va[i] = (1.0 - af) * v1[i] + af * v[i]
                 aa[i] = (1.0 - am) * a1[i] + am * a[i]
-            mass_rhs(ta, qa, va, sq, J, jfree, ws)
+            mass_rhs(ta, qa, va, sq, J, jfree, yb, E, M, r)
             stats[0] += 1.0
-            Ma[:] = M @ aa
+            Maa = M @ aa
+            for i in range(n):
+                Ma[i] = Maa[i]
             fin = True
             nR = 0.0
             nMa = 0.0
@@ -237,8 +244,10 @@ def alpha_kernel(fns, jit):
 
     def start(ws, t0, y0, par, stats):
         """a_0 = q''(t_0) from the equations of motion (laws at t_0, contacts from the state)."""
-        ok, _, _ = accel(t0, y0[:n], y0[n:2 * n], t0, ws[8], True, stats, ws, ws[_A])
-        ws[_QDD][:] = ws[_A]
+        ok, _, _ = accel(t0, y0[:n], y0[n:2 * n], t0, ws[8], flag(1.0), stats, ws[10], ws[11], ws[13],
+                         ws[14], ws[_A])
+        for i in range(n):
+            ws[_QDD][i] = ws[_A][i]
         ws[_HIST][1] = 0.0
         ws[_HIST][2] = 1.0
         return 0 if ok else 2
@@ -247,12 +256,14 @@ def alpha_kernel(fns, jit):
         am, af = par[0], par[1]
         a, qdd_prev, jerk, hist = ws[_A], ws[_QDD], ws[_JERK], ws[_HIST]
         a0, q1, v1, qdd0, qdd1, Jt, g, yb = ws[4], ws[19], ws[20], ws[6], ws[7], ws[8], ws[9], ws[10]
+        a1, E, Jo, M, r, K, aa, qa, va = ws[5], ws[11], ws[12], ws[13], ws[14], ws[15], ws[16], ws[17], ws[18]
+        Ma, R, mR, da = ws[21], ws[22], ws[23], ws[24]
         q = y[:n]
         v = y[n:2 * n]
         s0 = sel if split else t
         # the true acceleration at the step's start, under the step's mode; a jump from the one the
         # previous step ended with (new law piece or contact state) shifts the carried a_n
-        ok, rz0, z0 = accel(t, q, v, s0, J, jfree, stats, ws, qdd0)
+        ok, rz0, z0 = accel(t, q, v, s0, J, jfree, stats, yb, E, M, r, qdd0)
         if not ok:
             return 2
         for i in range(n):
@@ -274,7 +285,8 @@ def alpha_kernel(fns, jit):
             iters = 0
             conv = False
             for rep in range(2):
-                conv, k_ = newton(h, tq, sq, q, v, a0, Jt, False, par, stats, ws)
+                conv, k_ = newton(h, tq, sq, q, v, a0, Jt, flag(0.0), par, stats, a1, yb, E, Jo, M, r, K,
+                                  aa, qa, va, q1, v1, Ma, R, mR, da)
                 iters += k_
                 if not conv:
                     break
@@ -290,13 +302,14 @@ def alpha_kernel(fns, jit):
                 if same:
                     break
         else:
-            conv, iters = newton(h, tq, sq, q, v, a0, J, jfree, par, stats, ws)
+            conv, iters = newton(h, tq, sq, q, v, a0, J, jfree, par, stats, a1, yb, E, Jo, M, r, K, aa,
+                                 qa, va, q1, v1, Ma, R, mR, da)
         stats[2] += iters
         stats[3] += 1.0
         if not conv:
             return 4
         t1 = t + h
-        ok, rz1, z1 = accel(t1, q1, v1, sel if split else t1, J, jfree, stats, ws, qdd1)
+        ok, rz1, z1 = accel(t1, q1, v1, sel if split else t1, J, jfree, stats, yb, E, M, r, qdd1)
         if not ok:
             return 2
         for i in range(n):

@@ -42,7 +42,18 @@ def numba_available() -> bool:
     return importlib.util.find_spec("numba") is not None
 
 
+_FINGERPRINTS: dict = {}
+
+
 def _fingerprint(kernel) -> str:
+    """A digest of the kernel's, the skeleton's and this module's source (read once a process)."""
+    key = (kernel.name, kernel.make)
+    if key not in _FINGERPRINTS:
+        _FINGERPRINTS[key] = _source_digest(kernel)
+    return _FINGERPRINTS[key]
+
+
+def _source_digest(kernel) -> str:
     from . import linalg, skeleton
 
     h = hashlib.sha256()
@@ -171,7 +182,9 @@ def bind(mod, kernel):
 
     fns = model_functions(mod, jit, inline)
     kfns = tuple(inline(f) for f in kernel.make(fns, jit))
-    setattr(mod, f"_loop_{kernel.name}", inline(make_loop(kfns, fns, jit)))
+    # called, not inlined, by the entry point: it runs once a run, and a third level of inlining
+    # (right-hand side into step into skeleton into entry) costs more than a second of JIT
+    setattr(mod, f"_loop_{kernel.name}", jit(make_loop(kfns, fns, jit)))
     return getattr(mod, f"loop_{kernel.name}")
 
 

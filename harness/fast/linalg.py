@@ -65,6 +65,8 @@ def make_solve_compiled(jit):
             return one(A, b, x)
         if sing(A):
             return False
-        x[:] = np.linalg.solve(A, b)
+        s = np.linalg.solve(A, b)
+        for i in range(x.shape[0]):  # element by element: a slice assignment costs ~0.5 s of JIT
+            x[i] = s[i]
         return True
     return jit(solve)

@@ -15,6 +15,9 @@ point of the model's numba module.  What the loop owns:
 * the divergence guard (a non-finite state), recording every (sub)step, the gaps and the stop
   conditions at the step points.
 
+Arrays are copied element by element, never by slice assignment (``y[:] = ynew``): numba compiles
+each slice assignment through its broadcasting machinery, about half a second of JIT a site.
+
 The Python side (:func:`outcome`) turns the records into what the driver reports: events (switches
 between step points from the linear interpolation of the gaps, or the located ones), status and
 message, the counts.
@@ -129,7 +132,8 @@ def make_loop(kernel_fns, fns, jit, tick=_no_tick, land=False):
         h_bad = 0.0
         at_start = 0
         ts[0] = 0.0
-        ys[0, :] = y
+        for i in range(m):
+            ys[0, i] = y[i]
         nrec = 1
         nev = 0
         nsteps = 0
@@ -143,7 +147,8 @@ def make_loop(kernel_fns, fns, jit, tick=_no_tick, land=False):
             at_start = 1
         elif nc > 0:
             gaps(0.0, y, 0.0, g)
-            G[0, :] = g[:nc]
+            for i in range(nc):
+                G[0, i] = g[i]
         for k in range(N):
             if status != 0:
                 break
@@ -221,11 +226,13 @@ def make_loop(kernel_fns, fns, jit, tick=_no_tick, land=False):
                     if nrec >= cap:
                         status = FULL
                         break
-                    y[:] = ynew
+                    for i in range(m):
+                        y[i] = ynew[i]
                     commit(ws, par, y, hs)
                     sub_t = t_new
                     ts[nrec] = sub_t
-                    ys[nrec, :] = y
+                    for i in range(m):
+                        ys[nrec, i] = y[i]
                     nrec += 1
                 if status != 0:
                     break
@@ -236,7 +243,8 @@ def make_loop(kernel_fns, fns, jit, tick=_no_tick, land=False):
             tick(tb)
             if nc > 0:
                 gaps(tb, y, tb, g)
-                G[k + 1, :] = g[:nc]
+                for i in range(nc):
+                    G[k + 1, i] = g[i]
             if ns > 0:
                 stops(tb, y, tb, sv)
                 for i in range(ns):
