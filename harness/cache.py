@@ -58,12 +58,12 @@ def _law_text(law) -> str | None:
     return None if form is None else form.key_text()
 
 
-def model_key_text(model, form: str = "nielsen", mutate=None) -> str | None:
+def model_key_text(model, form: str = "nielsen") -> str | None:
     """Canonical text of everything the generated code of ``model`` depends on (None: uncacheable)."""
     from .symdiff import ExpressionText
 
     S = ExpressionText()  # expressions by reference, each distinct sub-expression defined once
-    parts = [f"gen={generator_fingerprint()}", f"form={form}", f"mutate={mutate!r}",
+    parts = [f"gen={generator_fingerprint()}", f"form={form}",
              f"g={model.g!r} datum={model.datum!r} flow={model.mass_flow}",
              "q=" + S(list(model.q)), "qd=" + S(list(model.qd))]
     for ls in model.laws:

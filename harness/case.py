@@ -163,15 +163,14 @@ class Case:
         """An exact solution ``t -> (q, q')`` where one exists, else None."""
         return None
 
-    def setup(self, overrides: dict | None = None, form: str = "nielsen", mutate=None) -> Setup:
+    def setup(self, overrides: dict | None = None, form: str = "nielsen") -> Setup:
         from .problem import compile_model
 
         p = self.resolve(overrides)
-        key = (form, repr(mutate), tuple(sorted((k, v) for k, v in p.items()
-                                                 if k not in self.state_params)))
+        key = (form, tuple(sorted((k, v) for k, v in p.items() if k not in self.state_params)))
         cache = self.__dict__.setdefault("_cache", {})
         if key not in cache:
-            cache[key] = compile_model(self.build_model(p), form=form, mutate=mutate)
+            cache[key] = compile_model(self.build_model(p), form=form)
         problem = cache[key]
         state = self.initial_state(problem, p)
         names = ", ".join(problem.names)

@@ -124,7 +124,7 @@ def mutate_equations(eq: nielsen.Equations, model: Model, name: str, *, skew=Non
         V0 = eq.en.V.xreplace(frozen)
         r = [ri + a - b for ri, a, b in zip(r, nielsen.gradient(eq.en.V, S.q), nielsen.gradient(V0, S.q))]
     elif name == "ungated_dampers":
-        f_wrong = nielsen.energies(model, S, {"ungated_dampers": True}).f
+        f_wrong = nielsen.energies(model, S, gate_dampers=False).f
         r = [ri + a - b for ri, a, b in zip(r, f_wrong, eq.en.f)]
     elif name == "skew":
         G = skew if skew is not None else [[0] * n for _ in range(n)]
@@ -144,6 +144,32 @@ def compile_equations(model: Model, eq: nielsen.Equations, share: Problem | None
     """A :class:`harness.problem.Problem` from given equations (:meth:`Problem.from_equations`):
     ``share`` reuses a clean problem's post-processing, gap and ``eom`` functions."""
     return Problem.from_equations(model, eq, share=share)
+
+
+def mutated_problem(case, params: dict, clean: Problem, name: str, skew=None) -> Problem:
+    """``clean`` (the problem of ``case`` at ``params``) with mutation ``name`` of :data:`CATALOGUE`
+    in its equations of motion; a model-level mutation derives them from the wrong model that the
+    case builds with ``offset_frame``."""
+    if name not in CATALOGUE:
+        raise ValueError(f"unknown mutation {name!r} (valid: {', '.join(CATALOGUE)})")
+    mut = CATALOGUE[name]
+    eom_eq = None
+    if mut.level == "model":
+        wrong = case.build_model(case.resolve({**params, "offset_frame": mut.offset_frame}))
+        eom_eq = nielsen.derive(wrong)
+    eq = mutate_equations(clean.eq, clean.model, name, skew=skew, eom_eq=eom_eq)
+    return compile_equations(clean.model, eq, share=clean)
+
+
+def seeded_setup(case, name: str, params: dict | None = None, *, skew=None):
+    """The setup of ``case`` (any form :func:`harness.case.get_case` takes) at ``params`` with
+    mutation ``name`` seeded into its equations of motion, the oracle's rates left correct: pass it
+    to :func:`harness.simulate.run` as ``setup=`` to see whether ``C`` catches the error.  ``skew``
+    is the matrix ``G`` of the ``skew`` mutation (nested lists, ``G^T = -G``)."""
+    cs = get_case(case)
+    p = dict(params or {})
+    setup = cs.setup(p)
+    return dataclasses.replace(setup, problem=mutated_problem(cs, p, setup.problem, name, skew))
 
 
 def random_states(problem: Problem, q0, t_end: float, k: int, rng):
@@ -205,15 +231,9 @@ def tree_trial(seed: int, case: str = "random-tree", mutations=None, n_states: i
     M0, _ = clean.mass_matrix_and_rhs(0.0, setup.q0, setup.qd0)
     scale = float(np.mean(np.diag(M0)))
     for name in mutations:
-        mut = CATALOGUE[name]
         t_gen = time.perf_counter()
-        eom_eq = None
-        if mut.level == "model":
-            wrong = cs.build_model(cs.resolve({**p, "offset_frame": mut.offset_frame}))
-            eom_eq = nielsen.derive(wrong)
         G = skew_matrix(clean.n, scale, rng) if name == "skew" else None
-        eq_m = mutate_equations(clean.eq, model, name, skew=G, eom_eq=eom_eq)
-        pm = compile_equations(model, eq_m, share=clean)
+        pm = mutated_problem(cs, p, clean, name, G)
         gen_s = time.perf_counter() - t_gen
         change = accel_difference(pm, clean, states)
         row = dict(seed=seed, mutation=name, n_q=clean.n, n_bodies=len(model.bodies),

@@ -113,14 +113,16 @@ def _gate(model: Model, S: Symbols, el) -> sp.Expr:
     return g
 
 
-def energies(model: Model, S: Symbols, mutate: dict | None = None) -> Energies:
-    """Kinetic energy, potential energy and non-conservative forces of the model (method.md)."""
-    mutate = mutate or {}
+def energies(model: Model, S: Symbols, gate_dampers: bool = True) -> Energies:
+    """Kinetic energy, potential energy and non-conservative forces of the model (method.md).
+
+    ``gate_dampers=False`` lets the force elements act whatever their contact states (a seeded
+    error of :mod:`harness.mutation`)."""
     T = sp.S.Zero
     Vg = sp.S.Zero
     f = [sp.S.Zero] * len(S.q)
     vel = {}
-    g = -model.g if mutate.get("gravity_sign") else model.g
+    g = model.g
     for b in model.bodies:
         v, w = _body_velocity(b, S)
         vel[b.name] = (v, w)
@@ -144,7 +146,7 @@ def energies(model: Model, S: Symbols, mutate: dict | None = None) -> Energies:
     for e in model.force_elements:
         u = e.deformation
         ud = total_derivative(u, S)
-        gate = sp.S.One if mutate.get("ungated_dampers") else _gate(model, S, e)
+        gate = _gate(model, S, e) if gate_dampers else sp.S.One
         force = -gate * (e.stiffness * u + e.damping * ud)
         for i, qi in enumerate(S.q):
             f[i] += force * _diff(u, qi)
@@ -303,52 +305,33 @@ def _split_linear(exprs, xs):
     return e0, A
 
 
-def derive(model: Model, form: str = "nielsen", mutate: dict | None = None) -> Equations:
+def derive(model: Model, form: str = "nielsen") -> Equations:
     """Generate the equations of motion and checking-function rates of ``model``.
 
-    ``form='nielsen'`` (paper eq. 1) or ``'lagrange'``.  ``mutate`` injects named coding errors into
-    the *equations of motion only* (the rates keep the correct ``T, V, f``) for the oracle's
-    seeded-failure tests; see :data:`MUTATIONS`.
+    ``form='nielsen'`` (paper eq. 1) or ``'lagrange'``.  Seeded coding errors for the oracle's
+    tests are transforms of the result (:func:`harness.mutation.mutate_equations`).
     """
     model.validate()
-    mutate = dict(mutate or {})
     S = make_symbols(model)
     en = energies(model, S)
-    en_eom = energies(model, S, mutate) if mutate else en
-    n = len(S.q)
     kin = kinetic_terms(model, S)
     dT_dq = kin.dT_dq
 
-    Te = en_eom.T  # (T does not depend on the mutation)
-    dV_dq = gradient(en_eom.V, S.q)
+    dV_dq = gradient(en.V, S.q)
     if form == "nielsen":
-        factor = 1 if mutate.get("nielsen_factor_1") else 2
-        if mutate.get("drop_dT_dq"):
-            factor -= 2
-        lhs0 = kin.lhs0_terms(factor)
+        lhs0 = kin.lhs0_terms(2)
         M_rows = kin.M
     elif form == "lagrange":
-        lhs = [total_derivative(sp.diff(Te, v), S) - b for v, b in zip(S.qd, dT_dq)]
-        if mutate.get("drop_dT_dq"):
-            lhs = [a + b for a, b in zip(lhs, dT_dq)]
+        lhs = [total_derivative(sp.diff(en.T, v), S) - b for v, b in zip(S.qd, dT_dq)]
         lhs0, M_rows = _split_linear(lhs, S.qdd)
         lhs0 = [[e] for e in lhs0]
     else:
         raise ValueError(f"form must be 'nielsen' or 'lagrange', got {form!r}")
     M = sp.Matrix(M_rows)
-    r = [sp.Add(fi, -dv, *[-t for t in l0]) for fi, dv, l0 in zip(en_eom.f, dV_dq, lhs0)]
-    if mutate.get("drop_mass_rate"):
-        # remove every term proportional to a mass/inertia rate (the N q' term)
-        mass_syms = set().union(*(b.mass.free_symbols | b.inertia.free_symbols for b in model.bodies))
-        rates = {sd: 0 for L, sd in zip(S.law, S.law_d) if L in mass_syms}
-        r = [ri.xreplace(rates) for ri in r]
-    if mutate.get("transpose_M"):
-        M = M.T
-    if "skew" in mutate:
-        G = mutate["skew"]
-        r = [ri - sum(G[i][j] * S.qd[j] for j in range(n)) for i, ri in enumerate(r)]
+    r = [sp.Add(fi, -dv, *[-t for t in l0]) for fi, dv, l0 in zip(en.f, dV_dq, lhs0)]
+    n = len(S.q)
 
-    # checking-function rates from the correct T, V, f
+    # checking-function rates
     # Z_T' = q'^T dTdot/dq' - Tdot, linear in q'': ZT0 + ZT_coef . q''
     ZT0 = sp.Add(*[v * t for v, p, y, hd in zip(S.qd, kin.P, kin.Y, kin.Hd) for t in p + y + y + hd],
                  -kin.Tdot0)
@@ -358,15 +341,3 @@ def derive(model: Model, form: str = "nielsen", mutate: dict | None = None) -> E
     Z_rate = (-sum((v * fi for v, fi in zip(S.qd, en.f)), sp.S.Zero) - dV_dt
               - 2 * sum((v * d for v, d in zip(S.qd, dT_dq)), sp.S.Zero))
     return Equations(S, en, M, r, ZT_rate, Z_rate, ZT0, ZT_coef, dT_dq, form)
-
-
-#: seeded coding errors for the oracle tests: name -> what it does
-MUTATIONS = {
-    "drop_mass_rate": "drop every term with a mass or inertia rate from r (the N q' term)",
-    "drop_dT_dq": "drop the dT/dq term of the equations",
-    "nielsen_factor_1": "factor 1 instead of 2 before dT/dq in Nielsen's equation",
-    "transpose_M": "use the transposed mass matrix (only wrong if M is built unsymmetric)",
-    "gravity_sign": "wrong sign of gravity in the equations",
-    "ungated_dampers": "dampers and force elements acting outside contact",
-    "skew": "add a power-free skew-symmetric term G q' (G^T = -G) to the equations",
-}

@@ -453,8 +453,8 @@ class _LazyEquations(Equations):
     runs :func:`harness.nielsen.derive` once.  It is an ``Equations`` (``dataclasses.replace`` works).
     """
 
-    def __init__(self, model, form, mutate):  # noqa: D107 (fields come lazily)
-        self.__dict__["_lazy"] = (model, form, mutate)
+    def __init__(self, model, form):  # noqa: D107 (fields come lazily)
+        self.__dict__["_lazy"] = (model, form)
         self.__dict__["form"] = form  # a dataclass default would shadow __getattr__
 
     def __getattr__(self, name):
@@ -462,7 +462,7 @@ class _LazyEquations(Equations):
             raise AttributeError(name)
         from .nielsen import energies, make_symbols
 
-        model, form, mutate = self.__dict__["_lazy"]
+        model, form = self.__dict__["_lazy"]
         if name == "S":
             self.__dict__["S"] = make_symbols(model)
             return self.__dict__["S"]
@@ -470,7 +470,7 @@ class _LazyEquations(Equations):
             self.__dict__["en"] = energies(model, self.S)
             return self.__dict__["en"]
         if name in self.__dataclass_fields__:
-            eq = derive(model, form=form, mutate=mutate)
+            eq = derive(model, form=form)
             for f in self.__dataclass_fields__:
                 self.__dict__[f] = getattr(eq, f)
             return self.__dict__[name]
@@ -491,7 +491,7 @@ def _cached_jacobians(p: Problem):
     return fn
 
 
-def compile_model(model: Model, form: str = "nielsen", mutate: dict | None = None) -> Problem:
+def compile_model(model: Model, form: str = "nielsen") -> Problem:
     """Derive (:func:`harness.nielsen.derive`) and compile ``model`` into a :class:`Problem`.
 
     The generated source is cached on disk (:mod:`harness.cache`): a second process compiling the
@@ -504,15 +504,15 @@ def compile_model(model: Model, form: str = "nielsen", mutate: dict | None = Non
 
     t0 = time.perf_counter()
     try:
-        text = cache.model_key_text(model, form, mutate)
+        text = cache.model_key_text(model, form)
     except Exception:  # an expression srepr cannot print: no caching, nothing else changes
         text = None
     entry = cache.load(text)
     if entry is not None:
         model.validate()
-        eq = _LazyEquations(model, form, mutate)
+        eq = _LazyEquations(model, form)
     else:
-        eq = derive(model, form=form, mutate=mutate)
+        eq = derive(model, form=form)
     n = len(model.q)
     p = Problem(model=model, eq=eq, n=n, names=[s.name for s in model.q],
                 law_names=[ls.name for ls in model.laws],
@@ -544,4 +544,3 @@ def compile_model(model: Model, form: str = "nielsen", mutate: dict | None = Non
         p._gaps = _compile_gaps(eq, model, n) if model.contacts else None
     p.generation_s = time.perf_counter() - t0
     return p
-

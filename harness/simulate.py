@@ -508,8 +508,8 @@ def _fixed_step(setup: Setup, solver, ev: Evaluator, h: float, t_end: float, bre
 def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: float | None = None,
         params: dict | None = None, output_dt: float | None = None, rtol: float | None = None,
         atol: float | None = None, breakpoint_aware: bool = False, land_on_events: bool = False,
-        progress=None, form: str = "nielsen", mutate: dict | None = None,
-        setup: Setup | None = None, backend: str = "auto") -> Run:
+        progress=None, form: str = "nielsen", setup: Setup | None = None,
+        backend: str = "auto") -> Run:
     """Simulate ``case`` with ``solver`` and judge the run with the checking function.
 
     Parameters
@@ -524,8 +524,9 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
     rtol, atol : tolerances of adaptive solvers (override the solver's settings).
     breakpoint_aware : fixed-step only: split steps at law breakpoints, one-sided pieces.
     land_on_events : fixed-step only: also cut steps at located contact switches.
-    form, mutate : equation form and seeded errors (tests of the oracle).
-    setup : a prepared :class:`Setup` (skips building the case).
+    form : equation form, ``nielsen`` or ``lagrange``.
+    setup : a prepared :class:`Setup` (skips building the case), e.g. one with a seeded error
+        (:func:`harness.mutation.seeded_setup`).
     backend : ``auto`` | ``python`` | ``numba``: the compiled fixed-step loop (:mod:`harness.fast`;
         same steps, status and events as the interpreted one) or the interpreted driver.
 
@@ -551,7 +552,7 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
     except SettingsError as exc:
         raise InputError(str(exc)) from None
     if setup is None:
-        setup = case_obj.setup(params, form=form, mutate=mutate)
+        setup = case_obj.setup(params, form=form)
     t_end = setup.t_end if t_end is None else t_end
     _check_positive("t_end", t_end)
     problem = setup.problem

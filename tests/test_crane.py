@@ -15,6 +15,7 @@ import pytest
 
 from cases.crane import linearised_frequencies
 from harness.case import InputError, get_case
+from harness.mutation import seeded_setup
 from harness.simulate import run
 from solvers.rk4 import RK4
 from solvers.scipy_ivp import DOP853
@@ -32,8 +33,8 @@ def sig4(x):
     return float(f"{x:.3e}")
 
 
-def tight_run(params=None, t_end=None, mutate=None, output_dt=DT_OUT):
-    return run("crane", DOP853(**TIGHT), params=params, t_end=t_end, mutate=mutate,
+def tight_run(params=None, t_end=None, setup=None, output_dt=DT_OUT):
+    return run("crane", DOP853(**TIGHT), params=params, t_end=t_end, setup=setup,
                output_dt=output_dt)
 
 
@@ -307,7 +308,7 @@ def test_bad_parameters_are_input_errors():
 
 @pytest.mark.parametrize("mutation", ["gravity_sign", "drop_mass_rate"])
 def test_seeded_eom_errors_raise_delta_E(mutation, tight):
-    r = tight_run(t_end=2.0, mutate={mutation: True}, output_dt=None)
+    r = tight_run(t_end=2.0, setup=seeded_setup("crane", mutation), output_dt=None)
     assert r.delta_E > 1e4 * tight["V"].delta_E, (mutation, r.delta_E)
 
 

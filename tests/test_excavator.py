@@ -18,6 +18,7 @@ import pytest
 from cases.excavator import AMPLITUDE_WINDOWS, amplitude_ratio, linearized_modes
 from harness import checking
 from harness.case import get_case
+from harness.mutation import seeded_setup
 from harness.simulate import run
 from solvers.rk4 import RK4
 from solvers.scipy_ivp import DOP853
@@ -140,7 +141,7 @@ def test_initial_accelerations_twin(case):
     """Seeded failure: the wrong sign of gravity in the equations (V, and so q_s, stay correct)
     gives accelerations far from the spec's.  (Nielsen's factor before dT/dq cannot be seen at
     t = 0: there q' = 0 and T0 does not depend on q, so dT/dq = 0.)"""
-    s = case.setup({"example": "A"}, mutate={"gravity_sign": True})
+    s = seeded_setup(case, "gravity_sign", {"example": "A"})
     qa, _, _, _ = state_at_zero(s)
     assert np.max(np.abs(qa - [0.03824, -0.01462, -0.005139])) > 1.0
 
@@ -165,8 +166,8 @@ def test_tight_runs(tight):
 
 def test_tight_C_twin():
     """Seeded failure: dropping the mass-rate terms (B discharges 1400 kg/s) makes C drift."""
-    r = run("excavator", DOP853(rtol=1e-10, atol=1e-12), params={"example": "B"},
-            mutate={"drop_mass_rate": True})
+    r = run("excavator", DOP853(rtol=1e-10, atol=1e-12),
+            setup=seeded_setup("excavator", "drop_mass_rate", {"example": "B"}))
     assert r.max_abs_C > 1.0
 
 
@@ -195,7 +196,8 @@ def test_lagrange_twin_sees_what_C_cannot(rk4):
     kw = dict(h=0.005, params={"example": "B"}, breakpoint_aware=True)
     good = rk4[("B", 0.005, True)]
     lag = run("excavator", RK4(), form="lagrange", **kw)
-    bad = run("excavator", RK4(), mutate={"skew": G_skew}, **kw)
+    bad = run("excavator", RK4(), h=0.005, breakpoint_aware=True,
+              setup=seeded_setup("excavator", "skew", {"example": "B"}, skew=G_skew))
     assert np.max(np.abs(lag.q - good.q)) < 1e-12
     assert np.max(np.abs(bad.q - lag.q)) > 1e-7
     assert bad.max_abs_C < 10 * good.max_abs_C

@@ -87,23 +87,54 @@ def _r(pm, t, y, lv, J):
     return M @ qdd
 
 
-def test_builtin_nielsen_mutations_match_their_names():
-    """harness.nielsen.MUTATIONS (used by derive(mutate=...)) against this catalogue's versions."""
+def test_mutations_match_their_descriptions():
+    """Each EOM-level mutation against its description built independently: gravity_sign is the
+    correct equations of the model with ``-g``; nielsen_factor_1 and drop_dT_dq are Lagrange's
+    ``r`` less ``dT/dq`` and ``2 dT/dq`` (``T`` differentiated by sympy, not the generator's
+    body-by-body ``dT/dq``); skew subtracts ``G q'``."""
+    import dataclasses
+
+    import sympy as sp
+
     spec = random_spec(FIXED["seed"], FIXED["bodies"], FIXED["base"])
     model = build_model(spec)
     clean = compile_model(model)
+    S = clean.eq.S
     rng = np.random.default_rng(3)
     states = mu.random_states(clean, [0.0, 0.2, 0.0, 0.3], 1.0, 6, rng)
     G = mu.skew_matrix(clean.n, 1.0, rng)
-    for name, opt in [("drop_dT_dq", True), ("nielsen_factor_1", True), ("gravity_sign", True),
-                      ("ungated_dampers", True), ("skew", G)]:
-        builtin = compile_model(build_model(spec), mutate={name: opt})
+    lag = nielsen.derive(model, form="lagrange")
+    dT_dq = [sp.diff(lag.en.T, q) for q in S.q]
+    flipped = build_model(spec)
+    flipped.g = -flipped.g
+    expected = {
+        "gravity_sign": nielsen.derive(flipped),
+        "nielsen_factor_1": dataclasses.replace(lag, r=[r - d for r, d in zip(lag.r, dT_dq)]),
+        "drop_dT_dq": dataclasses.replace(lag, r=[r - 2 * d for r, d in zip(lag.r, dT_dq)]),
+        "skew": dataclasses.replace(lag, r=[r - sum(G[i][j] * S.qd[j] for j in range(clean.n))
+                                            for i, r in enumerate(lag.r)]),
+    }
+    for name, eq in expected.items():
         ours = mu.compile_equations(model, mu.mutate_equations(clean.eq, model, name, skew=G), share=clean)
-        assert mu.accel_difference(builtin, ours, states) < 1e-9, name
-        assert mu.accel_difference(builtin, clean, states) > 1e-6, name
-    # transpose_M transposes a symmetric matrix: it changes nothing (not a usable mutation)
-    tm = compile_model(build_model(spec), mutate={"transpose_M": True})
-    assert mu.accel_difference(tm, clean, states) < 1e-12
+        independent = mu.compile_equations(model, eq, share=clean)
+        assert mu.accel_difference(ours, independent, states) < 1e-9, name
+        assert mu.accel_difference(ours, clean, states) > 1e-6, name  # the mutation acts here
+    # the twin: another mutation's equations are far from this description
+    wrong = mu.compile_equations(model, mu.mutate_equations(clean.eq, model, "drop_dT_dq"), share=clean)
+    assert mu.accel_difference(wrong, mu.compile_equations(model, expected["nielsen_factor_1"],
+                                                           share=clean), states) > 1e-6
+
+
+def test_seeded_setup_runs_like_the_catalogue():
+    """``seeded_setup`` gives the problem ``tree_trial`` judges: the same delta_E."""
+    from harness.simulate import run
+
+    p = {"seed": FIXED["seed"], "bodies": FIXED["bodies"], "base": FIXED["base"], "t_end": 1.0}
+    r = run("random-tree", mu.SOLVER, setup=mu.seeded_setup("random-tree", "gravity_sign", p))
+    clean = run("random-tree", mu.SOLVER, params=p)
+    assert r.delta_E > 1e4 * clean.delta_E
+    with pytest.raises(ValueError, match="unknown mutation 'nope'"):
+        mu.seeded_setup("random-tree", "nope", p)
 
 
 def test_drop_mass_rate_touches_only_mass_rates():

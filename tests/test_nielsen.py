@@ -3,9 +3,16 @@ import numpy as np
 import pytest
 
 from harness.case import get_case
+from harness import mutation
+from harness.nielsen import derive
 from harness.problem import compile_model
 
 from testmodels import rich_model
+
+
+def seeded(model, name):
+    """``model``'s problem with mutation ``name`` in its equations of motion."""
+    return mutation.compile_equations(model, mutation.mutate_equations(derive(model), model, name))
 
 
 def _random_states(problem, rng, k=20):
@@ -45,7 +52,7 @@ def test_nielsen_equals_lagrange(name):
 def test_seeded_factor_breaks_nielsen_lagrange_agreement():
     """The comparison can fail: a factor 1 instead of 2 in Nielsen's equation is seen."""
     model = rich_model()
-    pn = compile_model(model, form="nielsen", mutate={"nielsen_factor_1": True})
+    pn = seeded(model, "nielsen_factor_1")
     pl = compile_model(model, form="lagrange")
     t, q, v = 0.7, np.array([0.3, -0.4]), np.array([1.1, -0.8])
     lv = pn.law_values(t)
@@ -94,7 +101,7 @@ def test_checking_function_rate_vanishes(name):
 
 
 def test_checking_function_rate_sees_a_seeded_error():
-    problem = compile_model(rich_model(), mutate={"drop_mass_rate": True})
+    problem = seeded(rich_model(), "drop_mass_rate")
     y = np.array([0.3, -0.4, 1.1, -0.8, 0.0, 0.0])
     res, scale = _C_rate_residual(problem, 0.5, y, [1.0])
     assert abs(res) > 1e-6 * scale  # clean: < 1e-9 (test above)

@@ -5,6 +5,7 @@ is built from the correct model, so a correct oracle must flag every power-doing
 """
 import pytest
 
+from harness.mutation import seeded_setup
 from harness.simulate import run
 
 TIGHT = "DOP853:rtol=1e-11:atol=1e-13"
@@ -26,7 +27,7 @@ def test_checking_function_stays_zero_on_a_tight_run(case):
 ])
 def test_seeded_error_raises_delta_E_by_orders_of_magnitude(case, mutation):
     clean = run(case, TIGHT)
-    bad = run(case, TIGHT, mutate={mutation: True})
+    bad = run(case, TIGHT, setup=seeded_setup(case, mutation))
     assert bad.delta_E > 1e4 * clean.delta_E, (clean.delta_E, bad.delta_E)
     assert bad.delta_E > 1e-4
 

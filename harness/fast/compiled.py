@@ -6,9 +6,10 @@ to the code cache (:func:`harness.cache.module_file`) and imported from there, s
 With the cache disabled the file goes to a temporary folder (compiled in every process).
 
 A fixed-step method's loop is the skeleton of :mod:`harness.fast.skeleton` with the method's step
-kernel (:class:`solvers.base.StepKernel`), both plain Python: :func:`bind` jits them (inlined, with
-the model's ``rhs`` inlined as well) behind an entry point ``loop_<kernel>`` that is appended to the
-module's text, so that its machine code is cached beside the model's kernels.  The text carries a
+kernel (:class:`solvers.base.StepKernel`), both plain Python: :func:`bind` jits them (the kernel's
+functions inlined into the skeleton, the model's ``rhs`` inlined into the kernel's step) behind an
+entry point ``loop_<kernel>`` that is appended to the module's text, so that its machine code is
+cached beside the model's kernels.  The text carries a
 fingerprint of the kernel's and the skeleton's source (numba's cache would not see an edit there).
 """
 from __future__ import annotations
@@ -168,8 +169,8 @@ def model_functions(mod, jit, inline):
 
 
 def bind(mod, kernel):
-    """Bind ``kernel``'s loop in ``mod``: the skeleton and the kernel's functions jitted (inlined
-    into the entry point ``loop_<name>``); returns the entry point."""
+    """Bind ``kernel``'s loop in ``mod``: the skeleton jitted with the kernel's functions inlined,
+    called by the entry point ``loop_<name>``; returns the entry point."""
     from numba import njit
 
     from .skeleton import make_loop
