@@ -34,11 +34,18 @@ def harness(args, cwd, **env):
                           capture_output=True, text=True, timeout=300)
 
 
+def _default_sigint():
+    # a background job of a non-interactive shell inherits SIGINT ignored (POSIX), and Python then
+    # keeps it ignored: the child gets the default so that the test means the same wherever it runs
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def start(args, cwd, point, fault_file, **env):
     """Start ``python -m harness ARGS`` that pauses at fault point ``point``."""
     return subprocess.Popen([sys.executable, "-m", "harness", *args], cwd=cwd,
                             env=_env(HARNESS_FAULT_PAUSE=point, HARNESS_FAULT_FILE=fault_file, **env),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_default_sigint)
 
 
 def wait_point(fault_file: Path, point: str, n: int = 1, timeout: float = 120.0) -> list[int]:
