@@ -14,6 +14,7 @@ fingerprint of the kernel's and the skeleton's source (numba's cache would not s
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.util
 import inspect
@@ -43,18 +44,9 @@ def numba_available() -> bool:
     return importlib.util.find_spec("numba") is not None
 
 
-_FINGERPRINTS: dict = {}
-
-
+@functools.lru_cache(maxsize=None)
 def _fingerprint(kernel) -> str:
     """A digest of the kernel's, the skeleton's and this module's source (read once a process)."""
-    key = (kernel.name, kernel.make)
-    if key not in _FINGERPRINTS:
-        _FINGERPRINTS[key] = _source_digest(kernel)
-    return _FINGERPRINTS[key]
-
-
-def _source_digest(kernel) -> str:
     from . import linalg, skeleton
 
     h = hashlib.sha256()
