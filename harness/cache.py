@@ -35,6 +35,12 @@ def cache_dir() -> Path | None:
     return Path(base) / "harness"
 
 
+#: the modules whose text shapes the generated code (``tests/test_generated_code_cache.py`` checks
+#: that every harness module they import is listed)
+GENERATOR_FILES = ("nielsen.py", "symdiff.py", "cse.py", "codegen.py", "model.py", "laws.py", "problem.py",
+                   "fast/source.py")
+
+
 def generator_fingerprint() -> str:
     """Hash of the harness version and of the source files that shape the generated code."""
     global _GEN_HASH
@@ -44,7 +50,7 @@ def generator_fingerprint() -> str:
 
         here = Path(__file__).parent
         h = hashlib.sha256(f"{__version__}|{GENERATOR_VERSION}|{sp.__version__}".encode())
-        for rel in ("nielsen.py", "codegen.py", "model.py", "laws.py", "problem.py", "fast/source.py"):
+        for rel in GENERATOR_FILES:
             try:
                 h.update((here / rel).read_bytes())
             except OSError:

@@ -1,8 +1,9 @@
 """Numeric code from sympy expressions: one common-subexpression block, straight-line Python on floats.
 
 Why not ``lambdify``: a scalar right-hand side is dominated by call and array overhead; straight-line
-code with ``math`` functions on Python floats, the small SPD solve written out, and one ``cse`` block
-for everything a step needs is several times faster (issue 9 measured it).
+code with ``math`` functions on Python floats, the small SPD solve written out, and one block of
+common sub-expressions (:mod:`harness.cse`) for everything a step needs is several times faster
+(issue 9 measured it).
 """
 from __future__ import annotations
 
@@ -10,30 +11,8 @@ import math
 from typing import Sequence
 
 import sympy as sp
-from sympy.printing.pycode import PythonCodePrinter
 
-
-class _Printer(PythonCodePrinter):
-    def _print_Float(self, expr):
-        # all 17 significant digits: sympy's default 15 would perturb constants by ~1e-16
-        return repr(float(expr))
-
-    def _print_Pow(self, expr, rational=False):
-        b, e = expr.as_base_exp()
-        if e in (2, 3, 4):
-            # products, not pow(): the same rounding in Python and in numba (whose x**3 is not libm's)
-            s = self._print(b)
-            return "*".join([f"({s})" if not b.is_Symbol else s] * int(e))
-        if e == -1:
-            return f"1.0/({self._print(b)})"
-        if e == sp.Rational(1, 2):
-            return f"math.sqrt({self._print(b)})"
-        return super()._print_Pow(expr, rational=rational)
-
-
-#: ``order="none"`` prints an Add's terms in their stored (canonical) order instead of sorting them
-#: for display: the same code, ~20 % less printing time for a 6-body tree
-_printer = _Printer({"fully_qualified_modules": True, "standard": "python3", "order": "none"})
+from .cse import cse_lines
 
 
 def _pyname(sym: sp.Symbol) -> str:
@@ -56,15 +35,8 @@ def emit_block(args: Sequence[Sequence[sp.Symbol]], arg_names: Sequence[str],
         for s, n in zip(group, pyn):
             names[s] = n
         lines.append(", ".join(pyn) + ("," if len(pyn) == 1 else "") + f" = {gname}")
-    repl, reduced = sp.cse(list(exprs), symbols=sp.numbered_symbols("c_"), order="none")
-    sub_map = {s: sp.Symbol(n) for s, n in names.items()}
-    for sym, e in repl:
-        lines.append(f"{sym.name} = {_printer.doprint(e.xreplace(sub_map))}")
-    results = []
-    for k, e in enumerate(reduced):
-        rn = f"out_{k}"
-        lines.append(f"{rn} = {_printer.doprint(sp.sympify(e).xreplace(sub_map))}")
-        results.append(rn)
+    body, results = cse_lines(exprs, names, "c_", out="out_")
+    lines += body
     return lines, results, names
 
 

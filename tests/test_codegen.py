@@ -76,3 +76,30 @@ def test_dense_matrix_keeps_the_identity_order():
     assert elimination_order(n, [False] * n * n) == list(range(n)) == elimination_order(n, None)
     mn, rn = names(n)
     assert emit_spd_solve(n, mn, rn, zero=[False] * n * n) == emit_spd_solve(n, mn, rn)
+
+
+def test_the_code_cache_key_covers_every_module_that_shapes_the_code():
+    """Editing any harness module the generator imports changes the disk cache's key (a stale entry
+    written by the old text would otherwise be served).  ``fast/linalg.py`` (the interpreted solve,
+    called at run time) and ``cache.py`` itself do not shape the generated text."""
+    import ast
+    from pathlib import Path
+
+    from harness.cache import GENERATOR_FILES
+
+    root = Path(__file__).resolve().parent.parent / "harness"
+    runtime_only = {"fast/linalg.py", "cache.py", "__init__.py"}
+    listed = set(GENERATOR_FILES)
+    for rel in GENERATOR_FILES:
+        pkg = Path(rel).parent
+        for node in ast.walk(ast.parse((root / rel).read_text())):
+            if not isinstance(node, ast.ImportFrom) or not node.level:
+                continue
+            base = pkg
+            for _ in range(node.level - 1):
+                base = base.parent
+            targets = [node.module] if node.module else [a.name for a in node.names]
+            for mod in targets:
+                dep = (base / mod.replace(".", "/")).with_suffix(".py").as_posix().lstrip("./")
+                if (root / dep).is_file():
+                    assert dep in listed | runtime_only, f"{rel} imports {dep}, which the cache key does not hash"

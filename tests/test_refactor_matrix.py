@@ -1,6 +1,14 @@
-"""The run matrix of ``tests/refactor_matrix.py`` against the fingerprints recorded before the
-refactor of issue 15 (``tests/data/refactor_matrix.json``): every run bit-identical (``t, q, qd, C``
-and the solver's own steps by the hash of their bytes; status, message, counts, events).
+"""The run matrix of ``tests/refactor_matrix.py`` against its recorded fingerprints
+(``tests/data/refactor_matrix.json``): every run bit-identical (``t, q, qd, C`` and the solver's own
+steps by the hash of their bytes; status, message, counts, events).
+
+The record guards refactors of the time-stepping code: a change that is meant to keep every result
+re-records nothing.  It was last recorded (``python tests/refactor_matrix.py record FILE``) when the
+generator's common sub-expressions changed from sympy's ``cse`` to :mod:`harness.cse` (issue 18),
+which evaluates the same expressions in another order: the runs moved at round-off (final states
+within 7e-13 relative of the previous record), except the two runs that diverge on purpose
+(oscillator, h = 0.5 s), which now overflow at another step.  Every compiled run equals its
+interpreted twin bit for bit in the record.
 
 The interpreted runs are in the default suite; the compiled ones (``backend="numba"``) are slow (their
 modules take minutes to compile cold).  On another platform (numpy, numba, machine) the hashes are not
@@ -22,25 +30,6 @@ with open(FIXTURE, encoding="utf-8") as _fh:
     DATA = json.load(_fh)
 EXACT = DATA["environment"] == rm.environment()
 
-_CRANE_HHT = 'crane|hht:alpha=-0.1|{"h": 0.005, "t_end": 1.0}|'
-_SINGULAR_NM = "singular|newmark-avg|{}|"
-#: the changes the refactor made on purpose: run id -> (why, the fields that differ from the record)
-INTENDED = {
-    # the compiled Newton matrix used M from the Jacobian kernel, the interpreted one the residual's
-    # own M (their cse differ in the last bit on the crane); both use the residual's now, and the
-    # compiled run equals the interpreted one bit for bit (it was 1.7e-21 apart)
-    _CRANE_HHT + "numba": ("Newton matrix from the residual's M",
-                           {k: v for k, v in DATA["runs"][_CRANE_HHT + "python"].items() if k != "backend"}),
-    # a failed start is worded once for both backends (the interpreted wording)
-    _SINGULAR_NM + "numba": ("one message for a failed start",
-                             {"message": DATA["runs"][_SINGULAR_NM + "python"]["message"]}),
-}
-
-
-def expected(run_id: str) -> dict:
-    """The recorded fingerprint with the intended changes applied."""
-    return {**DATA["runs"][run_id], **INTENDED.get(run_id, ("", {}))[1]}
-
 
 def _params():
     out = []
@@ -55,13 +44,22 @@ def test_run_is_bit_identical_to_the_recorded_one(entry):
     if entry["backend"] == "numba":
         pytest.importorskip("numba")
     got = rm.fingerprint(rm.execute(entry))
-    bad = rm.differences(expected(entry["id"]), got, EXACT)
+    bad = rm.differences(DATA["runs"][entry["id"]], got, EXACT)
     assert not bad, "\n".join(bad)
 
 
 def test_every_run_has_a_fingerprint():
     assert sorted(DATA["runs"]) == sorted(e["id"] for e in rm.runs())
-    assert set(INTENDED) <= set(DATA["runs"])
+
+
+def test_compiled_runs_are_their_interpreted_twins_in_the_record():
+    """The record itself: each compiled run has the fingerprint of the interpreted one."""
+    runs = DATA["runs"]
+    pairs = [(k, k[:-len("python")] + "numba") for k in runs if k.endswith("|python")]
+    pairs = [(a, b) for a, b in pairs if b in runs]
+    assert pairs
+    for a, b in pairs:
+        assert {**runs[a], "backend": "numba"} == runs[b], a
 
 
 def test_fingerprints_see_a_one_ulp_change_and_another_run():

@@ -1,6 +1,6 @@
 """Generated source of one model: time laws, gaps, equations of motion and solve in one module.
 
-Two texts come out of one set of ``cse`` blocks:
+Two texts come out of one set of blocks of common sub-expressions (:mod:`harness.cse`):
 
 * :func:`python_module` - plain Python on floats (``math``), executed by :mod:`harness.problem`:
   the lv-taking functions of the :class:`~harness.problem.Problem` API (``accel, eom, post, gaps``)
@@ -23,12 +23,13 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..codegen import _printer, _pyname, emit_spd_solve
+from ..codegen import _pyname, emit_spd_solve
+from ..cse import cse_lines, printer
 from ..laws import BREAKPOINT_TOL
 from ..symdiff import Replacer
 
 #: bump when the generated text changes (part of the disk-cache key)
-GENERATOR_VERSION = 8
+GENERATOR_VERSION = 9
 
 
 class Unsupported(Exception):
@@ -42,7 +43,7 @@ def _lit(x: float) -> str:
 def _smooth_lines(form, x, d1, d2) -> list[str]:
     tsym = sp.Symbol("t")
     e = form.expr.xreplace({form.t_symbol: tsym})
-    return [f"{name} = float({_printer.doprint(ex)})" if ex.free_symbols else f"{name} = {_lit(float(ex))}"
+    return [f"{name} = float({printer.doprint(ex)})" if ex.free_symbols else f"{name} = {_lit(float(ex))}"
             for name, ex in ((x, e), (d1, sp.diff(e, tsym)), (d2, sp.diff(e, tsym, 2)))]
 
 
@@ -113,33 +114,8 @@ def folded_laws(model, S) -> dict:
     return fold
 
 
-class _NamePrinter(type(_printer)):
-    """The code printer with the argument symbols printed under their Python names (a dictionary
-    lookup instead of rebuilding every expression with ``xreplace``)."""
-
-    def __init__(self, names):
-        super().__init__(dict(_printer._settings))
-        self._names = names
-
-    def _print_Symbol(self, expr):
-        nm = self._names.get(expr)
-        return nm if nm is not None else super()._print_Symbol(expr)
-
-
-def _cse_lines(exprs, subs, prefix):
-    repl, reduced = sp.cse(list(exprs), symbols=sp.numbered_symbols(prefix), order="none")
-    pr = _NamePrinter({k: v.name for k, v in subs.items()})
-    lines = [f"{s.name} = {pr.doprint(e)}" for s, e in repl]
-    names = []
-    for k, e in enumerate(reduced):
-        nm = f"{prefix}out{k}"
-        lines.append(f"{nm} = {pr.doprint(sp.sympify(e))}")
-        names.append(nm)
-    return lines, names
-
-
 class Blocks:
-    """The cse blocks of one model (generated once, printed into both modules)."""
+    """The blocks of common sub-expressions of one model (generated once, printed into both modules)."""
 
     def __init__(self, eq, model):
         S = eq.S
@@ -150,7 +126,7 @@ class Blocks:
         self.no = len(model.outputs)
         self.ns = len(model.stops)
         syms = S.state + S.qdd + S.laws_all + S.J
-        self.subs = {s: sp.Symbol(_pyname(s)) for s in syms}
+        self.names = {s: _pyname(s) for s in syms}
         memo = {}
         self.laws = law_lines(model, S, memo=memo)
         fold = folded_laws(model, S)
@@ -164,13 +140,13 @@ class Blocks:
         self.lv_names = [_pyname(s) for s in S.laws_all]
         # gaps (q and laws only)
         folded = Replacer(fold)
-        self.gap_lines, self.gap_res = _cse_lines([folded(c.deformation) for c in model.contacts],
-                                                  self.subs, "g_") if self.nc else ([], [])
+        self.gap_lines, self.gap_res = cse_lines([folded(c.deformation) for c in model.contacts],
+                                                 self.names, "g_") if self.nc else ([], [])
         self.J_from_gaps = [f"{j} = 1.0 if {g} > 0.0 else 0.0" for j, g in zip(self.J_names, self.gap_res)]
         # equations of motion and rates: M (row-major), r, Z_T0, Z_T coefficients, Z'
         ex = list(eq.M) + list(eq.r) + [eq.ZT0] + list(eq.ZT_coef) + [eq.Z_rate]
         ex = [folded(e) for e in ex]
-        self.eom_lines, res = _cse_lines(ex, self.subs, "c_")
+        self.eom_lines, res = cse_lines(ex, self.names, "c_")
         self.eom_res = res
         self.m_names, self.r_names = res[:n * n], res[n * n:n * n + n]
         self.zt0, self.coef, self.z = res[n * n + n], res[n * n + n + 1:n * n + 2 * n + 1], res[-1]
@@ -182,10 +158,10 @@ class Blocks:
         en = eq.en
         pex = [en.T, en.V, en.V_g, en.V_s] + list(model.outputs.values()) + [s.expr for s in model.stops]
         pex = [folded(e) for e in pex]
-        self.post_lines, self.post_res = _cse_lines(pex, self.subs, "p_")
+        self.post_lines, self.post_res = cse_lines(pex, self.names, "p_")
         zero_qdd = {a: 0 for a in S.qdd}
         sex = [folded(sp.sympify(s.expr).xreplace(zero_qdd)) for s in model.stops]
-        self.stop_lines, self.stop_res = _cse_lines(sex, self.subs, "z_") if sex else ([], [])
+        self.stop_lines, self.stop_res = cse_lines(sex, self.names, "z_") if sex else ([], [])
 
     def unpack(self, arr: str, k: int | None = None) -> list[str]:
         k = 2 * self.n if k is None else k
@@ -316,19 +292,19 @@ def jacobian_kernel(eq, model) -> str:
     S = eq.S
     n = len(S.q)
     fold = folded_laws(model, S)
-    subs = {s: sp.Symbol(_pyname(s)) for s in S.state + S.qdd + S.laws_all + S.J}
+    names = {s: _pyname(s) for s in S.state + S.qdd + S.laws_all + S.J}
     a = S.qdd
     Ma = [sum((eq.M[i, j] * a[j] for j in range(n)), sp.S.Zero) for i in range(n)]
     ex = (list(eq.M) + [sp.diff(eq.r[i], S.q[j]) for i in range(n) for j in range(n)]
           + [sp.diff(eq.r[i], S.qd[j]) for i in range(n) for j in range(n)]
           + [sp.diff(Ma[i], S.q[j]) for i in range(n) for j in range(n)])
     ex = [sp.sympify(e).xreplace(fold) for e in ex]
-    lines, res = _cse_lines(ex, subs, "j_")
+    lines, res = cse_lines(ex, names, "j_")
     unpack = ([f"{_pyname(s)} = y[{i}]" for i, s in enumerate(S.state)]
               + [f"{_pyname(s)} = a[{i}]" for i, s in enumerate(S.qdd)])
     if model.contacts:
-        glines, gres = _cse_lines([sp.sympify(c.deformation).xreplace(fold) for c in model.contacts],
-                                  subs, "g_")
+        glines, gres = cse_lines([sp.sympify(c.deformation).xreplace(fold) for c in model.contacts],
+                                 names, "g_")
         ctc = (["if jfree:"] + ["    " + ln for ln in glines]
                + [f"    {_pyname(j)} = 1.0 if {g} > 0.0 else 0.0" for j, g in zip(S.J, gres)]
                + ["else:"] + [f"    {_pyname(j)} = J[{i}]" for i, j in enumerate(S.J)])
