@@ -134,24 +134,29 @@ def peak_mb(fn):
 
 
 def compiled_ours(pr, y0, t_loop=0.2):
-    """``(jit s, us per RHS inside the compiled RK4 loop)``; None if numba is missing."""
+    """``(jit s, us per RHS inside the compiled RK4 loop)``; ``(None, None)`` if numba is missing."""
     try:
-        from harness.fast import compiled, loops
+        import numba  # noqa: F401
     except ImportError:
         return None, None
+    from harness.fast import dispatch, skeleton
+    from solvers.base import make_solver
+
+    solver = make_solver("rk4")
     t0 = clock()
-    mod = compiled.load(pr)
-    compiled.warm(mod, pr)
+    runner = dispatch.CompiledRunner(pr, solver)   # imports the module and compiles its RK4 loop
     jit = clock() - t0
-    h = 1e-3
-    t_end = 10 * h
-    loops.rk4_compiled(mod, pr, y0, h, t_end, False)
+
+    def loop(t_end, h=1e-3):
+        skeleton.run_loop(pr, runner.loop, runner.kernel, runner.par, y0, h, t_end, False, False,
+                          solver.kernel_failure)
+
+    loop(0.01)
     t0 = clock()
-    loops.rk4_compiled(mod, pr, y0, h, t_end, False)
+    loop(0.01)
     one = clock() - t0
     steps = max(10, int(10 * t_loop / max(one, 1e-6)))
-    t_end = steps * h
-    wall = median_time(lambda: loops.rk4_compiled(mod, pr, y0, h, t_end, False), 3)
+    wall = median_time(lambda: loop(steps * 1e-3), 3)
     return jit, wall / (4 * steps) * 1e6
 
 

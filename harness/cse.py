@@ -28,6 +28,16 @@ class _Printer(PythonCodePrinter):
         # all 17 significant digits: sympy's default 15 would perturb constants by ~1e-16
         return repr(float(expr))
 
+    def _print_Integer(self, expr):
+        return self._print_Rational(expr)
+
+    def _print_Rational(self, expr):
+        # the generator's numbers are exact (harness.nielsen.exact_numbers): a fraction is printed
+        # as the double nearest to it (its integers may be too large for numba's int64)
+        if expr.q == 1 and abs(expr.p) < 2 ** 53:
+            return str(expr.p)
+        return repr(float(expr))
+
     def _print_Pow(self, expr, rational=False):
         b, e = expr.as_base_exp()
         if e in (2, 3, 4):

@@ -8,7 +8,14 @@ From ``T``, ``V``, ``f`` of a :class:`harness.model.Model` this module builds, s
   ``Z' = -q'^T f - dV/dt|explicit - 2 q'^T dT/dq`` (eq. 3);
 * Lagrange's form ``d/dt(dT/dq') - dT/dq = f - dV/dq`` as an independent second formulation.
 
-No ``simplify`` anywhere: expressions are kept as derived and shared by ``cse`` at code generation.
+No ``simplify`` anywhere: expressions are kept as derived and their common sub-expressions shared at
+code generation (:mod:`harness.cse`).
+
+The numbers are exact: :func:`derive` works on :func:`exact_numbers` of the model, in which every float
+is the rational number equal to it (a binary fraction, so nothing moves).  Coefficients are then
+combined exactly and rounded once, when the code is printed; and sympy's products of floats, each of
+which asked its new coefficient for its assumptions, were half the time of a 16-link chain's
+derivation.
 
 Symbols: for a coordinate ``y`` the velocity is ``y_dot`` and the acceleration ``y_ddot``; for a law
 ``beta`` its rates are ``beta_dot``, ``beta_ddot``; the contact state of unilateral spring ``L`` is
@@ -16,7 +23,8 @@ Symbols: for a coordinate ``y`` the velocity is ``y_dot`` and the acceleration `
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import copy
+from dataclasses import dataclass, field, replace
 
 import sympy as sp
 
@@ -305,6 +313,44 @@ def _split_linear(exprs, xs):
     return e0, A
 
 
+class _Exact:
+    """``e`` with every float replaced by the equal Rational (memoised over the model's expressions)."""
+
+    def __init__(self):
+        self.memo: dict = {}
+
+    def __call__(self, e):
+        if isinstance(e, float):
+            return sp.Rational(e)
+        e = sp.sympify(e)
+        floats = e.atoms(sp.Float)
+        if not floats:
+            return e
+        for f in floats:
+            if f not in self.memo:
+                self.memo[f] = sp.Rational(f)
+        return e.xreplace({f: self.memo[f] for f in floats})
+
+
+def exact_numbers(model: Model) -> Model:
+    """A copy of ``model`` for :func:`derive` whose numbers are exact Rationals (the same values):
+    the bodies, springs, force elements, point and generalized forces, potentials, ``g`` and the
+    datum.  The contacts' gaps, outputs and stops are printed from the model itself."""
+    ex = _Exact()
+    m = copy.copy(model)
+    m.g, m.datum = ex(model.g), ex(model.datum)
+    m.bodies = [replace(b, mass=ex(b.mass), position=type(b.position)(ex(c) for c in b.position),
+                        inertia=ex(b.inertia), angle=ex(b.angle)) for b in model.bodies]
+    m.springs = [replace(s, deformation=ex(s.deformation), stiffness=ex(s.stiffness)) for s in model.springs]
+    m.force_elements = [replace(e, deformation=ex(e.deformation), stiffness=ex(e.stiffness),
+                                damping=ex(e.damping)) for e in model.force_elements]
+    m.point_forces = [replace(p, point=type(p.point)(ex(c) for c in p.point),
+                              force=type(p.force)(ex(c) for c in p.force)) for p in model.point_forces]
+    m.generalized_forces = [[ex(c) for c in gf] for gf in model.generalized_forces]
+    m.potentials = [ex(v) for v in model.potentials]
+    return m
+
+
 def derive(model: Model, form: str = "nielsen") -> Equations:
     """Generate the equations of motion and checking-function rates of ``model``.
 
@@ -312,6 +358,7 @@ def derive(model: Model, form: str = "nielsen") -> Equations:
     tests are transforms of the result (:func:`harness.mutation.mutate_equations`).
     """
     model.validate()
+    model = exact_numbers(model)
     S = make_symbols(model)
     en = energies(model, S)
     kin = kinetic_terms(model, S)

@@ -105,3 +105,32 @@ def test_checking_function_rate_sees_a_seeded_error():
     y = np.array([0.3, -0.4, 1.1, -0.8, 0.0, 0.0])
     res, scale = _C_rate_residual(problem, 0.5, y, [1.0])
     assert abs(res) > 1e-6 * scale  # clean: < 1e-9 (test above)
+
+
+def test_numbers_are_exact_until_the_code_rounds_them_once():
+    """Three particles on one coordinate: ``M = 0.33 + 0.73 + 1.47``.  Added in floating point (in
+    either order) that is 2.5300000000000002; the exact sum of the three doubles rounds to 2.53.
+    :func:`harness.nielsen.exact_numbers` keeps every value (the Rational equal to each float) and
+    the generated code prints the exact coefficient rounded once (``fractions.Fraction`` is the
+    reference).  The equations hold no floats."""
+    from fractions import Fraction
+
+    import sympy as sp
+
+    from harness.model import Model
+    from harness.nielsen import exact_numbers
+
+    masses = (0.33, 0.73, 1.47)
+    assert masses[0] + masses[1] + masses[2] != float(sum(map(Fraction, masses)))
+    m = Model("three", g=9.81)
+    (x,) = m.coordinates(["x"])
+    for k, mk in enumerate(masses):
+        m.add_body(f"b{k}", mk, (x, 0.1 * k))
+    ex = exact_numbers(m)
+    assert all(Fraction(b.mass.p, b.mass.q) == Fraction(mk) for b, mk in zip(ex.bodies, masses))
+    assert ex.g == sp.Rational(9.81) and float(ex.g) == 9.81 and m.g == 9.81   # the model untouched
+    eq = derive(m)
+    assert not set().union(*(sp.sympify(e).atoms(sp.Float) for e in [*eq.M, *eq.r, eq.ZT0, eq.Z_rate]))
+    p = compile_model(m)
+    M = p.mass_matrix_and_rhs(0.0, [0.0], [0.0])[0][0, 0]
+    assert M == float(sum(map(Fraction, masses))) == 2.53

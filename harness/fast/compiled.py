@@ -120,9 +120,15 @@ def load(problem, kernel=None):
     bound if given.  ``module.load_s`` is the import time."""
     if problem.numba_source is None:
         raise RuntimeError("this problem has no generated numba module")
+    # the module of a (problem, kernel) is found once: assembling its text, hashing it and (for a
+    # kernel with a Jacobian) reading the code cache took a tenth of a short compiled run
+    mine = problem.__dict__.setdefault("_compiled_modules", {})
+    if kernel in mine:
+        return mine[kernel]
     path = _module_path(problem, module_source(problem, kernel))
     key = str(path)
     if key in _loaded:
+        mine[kernel] = _loaded[key]
         return _loaded[key]
     t0 = time.perf_counter()
     name = "harness_nb_" + path.stem
@@ -134,7 +140,7 @@ def load(problem, kernel=None):
         bind(mod, kernel)
     mod.load_s = time.perf_counter() - t0
     mod.jit_s = None
-    _loaded[key] = mod
+    _loaded[key] = mine[kernel] = mod
     return mod
 
 
