@@ -194,3 +194,37 @@ def test_unwritable_caches_degrade_to_no_caching(tmp_path, clean_oscillator):
     w = warnings(r.stderr)
     assert len(w) == 1 and "not writable" in w[0] and "without caching" in w[0], r.stderr
     assert summary(tmp_path, "o")["delta_E"] == ref["delta_E"]
+
+
+_TWO_LOOPS = """
+import json, sys
+import numpy as np
+from harness.simulate import run
+out = {}
+for case in sys.argv[1:]:
+    a = run(case, "rk4", h=0.01, t_end=1.0, backend="numba")
+    b = run(case, "rk4", h=0.01, t_end=1.0, backend="python")
+    out[case] = [a.stats["backend"], a.status, bool(np.array_equal(a.step_y, b.step_y))]
+print(json.dumps(out))
+"""
+
+
+def test_two_models_loops_from_numbas_cache_in_one_process(tmp_path):
+    """The compiled RK4 loops of two models, each compiled and cached by its own process, then both
+    loaded from numba's cache in a third: each equals its interpreted run bit for bit.  (Numba named
+    the skeleton jitted for a model after its module and a per-process counter, so both models had
+    one symbol and the second model's cached loop ran the first one's skeleton.)"""
+    pytest.importorskip("numba")
+    env = dict(os.environ, PYTHONPATH=str(ROOT), HARNESS_CODE_CACHE=str(tmp_path / "code"))
+    env.pop("NUMBA_CACHE_DIR", None)
+
+    def proc(*cases):
+        r = subprocess.run([sys.executable, "-c", _TWO_LOOPS, *cases], env=env, cwd=tmp_path,
+                           capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0, r.stderr
+        return json.loads(r.stdout.splitlines()[-1])
+
+    assert proc("pendulum") == {"pendulum": ["numba", "ok", True]}
+    assert proc("oscillator") == {"oscillator": ["numba", "ok", True]}
+    both = proc("pendulum", "oscillator")
+    assert both == {"pendulum": ["numba", "ok", True], "oscillator": ["numba", "ok", True]}, both

@@ -23,6 +23,7 @@ import os
 import sys
 import tempfile
 import time
+import types
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -174,7 +175,13 @@ def bind(mod, kernel):
     from .skeleton import make_loop
 
     def jit(fn):
-        return njit(error_model="numpy")(fn)
+        # a copy of fn owned by this module: numba names a compiled function's symbol after its
+        # module, qualified name and a per-process counter, so the skeleton (and the helpers it
+        # calls) jitted for two models in two processes had one symbol name, and the second
+        # model's loop, loaded from numba's cache, linked to the first one's skeleton
+        own = types.FunctionType(fn.__code__, fn.__globals__, fn.__name__, fn.__defaults__, fn.__closure__)
+        own.__kwdefaults__, own.__qualname__, own.__module__ = fn.__kwdefaults__, fn.__qualname__, mod.__name__
+        return njit(error_model="numpy")(own)
 
     def inline(fn):
         return njit(inline="always", error_model="numpy")(fn)
