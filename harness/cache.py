@@ -21,6 +21,8 @@ from pathlib import Path
 
 import sympy as sp
 
+from .io import atomic_write_text
+
 _GEN_HASH = None
 
 
@@ -194,19 +196,11 @@ def store(text: str | None, payload: dict, kind: str = "problem") -> Path | None
         return None
     payload = {k: v for k, v in payload.items() if k not in ("key_text", "sha256")}
     path = d / f"{kind}_{key_of(text)}.json"
-    tmp = path.with_suffix(f".tmp{os.getpid()}")
     try:
-        d.mkdir(parents=True, exist_ok=True)
-        with open(tmp, "w", encoding="utf-8") as fh:
-            json.dump({"key_text": text, "sha256": payload_digest(payload), **payload}, fh)
-        os.replace(tmp, path)
+        atomic_write_text(path, json.dumps({"key_text": text, "sha256": payload_digest(payload), **payload}))
         _prune(d, f"{kind}_*.json")
         return path
     except OSError as exc:
-        try:
-            tmp.unlink()
-        except OSError:
-            pass
         warn(f"code cache {d} is not writable ({exc.strerror}); continuing without caching")
         return None
 
@@ -225,10 +219,7 @@ def module_file(text: str, source: str, prefix: str = "nb") -> Path | None:
     try:
         if path.exists() and path.read_text(encoding="utf-8") == source:
             return path  # (not touched: numba's cache index checks the file's time stamp)
-        d.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".tmp{os.getpid()}")
-        tmp.write_text(source, encoding="utf-8")
-        os.replace(tmp, path)
+        atomic_write_text(path, source)
         _prune(d, f"{prefix}_*.py", keep=MAX_ENTRIES // 8)
         return path
     except OSError as exc:
