@@ -265,6 +265,21 @@ class _Emitter:
                 t, p = name, _ATOM
             self.text[k] = (t, p)
 
+    def _sum(self, terms, negate: bool) -> str:
+        """The sum of ``terms`` (negated if ``negate``), each term's sign written as ``+``/``-``:
+        ``a - b`` rather than ``a + (-b)``, the same value with one operation less (IEEE rounding
+        is symmetric in the sign, so a distributed sign changes no bit either)."""
+        signed = []
+        for c in terms:
+            t, p = self.text[c]
+            minus = p == _NEG and t[0] == "-"
+            signed.append((minus != negate, t[1:] if minus else (t if p > _ADD else f"({t})")))
+        if len(signed) > 1 and signed[0][0] and not signed[1][0]:
+            signed[0], signed[1] = signed[1], signed[0]   # -a + b as b - a: the first sum commutes
+        parts = [f"-{signed[0][1]}" if signed[0][0] else signed[0][1]]
+        parts += [f" - {b}" if m else f" + {b}" for m, b in signed[1:]]
+        return "".join(parts)
+
     def ref(self, k: int, need: int) -> str:
         t, p = self.text[k]
         return t if p >= need else f"({t})"
@@ -275,7 +290,9 @@ class _Emitter:
         if kind == "atom":
             return data, _ATOM
         if kind == "num":
-            s = printer.doprint(data)
+            # an integer in float arithmetic is written as a float: the same value (the conversion
+            # is exact), and CPython multiplies two floats faster than an int and a float
+            s = repr(float(data)) if data.is_Integer and abs(data.p) < 2 ** 53 else printer.doprint(data)
             return s, (_ATOM if s[0] != "-" and "/" not in s else _NEG)
         if kind == "call":
             return f"{data}({ref(ch[0], _ADD)})", _ATOM
@@ -289,16 +306,11 @@ class _Emitter:
             inner = self.g.nodes[ch[0]]
             if p == _MUL and inner[0] == "mul" and self.g.nodes[inner[2][0]][0] == "num":
                 return f"-{t}", _NEG
+            if p == _ADD:   # -(a + b - c) written -a - b + c: the same value, one op less
+                return self._sum(inner[2], negate=True), _ADD
             return f"-{ref(ch[0], _ATOM)}", _NEG
         if kind == "add":
-            parts = [ref(ch[0], _ADD)]
-            for c in ch[1:]:
-                t, p = self.text[c]
-                if p == _NEG and t[0] == "-":   # a - b, not a + (-b): the same value, one op less
-                    parts.append(f" - {t[1:]}")
-                else:
-                    parts.append(f" + {ref(c, _MUL)}")
-            return "".join(parts), _ADD
+            return self._sum(ch, negate=False), _ADD
         if kind == "pow":
             if data == -1:
                 return f"1.0/{ref(ch[0], _ATOM)}", _MUL
@@ -312,7 +324,11 @@ class _Emitter:
             s = printer.doprint(e.func(*ph, evaluate=False))
         except TypeError:
             s = printer.doprint(e.func(*ph))
-        s = re.sub(r"__arg(\d+)__", lambda mt: ref(ch[int(mt.group(1))], _ATOM), s)
+        def arg(c):
+            # a number as the printer writes it (an integer exponent stays an integer)
+            return f"({printer.doprint(self.g.nodes[c][1])})" if self.g.nodes[c][0] == "num" else ref(c, _ATOM)
+
+        s = re.sub(r"__arg(\d+)__", lambda mt: arg(ch[int(mt.group(1))]), s)
         return f"({s})", _ATOM
 
 

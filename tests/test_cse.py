@@ -63,7 +63,11 @@ def exact(e, point):
                     memo[n] = (mp.fprod(v for v, _ in vals), mp.fprod(m for _, m in vals))
                 elif n.is_Pow:
                     (b, bm), (p, _) = vals
-                    memo[n] = (b ** p, bm ** p if p > 0 else abs(b ** p))
+                    v = b ** p
+                    # a base known to bm * eps: a positive integer power to bm^p, any other power
+                    # to |b^p| times |p| times the base's relative error
+                    big = bm ** p if p > 0 and p == int(p) else abs(v) * max(1, abs(p) * bm / abs(b))
+                    memo[n] = (v, big)
                 else:
                     f = {sp.sin: mp.sin, sp.cos: mp.cos, sp.exp: mp.exp, sp.Abs: abs, sp.tanh: mp.tanh,
                          sp.atan2: mp.atan2}[n.func]
