@@ -126,3 +126,27 @@ def test_a_subclass_that_changes_step_is_run_by_its_step():
     a = run("pendulum", Shifted(), h=0.01, t_end=0.2, backend="python")
     b = run("pendulum", RK4(), h=0.01, t_end=0.2, backend="python")
     assert a.stats["n_rhs"] == b.stats["n_rhs"] and not np.array_equal(a.step_y, b.step_y)
+
+
+def test_the_loop_fingerprint_sees_a_module_level_helper_of_the_kernel(tmp_path, monkeypatch):
+    """The compiled loop's key covers the whole module of ``kernel.make``: editing a helper the
+    kernel calls at module level gives another fingerprint, so numba's cached loop is not reused."""
+    import importlib
+    import sys
+
+    from harness.fast import compiled
+
+    src = ("from solvers.base import StepKernel\n"
+           "def weight():\n    return {w}\n"
+           "def make(fns, jit):\n    return weight()\n"
+           "KERNEL = StepKernel('plugin-k', make)\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    prints = []
+    for w in ("0.5", "0.6"):
+        (tmp_path / "plugin_kernel_mod.py").write_text(src.format(w=w))
+        sys.modules.pop("plugin_kernel_mod", None)
+        importlib.invalidate_caches()
+        mod = importlib.import_module("plugin_kernel_mod")
+        prints.append(compiled._fingerprint(mod.KERNEL))
+    sys.modules.pop("plugin_kernel_mod", None)
+    assert prints[0] != prints[1]

@@ -47,11 +47,13 @@ def numba_available() -> bool:
 
 @functools.lru_cache(maxsize=None)
 def _fingerprint(kernel) -> str:
-    """A digest of the kernel's, the skeleton's and this module's source (read once a process)."""
+    """A digest of the source of the kernel's module, the skeleton and this module (read once a
+    process): the whole module of ``kernel.make``, so that a helper it calls at module level
+    invalidates numba's cache of the loop too."""
     from . import linalg, skeleton
 
     h = hashlib.sha256()
-    for obj in (kernel.make, skeleton, linalg, sys.modules[__name__]):
+    for obj in (inspect.getmodule(kernel.make) or kernel.make, skeleton, linalg, sys.modules[__name__]):
         try:
             h.update(inspect.getsource(obj).encode())
         except (OSError, TypeError):
