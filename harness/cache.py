@@ -4,8 +4,8 @@ A second process that compiles the same model loads the generated source instead
 printing it again.  The key text is a canonical description of everything the equations and the
 generated law code depend on: the model's expressions (each distinct sub-expression once, atoms
 by ``srepr`` with their assumptions: :class:`harness.symdiff.ExpressionText`, so the text grows
-with the model's size, not with its expression trees'), its time laws' numbers, the form and the
-seeded mutation, the harness version and a hash of the generator's own source files.  An entry
+with the model's size, not with its expression trees'), its time laws' numbers, the form, the
+harness version and a hash of the generator's own source files.  An entry
 stores its full key text and is used only if that text equals the current one (a hash collision
 or a stale file can never be returned).
 
@@ -37,8 +37,8 @@ def cache_dir() -> Path | None:
     return Path(base) / "harness"
 
 
-#: the modules whose text shapes the generated code (``tests/test_generated_code_cache.py`` checks
-#: that every harness module they import is listed)
+#: the modules whose text shapes the generated code (``tests/test_codegen.py`` checks that every
+#: harness module they import is listed)
 GENERATOR_FILES = ("nielsen.py", "symdiff.py", "cse.py", "codegen.py", "model.py", "laws.py", "problem.py",
                    "fast/source.py")
 

@@ -20,8 +20,8 @@ import re
 from typing import Sequence
 
 import sympy as sp
-
 from sympy.printing.pycode import PythonCodePrinter
+
 
 class _Printer(PythonCodePrinter):
     def _print_Float(self, expr):
@@ -227,7 +227,7 @@ class _Emitter:
     """Texts of the nodes reachable from the roots; the temporaries' lines in dependency order."""
 
     def __init__(self, g: _Graph, roots: Sequence[int], prefix: str):
-        self.g, self.prefix = g, prefix
+        self.g = g
         nodes = g.nodes
         uses = [0] * len(nodes)
         post = []                                  # reachable nodes, children before parents
@@ -324,6 +324,7 @@ class _Emitter:
             s = printer.doprint(e.func(*ph, evaluate=False))
         except TypeError:
             s = printer.doprint(e.func(*ph))
+
         def arg(c):
             # a number as the printer writes it (an integer exponent stays an integer)
             return f"({printer.doprint(self.g.nodes[c][1])})" if self.g.nodes[c][0] == "num" else ref(c, _ATOM)

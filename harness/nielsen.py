@@ -208,16 +208,10 @@ class Kinetic:
     def dT_dq(self) -> list:
         return [sp.Add(*y, *h) for y, h in zip(self.Y, self.H)]
 
-    @property
-    def dTdot0(self) -> list:
-        return [sp.Add(*p, *[2 * t for t in y], *hd) for p, y, hd in zip(self.P, self.Y, self.Hd)]
-
-    def lhs0_terms(self, factor) -> list:
-        """Terms of ``dTdot/dq' - factor dT/dq`` at ``q'' = 0``, per coordinate; at ``factor = 2``
-        (Nielsen's equation) the ``2 Y - 2 Y`` pairs are left out instead of built and cancelled."""
-        c = 2 - factor
-        return [p + ([c * t for t in y] if c != 0 else []) + hd + [-factor * t for t in h]
-                for p, y, h, hd in zip(self.P, self.Y, self.H, self.Hd)]
+    def lhs0_terms(self) -> list:
+        """Terms of Nielsen's ``dTdot/dq' - 2 dT/dq`` at ``q'' = 0``, per coordinate: the ``2 Y - 2 Y``
+        pairs are left out instead of built and cancelled."""
+        return [p + hd + [-2 * t for t in h] for p, h, hd in zip(self.P, self.H, self.Hd)]
 
 
 def _dot(a, b):
@@ -366,7 +360,7 @@ def derive(model: Model, form: str = "nielsen") -> Equations:
 
     dV_dq = gradient(en.V, S.q)
     if form == "nielsen":
-        lhs0 = kin.lhs0_terms(2)
+        lhs0 = kin.lhs0_terms()
         M_rows = kin.M
     elif form == "lagrange":
         lhs = [total_derivative(sp.diff(en.T, v), S) - b for v, b in zip(S.qd, dT_dq)]

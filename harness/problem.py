@@ -54,6 +54,8 @@ class Problem:
     _numba_src: object = field(repr=False, default=None)
     _cache_text: object = field(repr=False, default=None)
     _step_fns: object = field(repr=False, default=None)
+    #: the compiled module of each step kernel (:func:`harness.fast.compiled.load`)
+    _compiled_modules: dict = field(init=False, repr=False, compare=False, default_factory=dict)
     cache_hit: bool = False
 
     @property

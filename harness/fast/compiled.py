@@ -125,7 +125,7 @@ def load(problem, kernel=None):
         raise RuntimeError("this problem has no generated numba module")
     # the module of a (problem, kernel) is found once: assembling its text, hashing it and (for a
     # kernel with a Jacobian) reading the code cache took a tenth of a short compiled run
-    mine = problem.__dict__.setdefault("_compiled_modules", {})
+    mine = problem._compiled_modules
     if kernel in mine:
         return mine[kernel]
     path = _module_path(problem, module_source(problem, kernel))
