@@ -9,7 +9,9 @@ marker comment:
   page order (with the working directory on ``sys.path``);
 * ``<!-- run -->`` on a ``sh`` block: each ``python -m harness ...`` line is run in-process through
   :func:`harness.cli.main` and must exit 0; the ``# ...`` lines after it are the output it must
-  contain, as fragments separated by ``...`` (whitespace runs compared as one space).
+  contain, as fragments separated by ``...`` (whitespace runs compared as one space; a fragment's
+  numbers ``key=VALUE`` and ``key~VALUE`` are compared as ``tests/shown_numbers.py`` says: one unit
+  in the last digit shown, or an upper bound for a value at round-off).
 
 The plugin section's entry points are compared with ``examples/plugin/pyproject.toml``.  Twins show
 that a wrong expected number, a failing command and a broken Python block are caught.
@@ -26,6 +28,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+
+import shown_numbers
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = ("docs/extending.md", "docs/method.md")
@@ -97,7 +101,9 @@ def check_shell(block: Block):
         assert code == 0, f"{where} exited {code}:\n{output}"
         flat = _squash(output)
         for frag in expected:
-            assert frag in flat, f"{where}: output lacks {frag!r}:\n{output}"
+            found = (shown_numbers.fragment_in(frag, output) if shown_numbers.has_numbers(frag)
+                     else frag in flat)
+            assert found, f"{where}: output lacks {frag!r}:\n{output}"
 
 
 def execute(page: str, workdir: Path, monkeypatch, only=None):
@@ -163,11 +169,15 @@ def test_twin_wrong_expected_number_is_caught(tmp_path, monkeypatch, fresh_modul
     good = Block("twin", 1, "sh", "python -m harness run cart_bucket.py:CartBucket --out r\n"
                  "# cart-bucket rk4: status=ok t=4s delta_E=4.818e-06 ...\n", None, True)
     check_shell(good)
-    bad = Block("twin", 1, "sh", good.text.replace("4.818e-06", "4.819e-06").replace("--out r",
+    bad = Block("twin", 1, "sh", good.text.replace("4.818e-06", "4.820e-06").replace("--out r",
                                                                                      "--out r2"),
                 None, True)
     with pytest.raises(AssertionError, match="output lacks"):
         check_shell(bad)
+    out = "cart-bucket DOP853: status=ok t=4s delta_E=1.837e-14 delta_K=6.8e-13 events=2"
+    assert shown_numbers.fragment_in("status=ok t=4s delta_E~2e-14", out)
+    assert not shown_numbers.fragment_in("status=ok t=4s delta_E~1e-15", out)   # above the bound
+    assert not shown_numbers.fragment_in("t=4s status=ok", out)                   # another order
 
 
 def test_twin_failing_command_and_broken_block_are_caught(tmp_path, monkeypatch, fresh_modules):

@@ -1,7 +1,8 @@
 """The README's worked example runs as written."""
-import math
 import os
 import re
+
+import shown_numbers
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -32,28 +33,21 @@ def _shown_runs(text):
 
 
 def _close(shown: str, actual: str) -> bool:
-    """A shown number is the printed one rounded to the digits shown."""
-    try:
-        v, w = float(shown.rstrip("Js")), float(actual.rstrip("Js"))
-    except ValueError:
-        return shown == actual
-    mant = shown.rstrip("Js").lower().split("e")[0]
-    digits = len(mant.replace("-", "").replace(".", "").lstrip("0")) or 1
-    return math.isclose(float(f"{w:.{digits - 1}e}"), v, rel_tol=1e-12)
+    """A shown number against a printed one (``tests/shown_numbers.py``: one unit in the last
+    digit shown)."""
+    return shown_numbers.value_matches(shown, actual)
 
 
 def assert_shown_output(argv, shown, capsys, page="README", exits=(0,)) -> str:
-    """Run ``python -m harness`` with ``argv`` in-process; every ``key=value`` of ``shown`` is in
-    its first printed line (rounded as shown).  Returns that line."""
+    """Run ``python -m harness`` with ``argv`` in-process; every ``key=value`` (or ``key~value``,
+    about a value at round-off) of ``shown`` matches its first printed line as
+    ``tests/shown_numbers.py`` says.  Returns that line."""
     from harness.cli import main
 
     assert main(argv) in exits
     printed = capsys.readouterr().out.splitlines()[0]
-    got = dict(kv.split("=", 1) for kv in printed.split() if "=" in kv)
-    for kv in shown.split():
-        if "=" in kv:
-            key, val = kv.split("=", 1)
-            assert key in got and _close(val, got[key]), f"{page} shows {kv}, the command prints {printed}"
+    bad = shown_numbers.mismatches(shown, printed)
+    assert not bad, f"{page} shows {' '.join(bad)}, the command prints {printed}"
     return printed
 
 
@@ -69,8 +63,19 @@ def test_readme_shown_outputs_are_what_the_commands_print(tmp_path, monkeypatch,
 
 
 def test_twin_a_stale_shown_value_is_caught():
+    """One unit in the last shown digit is allowed (the printed rounding and a flip by round-off
+    drift), two are not; an "about" value is an upper bound at ten times the shown one."""
     assert _close("4.069e-05", "4.069e-05") and _close("1.4e-09", "1.425e-09")
-    assert not _close("2.050e-05", "4.107e-05") and not _close("1.4e-09", "1.46e-09")
+    assert _close("4.060e-11", "4.059e-11") and _close("4.060e-11", "4.061e-11")
+    assert not _close("4.060e-11", "4.058e-11") and not _close("4.060e-11", "4.062e-11")
+    assert not _close("2.050e-05", "4.107e-05") and not _close("1.4e-09", "1.52e-09")
+    assert _close("5.05s", "5.05s") and not _close("5.05s", "5.07s") and _close("29", "30")
+    assert not shown_numbers.mismatches("delta_E~2e-14 status=ok", "x: status=ok delta_E=1.837e-14")
+    assert not shown_numbers.mismatches("delta_E~2e-14", "delta_E=1.9e-13")
+    assert shown_numbers.mismatches("delta_E~2e-14", "delta_E=2.1e-13")          # above the bound
+    assert shown_numbers.mismatches("delta_E~2e-14", "delta_E=nan")
+    assert shown_numbers.mismatches("status=ok", "status=diverged delta_E=1e-14")
+    assert shown_numbers.mismatches("events=2", "delta_E=1e-14")                 # key not printed
 
 
 def test_closed_stdout_is_not_a_traceback():
@@ -84,3 +89,35 @@ def test_closed_stdout_is_not_a_traceback():
     err = p.stderr.read().decode()
     p.wait()
     assert "Traceback" not in err and p.returncode == 141, err
+
+
+def _ci_run(tmp_path, failing: str) -> tuple[int, list[str]]:
+    """``.ci/run`` in a copy, with ``python`` a stand-in that logs its arguments and fails on
+    ``failing`` (``gate``, ``pytest`` or ``none``)."""
+    import shutil
+    import stat
+    import subprocess
+
+    (tmp_path / ".ci").mkdir(parents=True)
+    shutil.copy(os.path.join(ROOT, ".ci", "run"), tmp_path / ".ci" / "run")
+    bin_ = tmp_path / "bin"
+    bin_.mkdir()
+    log = tmp_path / "log"
+    for name, body in (("python", f'echo "$*" >> {log}\ncase "$*" in *{failing}*) exit 3;; esac\n'),
+                       ("chromium", "exit 0\n")):
+        f = bin_ / name
+        f.write_text("#!/bin/sh\n" + body)
+        f.chmod(f.stat().st_mode | stat.S_IEXEC)
+    env = dict(os.environ, PATH=f"{bin_}{os.pathsep}{os.environ['PATH']}")
+    p = subprocess.run(["bash", str(tmp_path / ".ci" / "run")], env=env, capture_output=True, text=True)
+    return p.returncode, log.read_text().splitlines()
+
+
+def test_ci_runs_the_tests_when_the_gate_fails(tmp_path):
+    """A gate failure does not hide the test results: both run, and CI fails if either failed."""
+    code, calls = _ci_run(tmp_path / "a", "gate")
+    assert code == 1 and any("harness gate" in c for c in calls) and "-m pytest -q" in calls[-1]
+    code, calls = _ci_run(tmp_path / "b", "pytest")
+    assert code == 1 and any("harness gate" in c for c in calls)
+    code, calls = _ci_run(tmp_path / "c", "none")
+    assert code == 0 and "-m pytest -q" in calls[-1]
