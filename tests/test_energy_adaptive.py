@@ -4,12 +4,12 @@ import math
 import numpy as np
 import pytest
 
-from harness import checking
 from harness.case import InputError, get_case
 from harness.simulate import run
 from solvers import make_solver
 from solvers.base import SettingsError
 from solvers.energy_adaptive import HermiteDense
+from closed_forms import Pendulum, oracle, rk4_replay
 from testmodels import BouncingBall, bounce_times
 
 
@@ -137,9 +137,22 @@ def test_no_step_size_accepted():
         run("oscillator", "rk4-energy", h=0.01)
 
 
-def test_delta_E_recomputed_from_columns():
-    # the reported delta_E is the oracle's on the solver's own steps
+def test_delta_E_against_hand_written_pendulum():
+    """The reported ``C`` and ``delta_E`` against an independent oracle: the pendulum's equations,
+    energies and rates ``Z_T'``, ``Z'`` written by hand (tests/closed_forms.py, no harness code),
+    integrated by a textbook RK4 on the run's own step times (the controller's choice, taken as
+    given).  Two RK4s on the same steps agree to round-off (measured 2e-12 relative in
+    ``delta_E``), so 1e-6 relative is far above any CPU's round-off and far below what a wrong
+    oracle or model does (seeded: ``C`` without ``Z`` is 4e3 times too large; the harness run with
+    a mass rate of 0.49 instead of 0.5 kg/s differs by 1.2e-2).  The controller's promise
+    ``delta_E <= eps`` is checked on the independent oracle too."""
     r = run("pendulum", "rk4-energy:eps=1e-3")
-    c = r.columns
-    assert r.t[-1] == pytest.approx(10.0)
-    assert checking.delta_E(c["C"], c["E"], c["Z_T"], c["Z"]) == pytest.approx(r.delta_E, rel=1e-12)
+    assert r.status == "ok" and r.t[-1] == pytest.approx(10.0)
+    pend = Pendulum()
+    ref = oracle(pend, r.step_t, rk4_replay(pend.F, r.step_t, [0.3, 0.0, 0.0, 0.0]))
+    assert ref["delta_E"] <= 1e-3
+    assert r.delta_E == pytest.approx(ref["delta_E"], rel=1e-6)
+    assert np.max(np.abs(r.step_C - ref["C"])) < 1e-6 * ref["max_abs_C"]
+    # the output columns (here the steps: output_dt is None) are the same oracle
+    assert np.max(np.abs(r.columns["C"] - ref["C"])) < 1e-6 * ref["max_abs_C"]
+    assert np.max(np.abs(r.columns["E"] - ref["E"])) < 1e-9 * np.max(np.abs(ref["E"]))

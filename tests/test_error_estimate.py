@@ -143,6 +143,20 @@ def test_adaptive_estimate_tightens_the_tolerances(monkeypatch):
     assert not 0.5 <= q_twin <= 2.0
 
 
+def oscillator_true_error(solver, **kw) -> float:
+    """``max |x - x_exact|`` of the oscillator run with ``solver`` and ``kw`` on its output points,
+    against the Bessel solution: the independent source of the ``err_est`` values below."""
+    case = get_case("oscillator")
+    r = run(case, solver, **kw)
+    x, _ = case.exact(case.resolve({}))(r.t)
+    return float(np.max(np.abs(r.q[:, 0] - x)))
+
+
+#: RK4's step-doubling estimate is (1 - 2^-4) of the true error on a smooth problem (measured at
+#: h = 0.01 on the oscillator: 0.93749); 1 % allows the next order's term and still rejects an
+#: estimate against h/4 (255/256, 6 % off) or at the same h (0)
+RK4_ESTIMATE = 15 / 16
+
 # -- events_agree, units ---------------------------------------------------------------------------
 class _R:
     def __init__(self, events, h=0.01):
@@ -186,14 +200,17 @@ def test_stepping_warning_is_the_same_on_both_backends():
 
 # -- CLI and gate ------------------------------------------------------------------------------------
 def test_cli_error_estimate_writes_the_keys(tmp_path, capsys):
+    """The CLI's err_est (line and summary.json) is RK4's step-doubling estimate of the run's true
+    error, which the Bessel solution gives (``RK4_ESTIMATE`` of it, to 1 %)."""
     from harness.cli import main
 
     out = tmp_path / "o"
     assert main(["run", "oscillator", "--h", "0.01", "--error-estimate", "--out", str(out)]) == 0
     line = capsys.readouterr().out.splitlines()[0]
-    assert "err_est=2.167e-05" in line and "events_agree=True" in line
     s = json.loads((out / "summary.json").read_text())
-    assert s["err_est"] == pytest.approx(2.167e-5, rel=1e-3) and s["events_agree"] is True
+    true = oscillator_true_error("rk4", h=0.01)
+    assert s["err_est"] == pytest.approx(RK4_ESTIMATE * true, rel=1e-2) and s["events_agree"] is True
+    assert f"err_est={s['err_est']:.3e}" in line and "events_agree=True" in line
     assert s["err_est_by_coord"] == {"x": {"value": s["err_est"], "unit": "m"}}
     assert s["err_est_refined_run"]["h"] == 0.005 and s["delta_E_ratio"] > 16
 
@@ -233,19 +250,27 @@ def test_gate_err_est_max(tmp_path):
 
     res = gate.evaluate(gate.load_config(_gate_file(tmp_path, 1e-4)))
     r = [x for x in res if x.quantity == "err_est"][0]
-    assert r.passed and r.measured == pytest.approx(2.167e-5, rel=1e-3)
+    # the gate measures RK4's estimate of the true error (Bessel solution): RK4_ESTIMATE of it
+    assert r.passed and r.measured == pytest.approx(
+        RK4_ESTIMATE * oscillator_true_error("rk4", h=0.01), rel=1e-2)
     res = gate.evaluate(gate.load_config(_gate_file(tmp_path, 1e-5)))       # twin: a bound below it
     assert not [x for x in res if x.quantity == "err_est"][0].passed
 
 
 def test_gate_err_est_max_adaptive(tmp_path):
-    """An adaptive check: compared on the case's grid (the gate's run has none), tolerances / 100."""
+    """An adaptive check: compared on the case's grid (the gate's run has none), tolerances / 100.
+
+    The finer run is far more accurate than the run, so the estimate is the run's true error on
+    the case's grid ``t = k h`` (Bessel solution) to 5 % (measured 1 %: the finer run's own error;
+    an estimate against tolerances / 10 is off by 9 %)."""
     from harness import gate
 
+    solver = "DOP853:rtol=1e-6:atol=1e-8"
     f = tmp_path / "gate.toml"
-    f.write_text('[[check]]\ncase = "oscillator"\nsolver = "DOP853:rtol=1e-6:atol=1e-8"\nerr_est_max = 1e-5\n')
+    f.write_text(f'[[check]]\ncase = "oscillator"\nsolver = "{solver}"\nerr_est_max = 1e-5\n')
     (r,) = [x for x in gate.evaluate(gate.load_config(f)) if x.quantity == "err_est"]
-    assert r.passed and r.measured == pytest.approx(1.507e-6, rel=1e-2)
+    true = oscillator_true_error(solver, output_dt=get_case("oscillator").h)
+    assert r.passed and r.measured == pytest.approx(true, rel=5e-2)
 
 
 @pytest.mark.parametrize("bound,extra,needle", [(-1, "", "must be > 0"),

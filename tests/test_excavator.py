@@ -4,7 +4,9 @@ Independent references: the spec's check values (static equilibrium, pad forces,
 energies, natural frequencies, initial accelerations and rates, to 4 significant digits), the
 Lagrange form of the same model (a second generator), the spec's RK4 ``delta_E`` table (2 digits),
 its amplitude ratios and the jumps of ``C`` at the breakpoints of example B, and RK4's linear
-theory (the 8.9 Hz horizontal mode is damped by ``|R(i w h)|`` per step).  Every oracle test has a
+theory (the 8.9 Hz horizontal mode is damped by ``|R(i w h)|`` per step), a second integrator
+family (Radau) for the lift-off times, and hand-written closed forms of the oscillator and the
+pendulum (tests/closed_forms.py) for the value of ``delta_K``.  Every oracle test has a
 seeded-failure twin.  Each run is made once per module (fixtures); the full ``h`` table and the
 normalisation study are ``slow``.
 """
@@ -22,6 +24,8 @@ from harness.mutation import seeded_setup
 from harness.simulate import run
 from solvers.rk4 import RK4
 from solvers.scipy_ivp import DOP853
+
+from closed_forms import Oscillator, Pendulum, oracle, rk4_replay
 
 G = 9.81
 #: the spec's tight solver
@@ -283,11 +287,24 @@ def lift_tight():
     return run("excavator", DOP853(rtol=1e-10, atol=1e-12), params=LIFT)
 
 
+#: the independent family for the switch times: implicit Runge-Kutta (Radau IIA, order 5)
+LIFT_RADAU = "Radau:rtol=1e-8:atol=1e-10"
+
+
 def test_lift_off_located_by_adaptive_solver(lift_tight):
+    """The rear pad opens and closes once, both switches located.  The times are checked against
+    an independent integrator family (implicit Radau IIA against explicit DOP853): measured
+    agreement 2e-11 s; 1e-8 s allows 500 times that and is below the error of DOP853 at rtol 1e-6
+    (7e-8 s, seeded).  The documented opening time (docs/cases/excavator.md, section 9: 1.23457 s)
+    is the Radau time to its 5 decimals."""
     r = lift_tight
     kinds = [(e["contact"], e["kind"], e["located"]) for e in r.events]
     assert kinds == [("pad_rear_z", "opening", True), ("pad_rear_z", "closing", True)]
-    assert r.events[0]["t"] == pytest.approx(1.23457, abs=1e-5)
+    radau = run("excavator", LIFT_RADAU, params=LIFT)
+    assert [(e["contact"], e["kind"]) for e in radau.events] == [k[:2] for k in kinds]
+    t_dop, t_radau = (np.array([e["t"] for e in x.events]) for x in (r, radau))
+    assert np.max(np.abs(t_dop - t_radau)) < 1e-8, t_dop - t_radau
+    assert abs(t_radau[0] - 1.23457) <= 5e-6
     assert np.min(r.columns["u_z_rear"]) < -1e-3        # the rear pad really lifts
     assert r.max_abs_C < 1e-6                            # shear springs in f: C stays continuous
 
@@ -322,24 +339,47 @@ def test_no_switch_in_the_examples(rk4):
 EPS = 1e-2
 
 
-def test_delta_K_separates_where_delta_E_does_not(rk4):
+def test_delta_K_separates_where_delta_E_does_not(rk4, tight):
     """delta_K = sup|C| / sup T_rel puts h = 0.005 below 1e-2 and h = 0.03 above it on A and on B
-    (breakpoint-aware); the paper's delta_E stays below 1e-5 on all four (its seeded twin)."""
+    (breakpoint-aware); the paper's delta_E stays below 1e-5 on all four (its seeded twin).
+
+    Its scale ``max|C| / delta_K`` is the peak kinetic energy of the generalized velocities of the
+    motion, which the tight DOP853 run (another solver family, its own grid) gives independently:
+    0.0794 J on A (the base vibration; ``T`` itself peaks at 2765 J), 16.8 J on B.  At h = 0.005
+    the RK4 run's scale agrees to 5e-3 (measured 5e-4 on A: a 8.9 Hz vibration sampled on 5 ms
+    against 2.5 ms); at h = 0.03 to 5e-2 (RK4 damps the 8.9 Hz mode: measured 0.8 % on A,
+    2.7 % on B).  Both bounds exclude a scale of ``T`` or ``T_rel + range V_s`` (167 J on A) by
+    orders of magnitude.  The value of delta_K itself is checked against closed forms in
+    test_delta_K_on_exact_systems."""
     for key5, key30 in ((("A", 0.005, False), ("A", 0.03, False)),
                         (("B", 0.005, True), ("B", 0.03, True))):
         assert rk4[key5].delta_K < EPS / 10 and rk4[key30].delta_K > 3 * EPS
         assert rk4[key5].delta_E < 1e-5 and rk4[key30].delta_E < 1e-5
-        r = rk4[key30]
-        assert r.delta_K == pytest.approx(r.max_abs_C / np.max(r.columns["T_rel"]))
+        sup_T_rel = np.max(tight[key5[0]].columns["T_rel"])
+        for key, rel in ((key5, 5e-3), (key30, 5e-2)):
+            r = rk4[key]
+            assert r.max_abs_C / r.delta_K == pytest.approx(sup_T_rel, rel=rel), key
 
 
 def test_delta_K_on_exact_systems():
-    """On the oscillator (all energy dynamic) delta_K equals delta_E to 1 %; on the pendulum (no
-    spring) it is finite."""
-    r = run("oscillator", RK4(), h=0.05)
-    assert r.delta_K == pytest.approx(r.delta_E, rel=0.02)
-    p = run("pendulum", RK4(), h=0.05)
-    assert math.isfinite(p.delta_K) and 0 < p.delta_K < 1e-4
+    """delta_K against an independent oracle: the oscillator's and the pendulum's equations, ``C``
+    and relative kinetic energy written by hand (tests/closed_forms.py: ``T_rel = m x'^2 / 2`` and
+    ``m l^2 theta'^2 / 2``, the degree-2 part of ``T``), integrated by a textbook RK4 on the same
+    steps.  The two RK4s agree to round-off (measured 3e-14 and 5e-10 relative in delta_K: the
+    pendulum's C is 1e-4 J against energies of 200 J), so 1e-6 relative is far above any CPU's
+    round-off; a scale of the whole ``T`` (the pendulum's pivot terms) or of ``T_rel + range V_s``
+    (the oscillator's spring) is off by 24 % and 100 %.  Besides: on the oscillator (all energy
+    dynamic) delta_K equals delta_E to 2 %; on the pendulum (no spring) it is finite."""
+    cases = (("oscillator", Oscillator(), [0.1, 0.0, 0.0, 0.0]),
+             ("pendulum", Pendulum(), [0.3, 0.0, 0.0, 0.0]))
+    runs = {}
+    for name, model, y0 in cases:
+        r = runs[name] = run(name, RK4(), h=0.05)
+        ref = oracle(model, r.step_t, rk4_replay(model.F, r.step_t, y0))
+        assert r.delta_K == pytest.approx(ref["delta_K"], rel=1e-6), name
+        assert np.max(r.columns["T_rel"]) == pytest.approx(np.max(ref["T_rel"]), rel=1e-6), name
+    assert runs["oscillator"].delta_K == pytest.approx(runs["oscillator"].delta_E, rel=0.02)
+    assert math.isfinite(runs["pendulum"].delta_K) and 0 < runs["pendulum"].delta_K < 1e-4
 
 
 # -- slow: the full table and the study ----------------------------------------------------------
