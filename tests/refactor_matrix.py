@@ -52,7 +52,7 @@ class Tolerance:
     ``Haswell`` and ``SkylakeX`` against the record (``spread`` below prints it); each bound is set
     well above what was seen, and far below what a change of the equations or a solver moves.
 
-    q_rtol: final state, relative to ``max(|q|, 1)`` per component.
+    q_rtol: final state, relative to ``max(|q|, 1)`` per component (SI units).
     delta_E_rtol: ``delta_E``, relative, on top of the absolute round-off floor ``DELTA_E_FLOOR``.
     t_event: times of located switches and of the stop [s]; switches recorded at step points and
         the step grid itself are exact.
@@ -71,17 +71,19 @@ class Tolerance:
 
 #: delta_E's own round-off: C is a sum of energies of size E, each rounded at every step
 DELTA_E_FLOOR = 1e-13
-#: fixed steps, explicit stages: seen 1.4e-16 in q at the end
-FIXED_STEP = Tolerance("fixed step", q_rtol=1e-11, delta_E_rtol=1e-9)
-#: implicit stages solved by Newton to its tolerance: round-off moves the last iterate (seen 9e-11
-#: on the crane, hht, 200 steps); a residual near the tolerance may take one iteration more
-NEWTON = Tolerance("Newton iterations", q_rtol=1e-8, delta_E_rtol=1e-6, count_rtol=0.01)
-#: error-controlled steps: round-off in the error estimate moves the step sizes (seen 6e-10 on the
-#: crane, RK45 at rtol 1e-6); an accept/reject decision at the threshold may flip
-ADAPTIVE = Tolerance("adaptive steps", q_rtol=1e-7, delta_E_rtol=1e-5, count_rtol=0.01)
+#: fixed steps, explicit stages: seen 4e-19 in q at the end (the crane), delta_E unmoved
+FIXED_STEP = Tolerance("fixed step", q_rtol=1e-12, delta_E_rtol=1e-9)
+#: implicit stages solved by Newton to its tolerance: round-off moves the last iterate (seen 4e-15
+#: in q and 3e-9 in delta_E on the crane, hht, 200 steps); a residual near the tolerance may take
+#: one iteration more
+NEWTON = Tolerance("Newton iterations", q_rtol=1e-10, delta_E_rtol=1e-6, count_rtol=0.01)
+#: error-controlled steps: round-off in the error estimate moves the step sizes (seen 2e-13 in q on
+#: the ball, DOP853; delta_E 3e-7 there, and 4e-4 relative where it is at the floor); an
+#: accept/reject decision at the threshold may flip
+ADAPTIVE = Tolerance("adaptive steps", q_rtol=1e-9, delta_E_rtol=1e-5, count_rtol=0.01)
 #: C sampled on a located switch, where a gated element is on or off by the sign of a gap at
-#: round-off: delta_E itself moves (seen 0.6 % on the bouncer, DOP853), the state does not
-GRAZING = Tolerance("C on a switch", q_rtol=1e-7, delta_E_rtol=0.05, count_rtol=0.01,
+#: round-off: delta_E itself moves (seen 0.6 % on the bouncer, DOP853), the state does not (1e-14)
+GRAZING = Tolerance("C on a switch", q_rtol=1e-9, delta_E_rtol=0.05, count_rtol=0.01,
                     event_margin=2)
 #: runs that overflow on purpose: the status, the message's text and the step of the overflow
 DIVERGING = Tolerance("diverging", q_rtol=np.inf, delta_E_rtol=np.inf, t_event=0.0,

@@ -232,3 +232,26 @@ def test_cache_is_pruned(code_cache, monkeypatch):
     for k in (1.0e4, 2.0e4, 3.0e4):
         compile_model(bouncer_model(k=k))
     assert len(list(code_cache.glob("problem_*.json"))) == 2
+
+
+def test_both_backends_solve_with_one_lapack():
+    """The interpreted and the compiled linear solve give the same bits: both call SciPy's
+    ``dgesv`` (numpy's own OpenBLAS build rounds otherwise on some CPUs: 66 of these 1600 systems
+    on an AVX-512 machine), and both call an exactly singular matrix singular."""
+    numba = pytest.importorskip("numba")
+    from harness.fast.linalg import make_solve_compiled, solve_interpreted
+
+    compiled = make_solve_compiled(numba.njit(cache=False))
+    rng = np.random.default_rng(25)
+    for n in (2, 3, 4, 6, 8, 10, 12, 16):
+        for _ in range(200):
+            A = rng.normal(size=(n, n))
+            A = A @ A.T + n * np.eye(n)
+            b = rng.normal(size=n)
+            x1, x2 = np.empty(n), np.empty(n)
+            assert solve_interpreted(A, b, x1) and compiled(A, b, x2)
+            assert np.array_equal(x1, x2)
+            assert np.allclose(A @ x1, b, rtol=1e-12, atol=1e-12)
+    S = np.array([[1.0, 2.0], [2.0, 4.0]])
+    assert not solve_interpreted(S, np.ones(2), np.empty(2))
+    assert not compiled(S, np.ones(2), np.empty(2))

@@ -1,14 +1,19 @@
 """The linear solve a step kernel calls (``fns.solve(A, b, x) -> bool``), one per backend.
 
-Both divide for one degree of freedom and call LAPACK's ``gesv`` (through ``numpy.linalg.solve``)
-otherwise; they differ in how a singular matrix is told: numpy raises ``LinAlgError``, which the
-interpreted form catches; numba's ``solve`` cannot be caught in compiled code, so the compiled form
-first runs Gaussian elimination with partial pivoting and calls ``A`` singular at an exactly zero
-(or non-finite) pivot, as ``gesv`` does.
+Both divide for one degree of freedom and call LAPACK's ``dgesv`` otherwise, **the same library's**:
+numba's ``np.linalg.solve`` calls SciPy's LAPACK (``scipy.linalg.cython_lapack``), so the interpreted
+form calls ``scipy.linalg.lapack.dgesv`` too.  numpy ships its own OpenBLAS build, whose kernels
+round differently from SciPy's on some CPUs (seen on an AVX-512 machine: 66 of 1600 random SPD
+systems of sizes 2-16 solved to other last bits), and the two backends would then not be each other's
+bit-identical twins.  They differ in how a singular matrix is told: ``dgesv`` returns ``info > 0``
+at an exactly zero pivot, which the interpreted form reads; numba's ``solve`` raises, which cannot be
+caught in compiled code, so the compiled form first runs Gaussian elimination with partial pivoting
+and calls ``A`` singular at an exactly zero (or non-finite) pivot, as ``dgesv`` does.
 """
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import lapack
 
 
 def _one_by_one(A, b, x) -> bool:
@@ -20,13 +25,13 @@ def _one_by_one(A, b, x) -> bool:
 
 
 def solve_interpreted(A, b, x) -> bool:
-    """``x <- A^-1 b``; False if ``A`` is singular (numpy's ``LinAlgError``)."""
+    """``x <- A^-1 b`` by SciPy's ``dgesv``; False if ``A`` is singular (an exactly zero pivot)."""
     if A.shape[0] == 1:
         return _one_by_one(A, b, x)
-    try:
-        x[:] = np.linalg.solve(A, b)
-    except np.linalg.LinAlgError:
+    _, _, s, info = lapack.dgesv(A, b)
+    if info != 0:
         return False
+    x[:] = s
     return True
 
 
