@@ -38,8 +38,6 @@ from .case import Case, InputError, get_case
 H_FACTOR = 0.5
 #: adaptive solvers: the second run's tolerance settings are ``TOL_FACTOR *`` the run's
 TOL_FACTOR = 0.01
-#: solver settings that are tolerances (scipy's ``rtol``, ``atol``; ``rk4-energy``'s ``eps``)
-TOLERANCE_SETTINGS = ("rtol", "atol", "eps")
 #: the smallest rtol ``solve_ivp`` honours (it raises a smaller one to this, with a warning)
 RTOL_FLOOR = 100 * np.finfo(float).eps
 #: a delta_E at or below this is at round-off: its ratio between two runs says nothing of the order
@@ -161,11 +159,12 @@ def refined_settings(solver, h) -> dict:
         if not slv.adaptive:
             return {"solver": slv.spec, "h": h * H_FACTOR, "what": f"h = {h * H_FACTOR:g} s",
                     "order": slv.order}
-        tight = {k: slv.settings[k] * TOL_FACTOR for k in TOLERANCE_SETTINGS
+        # the tolerances the solver declares (solvers.base.Param.tolerance)
+        tight = {k: slv.settings[k] * TOL_FACTOR for k in slv.tolerance_settings()
                  if isinstance(slv.settings.get(k), (int, float))}
         if not tight:
-            raise InputError(f"--error-estimate: adaptive solver {slv.name} has no tolerance setting "
-                             f"({', '.join(TOLERANCE_SETTINGS)}) to tighten")
+            raise InputError(f"--error-estimate: adaptive solver {slv.name} declares no tolerance "
+                             f"setting to tighten (Param(..., tolerance='relative'))")
         if "rtol" in tight and tight["rtol"] < RTOL_FLOOR:
             raise InputError(f"--error-estimate: {slv.name} rtol = {slv.settings['rtol']:g} / "
                              f"{1 / TOL_FACTOR:g} = {tight['rtol']:.3g} is below the {RTOL_FLOOR:.3g} "

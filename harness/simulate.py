@@ -539,16 +539,12 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
 
     case_obj = get_case(case)
     try:
-        overrides = {}
-        if rtol is not None:
-            overrides["rtol"] = rtol
-        if atol is not None:
-            overrides["atol"] = atol
         slv = make_solver(solver)
-        if overrides:
+        if rtol is not None or atol is not None:
             if not slv.adaptive:
                 raise InputError(f"--rtol/--atol apply to adaptive solvers; {slv.name} is fixed-step (use --h)")
-            slv = make_solver(slv.spec, **overrides)
+            # the solver's own relative / absolute tolerance settings (rk4-energy: rtol is eps)
+            slv = slv.with_tolerances(rtol, atol)
     except SettingsError as exc:
         raise InputError(str(exc)) from None
     if setup is None:

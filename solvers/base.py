@@ -50,12 +50,20 @@ from .errors import ConvergenceError, SettingsError, SingularMassMatrix  # noqa:
 
 @dataclass(frozen=True)
 class Param:
-    """A solver setting: default, a check returning an error text (or None), a docstring."""
+    """A solver setting: default, a check returning an error text (or None), a docstring, its type,
+    and its role as an error tolerance: ``tolerance="relative"`` (the one a sweep varies and the error
+    estimate tightens: scipy's ``rtol``, ``rk4-energy``'s ``eps``), ``"absolute"`` (scaled with it:
+    ``atol``) or ``""`` (not a tolerance)."""
 
     default: Any
     check: Callable[[Any], str | None] | None = None
     doc: str = ""
     kind: type = float
+    tolerance: str = ""
+
+
+#: the roles a setting can have as an error tolerance (:attr:`Param.tolerance`)
+TOLERANCE_ROLES = ("relative", "absolute")
 
 
 def in_range(lo, hi, lo_open=False, hi_open=False):
@@ -215,6 +223,46 @@ class Solver:
 
     def _validate(self):
         """Cross-setting checks of a subclass (raise SettingsError)."""
+
+    @classmethod
+    def tolerance_settings(cls) -> dict:
+        """``{setting: role}`` of the settings that are error tolerances (:attr:`Param.tolerance`).
+        A solver that declares none but has settings named ``rtol`` / ``atol`` gets those (the
+        ``solve_ivp`` convention)."""
+        roles = {k: p.tolerance for k, p in cls.params.items() if p.tolerance}
+        if not roles:
+            roles = {k: r for k, r in (("rtol", "relative"), ("atol", "absolute")) if k in cls.params}
+        return roles
+
+    def tolerance(self, role: str = "relative"):
+        """``(setting, value)`` of this solver's first tolerance of ``role``, or None."""
+        name = next((k for k, r in self.tolerance_settings().items() if r == role), None)
+        return None if name is None else (name, self.settings[name])
+
+    def sets_own_tolerance(self) -> bool:
+        """Whether the spec sets a tolerance setting away from its default."""
+        return any(self.settings[k] != self.params[k].default for k in self.tolerance_settings())
+
+    def with_tolerances(self, rtol: float | None = None, atol: float | None = None) -> "Solver":
+        """This solver with its relative tolerance(s) set to ``rtol`` and its absolute ones to
+        ``atol`` (None: unchanged).  A role the solver does not have is a :class:`SettingsError`."""
+        over = {}
+        roles = self.tolerance_settings()
+        for role, value, flag in (("relative", rtol, "rtol"), ("absolute", atol, "atol")):
+            if value is None:
+                continue
+            names = [k for k, r in roles.items() if r == role]
+            if not names:
+                have = ", ".join(f"{k} ({r})" for k, r in roles.items()) or "none"
+                raise SettingsError(f"solver {self.name!r} has no {role} tolerance for {flag} "
+                                    f"(its tolerance settings: {have})")
+            over.update({k: value for k in names})
+        return make_solver(self.spec, **over)
+
+    def scaled_tolerances(self, factor: float) -> "Solver":
+        """This solver with every tolerance setting multiplied by ``factor``."""
+        return make_solver(self.spec, **{k: self.settings[k] * factor
+                                         for k in self.tolerance_settings()})
 
     @property
     def spec(self) -> str:

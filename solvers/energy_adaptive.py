@@ -84,7 +84,8 @@ class RK4Energy(AdaptiveSolver):
     order = 4
     description = "RK4, step halved while delta_E > eps (the paper's energy control)"
     params = {
-        "eps": Param(1e-3, positive, "target of the run's energy measure (> 0)"),
+        "eps": Param(1e-3, positive, "target of the run's energy measure (> 0)",
+                     tolerance="relative"),
         "measure": Param("delta_E", _measure_check, "controlled measure: delta_E | delta_K", kind=str),
         "h0": Param(None, positive, "first trial step [s] (default: automatic)"),
         "h_min": Param(1e-10, positive, "smallest step [s]; below it the run fails"),

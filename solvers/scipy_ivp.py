@@ -14,8 +14,8 @@ from .base import AdaptiveSolver, Param, SegmentResult, positive, register
 
 class ScipyIVP(AdaptiveSolver):
     method = ""
-    params = {"rtol": Param(1e-8, positive, "relative tolerance"),
-              "atol": Param(1e-10, positive, "absolute tolerance"),
+    params = {"rtol": Param(1e-8, positive, "relative tolerance", tolerance="relative"),
+              "atol": Param(1e-10, positive, "absolute tolerance", tolerance="absolute"),
               "max_step": Param(np.inf, positive, "largest step [s]")}
 
     def _validate(self):

@@ -157,8 +157,8 @@ class SundialsSolver(AdaptiveSolver):
     """One segment = one SUNDIALS integration, stepped one internal step at a time."""
 
     implicit = True
-    params = {"rtol": Param(1e-8, _rtol, "relative tolerance"),
-              "atol": Param(1e-10, positive, "absolute tolerance"),
+    params = {"rtol": Param(1e-8, _rtol, "relative tolerance", tolerance="relative"),
+              "atol": Param(1e-10, positive, "absolute tolerance", tolerance="absolute"),
               "max_step": Param(math.inf, positive, "largest step [s]"),
               "first_step": Param(0.0, _nonneg, "first step of each segment [s] (0: estimated; CVODE "
                                                 "its own, IDA Hairer-Norsett-Wanner's)"),

@@ -325,3 +325,43 @@ def test_crane_contrast(cache):
     assert t.loc[0.03, "delta_E"] > 10 * t.loc[0.005, "delta_E"]
     assert t.loc[0.03, "amp_ratio"] < t.loc[0.005, "amp_ratio"]
     assert abs(t.loc[0.005, "amp_ratio"] - 1) < 1e-3
+
+
+# --- each solver's own tolerance settings (solvers.base.Param.tolerance) -----------------------------
+def test_sweep_varies_each_solvers_declared_tolerance(cache):
+    """rk4-energy's tolerance is ``eps`` (no rtol/atol; the sweep crashed on it with a KeyError):
+    the sweep varies it, and rk4-energy's own claim holds at each (delta_E <= eps, within a factor
+    30 of it: measured 0.34-0.35 eps); DOP853 gets rtol = tol and atol = atol_ratio * tol."""
+    sw = S.sweep("oscillator", ["rk4-energy", "DOP853"], tols=[1e-5, 1e-7], params={"t_end": 2.0},
+                 jobs=1, cache=cache, check=False)
+    t = sw.table
+    e, d = t[t.solver == "rk4-energy"], t[t.solver == "DOP853"]
+    assert list(e.tol) == [1e-5, 1e-7] and list(e.rtol) == [1e-5, 1e-7] and e.atol.isna().all()
+    assert all(e.status == "ok") and all(e.delta_E <= e.tol) and all(e.delta_E > e.tol / 30)
+    assert list(d.rtol) == [1e-5, 1e-7] and list(d.atol) == pytest.approx([1e-8, 1e-10])
+    one = S.sweep("oscillator", ["rk4-energy:eps=1e-6"], tols=[1e-5, 1e-7], params={"t_end": 2.0},
+                  jobs=1, cache=cache, check=False).table        # a spec with its own eps: one run
+    assert list(one.tol) == [1e-6]
+
+
+def test_cli_sweep_of_rk4_energy(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("HARNESS_CACHE", str(tmp_path / "cache"))
+    rc = cli_main(["sweep", "oscillator", "--solvers", "rk4-energy", "--tols", "1e-5,1e-6", "--jobs",
+                   "1", "--set", "t_end=2", "--out", str(tmp_path / "out"), "--quiet"])
+    assert rc == 0 and "Traceback" not in capsys.readouterr().err
+
+
+def test_solver_tolerance_roles():
+    """Declared roles, the solve_ivp naming convention as the fallback, and a role a solver lacks
+    as one SettingsError line."""
+    from solvers import make_solver
+    from solvers.base import SettingsError
+
+    assert make_solver("rk4-energy").tolerance_settings() == {"eps": "relative"}
+    assert make_solver("DOP853").tolerance_settings() == {"rtol": "relative", "atol": "absolute"}
+    assert make_solver("rk4").tolerance_settings() == {}
+    assert make_solver("rk4-energy").with_tolerances(1e-6).spec == "rk4-energy:eps=1e-06"
+    assert make_solver("Radau:rtol=1e-5").scaled_tolerances(0.01).spec == "Radau:rtol=1e-07:atol=1e-12"
+    with pytest.raises(SettingsError, match="no absolute tolerance for atol") as exc:
+        make_solver("rk4-energy").with_tolerances(atol=1e-9)
+    assert "\n" not in str(exc.value) and "eps (relative)" in str(exc.value)

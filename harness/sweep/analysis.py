@@ -123,8 +123,9 @@ def _row(case, p, task, res, ref, damp, omega, setup, dflt) -> dict:
     if task.tol is not None:
         from solvers import make_solver
 
-        s = make_solver(task.run.solver).settings
-        row["rtol"], row["atol"] = s.get("rtol", nan), s.get("atol", nan)
+        slv = make_solver(task.run.solver)
+        rel, abs_ = slv.tolerance("relative"), slv.tolerance("absolute")
+        row["rtol"], row["atol"] = (rel[1] if rel else nan), (abs_[1] if abs_ else nan)
     row["message"] = res.get("message", "")
     t, q = res.get("t"), res.get("q")
     finished = setup.problem.finished_statuses

@@ -231,10 +231,16 @@ def plan_sweep(case, solvers=None, hs=None, params: dict | None = None, tols=Non
     rows = []                                       # (solver, tol, label, RunSpec)
     for o in objs:
         if o.adaptive:
-            # a spec that sets its own rtol is one run; otherwise the tolerances are swept
-            own_tol = o.settings["rtol"] != o.params["rtol"].default
-            for tol in ([o.settings["rtol"]] if own_tol else tols):
-                spec = o.spec if own_tol else make_solver(o.spec, rtol=tol, atol=dflt.atol_ratio * tol).spec
+            # a spec that sets its own tolerance is one run; otherwise the tolerances are swept
+            # (the solver's relative tolerance = tol, its absolute one, if it has one, ratio * tol)
+            own_tol = o.sets_own_tolerance()
+            rel = o.tolerance("relative")
+            if rel is None:
+                raise InputError(f"sweep: adaptive solver {o.name!r} declares no relative tolerance "
+                                 f"to sweep (a setting Param(..., tolerance='relative'))")
+            for tol in ([rel[1]] if own_tol else tols):
+                spec = o.spec if own_tol else o.with_tolerances(
+                    tol, dflt.atol_ratio * tol if o.tolerance("absolute") else None).spec
                 rows.append((o.spec, tol, f"{o.spec} tol={tol:g}",
                              RunSpec.of(case_obj, spec, params, output_dt=adaptive_grid)))
         else:
