@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import os
 
-from .case import InputError
+from .errors import InputError
 
 #: fraction of the available memory a run may plan to use
 MEMORY_FRACTION = 0.5

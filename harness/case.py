@@ -14,9 +14,7 @@ from typing import Any, Callable
 import numpy as np
 from solvers.base import parse_number
 
-
-class InputError(ValueError):
-    """Bad input from a user (CLI or API): the message is one line, what is wrong and what is right."""
+from .errors import InputError  # noqa: F401 (harness.case.InputError: the name users know)
 
 
 @dataclass

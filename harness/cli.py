@@ -14,7 +14,8 @@ import threading
 
 from solvers.base import parse_number
 
-from .case import InputError, case_names, case_origin, get_case
+from .case import case_names, case_origin, get_case
+from .errors import BAD_INPUT, InputError, OutputError
 from .progress import Bar, wanted
 from .progress import add_arguments as add_progress_arguments
 
@@ -164,10 +165,6 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
 
 
 def main(argv=None, prog: str = "python -m harness") -> int:
-    from solvers.base import SettingsError
-
-    from .model import ModelError
-    from .outputs import OutputError
     from .processes import exit_code, handle_termination
 
     if threading.current_thread() is threading.main_thread():
@@ -183,7 +180,7 @@ def main(argv=None, prog: str = "python -m harness") -> int:
         if hasattr(args, "_func"):
             return int(args._func(args) or 0)
         return {"cases": cmd_cases, "solvers": cmd_solvers, "run": cmd_run}[args.command](args)
-    except (InputError, SettingsError, ModelError) as exc:
+    except BAD_INPUT as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except OutputError as exc:

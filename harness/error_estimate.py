@@ -32,7 +32,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import sympy as sp
 
-from .case import Case, InputError, get_case
+from .case import Case, get_case
+from .errors import InputError
 
 #: fixed-step solvers: the second run's step is ``H_FACTOR * h``
 H_FACTOR = 0.5

@@ -37,7 +37,8 @@ from pathlib import Path
 
 import tomllib
 
-from .case import InputError, get_case
+from .case import get_case
+from .errors import InputError
 from .runspec import RunSpec
 
 #: bound keys -> (quantity measured, kind): "max" means measured <= bound, "min" measured >= bound

@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from .case import InputError
+from .errors import BAD_INPUT, InputError
 from .gate import BOUNDS, Check, Result, _setting, evaluate, table_cells
 from .io import atomic_write_text, summary_json
 
@@ -56,15 +56,6 @@ def add_arguments(parser):
                         help="write the table as Markdown for a CI job summary (default: appended "
                              "to $GITHUB_STEP_SUMMARY when that is set)")
     parser.add_argument("--json", metavar="FILE", help="write the verdicts as JSON")
-
-
-def _bad_input_errors() -> tuple:
-    """Exceptions that mean a bad configuration (exit 2), not a failed check."""
-    from solvers.base import SettingsError
-
-    from .model import ModelError
-
-    return InputError, SettingsError, ModelError
 
 
 # ---------------------------------------------------------------------------------------------
@@ -173,7 +164,7 @@ def evaluate_check(check: Check, index: int = 0) -> CheckOutcome:
     t0 = time.perf_counter()
     try:
         res = evaluate([check], on_run=lambda c, h, r: runs.__setitem__(_setting(h), r))
-    except _bad_input_errors():
+    except BAD_INPUT:
         raise
     except Exception as exc:  # noqa: BLE001  (a crashed check is an <error>, not the end of CI)
         err = f"{type(exc).__name__}: {exc}".splitlines()[0]

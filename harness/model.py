@@ -23,6 +23,7 @@ from typing import Sequence
 import sympy as sp
 from sympy.core.function import AppliedUndef
 
+from .errors import ModelError  # noqa: F401 (harness.model.ModelError)
 from .laws import TimeLaw, as_law
 
 #: the time symbol usable in every expression [s]
@@ -33,8 +34,6 @@ G_ACC = 9.81
 MASS_FLOW_LAWS = ("paper", "comoving")
 
 
-class ModelError(ValueError):
-    """A model description that cannot be used (the message says what is wrong)."""
 
 
 @dataclass

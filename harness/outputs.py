@@ -37,7 +37,7 @@ import time
 from pathlib import Path
 from typing import Callable
 
-from .case import InputError
+from .errors import InputError, OutputError  # noqa: F401 (harness.outputs.OutputError)
 
 #: the ownership marker inside every output set
 MARKER = ".harness-output.json"
@@ -50,9 +50,6 @@ _LEGACY_SIBLING = r"\.{name}\.(?:[\w-]+\.tmp|old-(\d+))"
 _STALE_AGE_S = 86400.0
 
 
-class OutputError(Exception):
-    """Writing an output set failed (disk full, I/O error); the message names the path and the
-    cause, and the previous set is intact."""
 
 
 def _umask() -> int:

@@ -61,7 +61,7 @@ def _config_path(config):
 def pytest_collection_modifyitems(session, config, items):
     if not (config.getoption("harness_gate") or config.getini("harness_gate")):
         return
-    from .case import InputError
+    from .errors import InputError
     from .gate import load_config
 
     path = _config_path(config)

@@ -38,7 +38,8 @@ from solvers.errors import ConvergenceError, SingularMassMatrix
 from . import checking
 from . import budget
 from .blind_spots import stepping_warnings
-from .case import Case, InputError, Setup, get_case
+from .case import Case, Setup, get_case
+from .errors import InputError
 from .fast import skeleton
 from .fast.skeleton import LoopResult
 from .problem import Problem

@@ -29,7 +29,8 @@ from pathlib import Path
 import numpy as np
 
 from . import checking, quadrature
-from .case import Case, InputError, get_case
+from .case import Case, get_case
+from .errors import InputError
 from .trajectory_io import samples_for
 
 #: the quadrature limits the verdict when its error estimate is at least this fraction of max|C|

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .case import InputError
+from .errors import InputError
 
 #: file suffixes :func:`read_table` understands
 SUFFIXES = (".csv", ".npz", ".parquet")

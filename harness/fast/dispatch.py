@@ -54,7 +54,7 @@ def compiled_runner(problem, solver, backend: str, land_on_events: bool, h: floa
                     y0=None):
     """A :class:`CompiledRunner` if ``backend`` (``auto``/``python``/``numba``) selects the compiled
     loop for this run, else None.  ``numba`` where the compiled loop does not apply is bad input."""
-    from ..case import InputError
+    from ..errors import InputError
 
     if backend not in BACKENDS:
         raise InputError(f"backend={backend!r} is not one of {', '.join(BACKENDS)}")
@@ -96,7 +96,7 @@ def adaptive_evaluator(problem, backend: str):
     ``auto`` uses it only when the kernel is already in numba's disk cache (a solve_ivp run is
     rarely long enough to pay for the JIT); ``numba`` compiles it if needed.
     """
-    from ..case import InputError
+    from ..errors import InputError
 
     if backend not in BACKENDS:
         raise InputError(f"backend={backend!r} is not one of {', '.join(BACKENDS)}")

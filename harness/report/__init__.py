@@ -27,7 +27,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from ..case import InputError, case_names, get_case
+from ..case import case_names, get_case
+from ..errors import InputError
 from ..progress import add_arguments as add_progress_arguments
 from ..progress import wanted
 from .blocks import Context, Figure, Section, Table, slug

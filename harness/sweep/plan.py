@@ -7,7 +7,8 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 from .. import budget
-from ..case import InputError, SweepDefaults, case_key, get_case
+from ..case import SweepDefaults, case_key, get_case
+from ..errors import InputError
 from ..runspec import RunSpec
 from .analysis import Sweep, _column_order, _orders, _row
 from .execute import _warm
