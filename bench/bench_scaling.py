@@ -140,7 +140,7 @@ def compiled_ours(pr, y0, t_loop=0.2):
     except ImportError:
         return None, None
     from harness.fast import dispatch, skeleton
-    from solvers.base import make_solver
+    from solvers import make_solver
 
     solver = make_solver("rk4")
     t0 = clock()

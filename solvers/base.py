@@ -5,7 +5,7 @@ The contract, written once (as scipy's ``OdeSolver`` does):
 1. A solver is a small object made from validated settings: ``SolverClass(**settings)``.  Its class
    declares ``name``, ``order`` (of the coordinates, on smooth problems), ``adaptive``, ``implicit``,
    ``second_order`` and ``params`` (setting name -> :class:`Param`).  ``solvers.registry`` maps the
-   name a user types to the class; ``make_solver("hht:alpha=-0.1")`` parses a spec string.
+   name a user types to the class; ``solvers.make_solver("hht:alpha=-0.1")`` parses a spec string.
 2. A solver sees the problem only through an :class:`Evaluator` (built by :mod:`harness.simulate`),
    which applies the current segment's mode (law pieces, frozen contact states) and counts
    evaluations.  :class:`Evaluator` lists everything a solver may call; a solver never reaches past
@@ -257,12 +257,12 @@ class Solver:
                 raise SettingsError(f"solver {self.name!r} has no {role} tolerance for {flag} "
                                     f"(its tolerance settings: {have})")
             over.update({k: value for k in names})
-        return make_solver(self.spec, **over)
+        return type(self)(**{**self.settings, **over})
 
     def scaled_tolerances(self, factor: float) -> "Solver":
         """This solver with every tolerance setting multiplied by ``factor``."""
-        return make_solver(self.spec, **{k: self.settings[k] * factor
-                                         for k in self.tolerance_settings()})
+        return type(self)(**{**self.settings, **{k: self.settings[k] * factor
+                                                 for k in self.tolerance_settings()}})
 
     @property
     def spec(self) -> str:
@@ -441,26 +441,3 @@ def parse_value(text: str):
         return parse_number(text)
     except ValueError:
         return text
-
-
-def make_solver(spec: str | Solver, **overrides) -> Solver:
-    """A solver from a spec string ``NAME[:KEY=VALUE]...`` (or pass a solver through)."""
-    if isinstance(spec, Solver):
-        return spec
-    from . import load_all
-
-    load_all()
-    parts = [p for p in str(spec).split(":")]
-    name = parts[0].strip()
-    if name not in registry:
-        raise SettingsError(f"unknown solver {name!r} (valid: {', '.join(sorted(registry))})")
-    settings = {}
-    for p in parts[1:]:
-        if "=" not in p:
-            raise SettingsError(f"solver setting {p!r} in {spec!r} is not KEY=VALUE")
-        k, v = p.split("=", 1)
-        if k.strip() in settings:
-            raise SettingsError(f"solver setting {k.strip()!r} appears twice in {spec!r}; give it once")
-        settings[k.strip()] = parse_value(v.strip())
-    settings.update(overrides)
-    return registry[name](**settings)

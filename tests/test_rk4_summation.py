@@ -11,7 +11,8 @@ import pytest
 
 from harness.case import get_case
 from harness.simulate import run
-from solvers.base import SettingsError, make_solver
+from solvers import make_solver
+from solvers.base import SettingsError
 
 
 def test_plain_is_the_textbook_update():
