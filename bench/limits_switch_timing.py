@@ -3,7 +3,7 @@ error against a tight DOP853 run, the reference-free estimate beside it.
 
     python bench/limits_switch_timing.py [--h 0.005,0.0025,0.00125] [--reference SPEC] [--t-end T]
 
-Prints the Markdown table of docs/limits.md (``harness.blind_spots.switch_timing``) and the
+Prints the Markdown table of docs/limits.md (``harness.switch_timing.switch_timing``) and the
 reference's own numbers.  About 10 s on one core.
 """
 from __future__ import annotations
@@ -15,7 +15,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from harness.blind_spots import format_switch_timing, switch_timing  # noqa: E402
+from harness.switch_timing import format_switch_timing, switch_timing  # noqa: E402
 
 
 def main(argv=None):

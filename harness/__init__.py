@@ -3,17 +3,7 @@
 Nielsen's equations from energy expressions, interchangeable integrators, and the checking function
 ``C(t)`` (an energy and power balance that stays constant on a correct solution) with ``delta_E``.
 """
-__version__ = "0.1.0"
-
-
-def versions() -> dict:
-    """Versions of the harness and of its numerical dependencies."""
-    import numpy
-    import scipy
-    import sympy
-
-    return {"harness": __version__, "numpy": numpy.__version__, "scipy": scipy.__version__,
-            "sympy": sympy.__version__}
+from .version import __version__, versions  # noqa: F401
 
 
 def run(*args, **kwargs):

@@ -47,7 +47,7 @@ def generator_fingerprint() -> str:
     """Hash of the harness version and of the source files that shape the generated code."""
     global _GEN_HASH
     if _GEN_HASH is None:
-        from . import __version__
+        from .version import __version__
         from .fast.source import GENERATOR_VERSION
 
         here = Path(__file__).parent

@@ -8,12 +8,10 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import math
 import sys
 import threading
 
-from solvers.base import parse_number
-
+from .argtypes import parse_sets, positive_float  # noqa: F401 (harness.cli.parse_sets)
 from .case import case_names, case_origin, get_case
 from .errors import BAD_INPUT, InputError, OutputError
 from .progress import Bar, wanted
@@ -32,30 +30,6 @@ EXTERNAL = {
 class _Parser(argparse.ArgumentParser):
     def error(self, message):
         raise InputError(f"{self.prog}: {message}")
-
-
-def parse_sets(items) -> dict:
-    """``['k=v', ...]`` -> dict; a malformed item is bad input."""
-    out = {}
-    for it in items or []:
-        if "=" not in it:
-            raise InputError(f"--set {it!r} is not KEY=VALUE")
-        k, v = it.split("=", 1)
-        out[k.strip()] = v.strip()
-    return out
-
-
-def positive_float(name):
-    """argparse type: a finite number > 0."""
-    def conv(text):
-        try:
-            v = parse_number(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-        if not math.isfinite(v) or v <= 0:
-            raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
-        return v
-    return conv
 
 
 def _with_unit(case, key) -> str:

@@ -290,7 +290,7 @@ def junit_xml(rep: GateReport) -> str:
                           timestamp=_dt.datetime.now().isoformat(timespec="seconds"),
                           hostname=_x(platform.node()))
     props = ET.SubElement(suite, "properties")
-    from . import versions
+    from .version import versions
 
     for k, v in {"config": rep.config, **versions()}.items():
         ET.SubElement(props, "property", name=k, value=_x(v))
@@ -333,7 +333,7 @@ def markdown(rep: GateReport) -> str:
 
 def json_text(rep: GateReport) -> str:
     """The verdicts as JSON: counts, then one object per threshold (non-finite numbers as strings)."""
-    from . import versions
+    from .version import versions
 
     ths = rep.thresholds
     return summary_json({

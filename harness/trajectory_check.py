@@ -102,7 +102,7 @@ class CheckResult:
                              "Z": self.Z, "C": self.C})
 
     def summary(self) -> dict:
-        from . import versions
+        from .version import versions
 
         dt = np.diff(self.t)
         return {
@@ -455,7 +455,7 @@ def check(trajectory, case, params: dict | None = None, max_delta_E: float | Non
 
 # -- command line ------------------------------------------------------------------------------
 def add_arguments(p):
-    from .cli import positive_float
+    from .argtypes import positive_float
 
     p.add_argument("trajectory", help="CSV/.npz/.parquet: t, coordinates by name, <name>_dot, "
                                       "optional <name>_ddot (docs/check.md)")
@@ -484,7 +484,7 @@ def _writable(out: Path):
 
 
 def main(args) -> int:
-    from .cli import parse_sets
+    from .argtypes import parse_sets
     from .io import summary_json, write_files_atomically
 
     case = get_case(args.case)

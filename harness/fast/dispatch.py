@@ -7,6 +7,7 @@ import numpy as np
 
 from solvers.errors import SingularMassMatrix
 
+from ..evaluator import Evaluator
 from . import BACKENDS, compiled, postprocess
 
 #: estimated numba compile time [s] = JIT_BASE_S + JIT_PER_LINE_S * (lines of the generated module),
@@ -110,13 +111,7 @@ def adaptive_evaluator(problem, backend: str):
     return CompiledEvaluator(problem, compiled.load(problem))
 
 
-def _evaluator_class():
-    from ..simulate import Evaluator
-
-    return Evaluator
-
-
-class CompiledEvaluator(_evaluator_class()):
+class CompiledEvaluator(Evaluator):
     """:class:`harness.simulate.Evaluator` with ``F`` evaluated by the compiled kernel ``rhs_nb``
     (the same statements as the interpreted fused ``rhs``; everything else interpreted)."""
 

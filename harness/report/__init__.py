@@ -193,7 +193,7 @@ def _gate(ctx, enabled, checks):
 
 
 def _header(ctx, quick, cases, gate_html, wall) -> str:
-    from .. import versions
+    from ..version import versions
     from .html import esc
 
     v = versions()

@@ -2,7 +2,7 @@
 for plain and landed RK4 over ``h``, with the switch counts (the crane section)."""
 from __future__ import annotations
 
-from ..blind_spots import switch_timing
+from ..switch_timing import switch_timing
 from . import figures as F
 
 #: step sizes [s] of the figure (full report, quick report)

@@ -64,7 +64,7 @@ def format_table(sw: Sweep) -> str:
 
 
 def main(args) -> int:
-    from ..cli import parse_sets
+    from ..argtypes import parse_sets
 
     params = parse_sets(args.set)
     cache = False if args.no_cache else (args.cache or True)

@@ -150,7 +150,7 @@ class SweepPlan:
     def finish(self, results: dict, ref_runs: dict) -> "Sweep":
         import pandas as pd
 
-        from .. import versions
+        from ..version import versions
 
         case_obj, p, setup, dflt = self.case, self.p, self.setup, self.dflt
         refs = {g: prep.finish({w: r for (gg, w), r in ref_runs.items() if gg == g})

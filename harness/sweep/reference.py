@@ -61,7 +61,7 @@ def default_cache_dir() -> Path:
 
 def reference_key(case, p: dict, t_end: float, dt: float, check: bool) -> dict:
     """The cache key of a reference: everything its numbers depend on."""
-    from .. import __version__
+    from ..version import __version__
 
     return {"case": case.name, "params": {k: p[k] for k in sorted(p)}, "t_end": repr(float(t_end)),
             "dt": repr(float(dt)), "solver": REFERENCE_SOLVER, "check": CHECK_SOLVER if check else None,
