@@ -164,9 +164,9 @@ def test_reference_cache_entry_corrupt(tmp_path, capsys, kind):
         prep = prepare_reference(case, params, 1.0, 0.01, cache=tmp_path, check=False)
         if prep.ready is not None:
             return prep, prep.ready
-        from harness.sweep.reference import _tight_run
+        from harness.sweep.reference import tight_run
 
-        runs = {w: _tight_run(case, spec, prep.params, prep.t_end, prep.dt) for w, spec in prep.needed}
+        runs = {w: tight_run(case, spec, prep.params, prep.t_end, prep.dt) for w, spec in prep.needed}
         return prep, prep.finish(runs)
 
     _, clean = reference()

@@ -33,9 +33,8 @@ The package: :mod:`.plan` (inputs validated, reference grids, the run tasks), :m
 from .analysis import SWEEP_FILES, Sweep, check_out
 from .cli import add_arguments, format_table, main
 from .driver import sweep
-from .execute import _warm_case as warm_case
-from .execute import run_of_task, run_task, task_cost, tight_task
-from .plan import SweepPlan, Task, common_grid, defaults_for, parse_list, plan_sweep
+from .execute import Task, run_of_task, run_task, task_cost, tight_task, warm_case
+from .plan import SweepPlan, common_grid, defaults_for, parse_list, plan_sweep
 from .reference import (
                         CHECK_SOLVER,
                         REFERENCE_SOLVER,

@@ -106,7 +106,7 @@ def check_out(out) -> Path:
     return check_target(out, files=SWEEP_FILES, kind="sweep")
 
 
-def _row(case, p, task, res, ref, damp, omega, setup, dflt) -> dict:
+def table_row(case, p, task, res, ref, damp, omega, setup, dflt) -> dict:
     nan = math.nan
     h = task.run.h
     row = {"case": case.name, "solver": task.solver, "h": h if h is not None else nan,
@@ -166,7 +166,7 @@ def _floors(table, refs, setup):
     return agree + roff * scale, roff
 
 
-def _orders(table, objs, refs, setup):
+def fitted_orders(table, objs, refs, setup):
     import pandas as pd
 
     f_err, f_dE = _floors(table, refs, setup)
@@ -203,7 +203,7 @@ _FIRST = ["case", "solver", "h", "tol", "status", "delta_E", "delta_K", "max_abs
           "n_steps", "wall_s"]
 
 
-def _column_order(table):
+def column_order(table):
     first = [c for c in _FIRST if c in table.columns]
     return table[first + [c for c in table.columns if c not in first]]
 

@@ -3,9 +3,9 @@ from __future__ import annotations
 
 from ..progress import Bar
 from .analysis import Sweep, check_out
-from .execute import _map_dask, _map_local, _map_local_with_refs
+from .execute import map_dask, map_local, map_local_with_refs
 from .plan import plan_sweep
-from .reference import _tight_run
+from .reference import tight_run
 
 
 def sweep(case, solvers=None, hs=None, params: dict | None = None, tols=None, jobs: int | None = None,
@@ -47,15 +47,15 @@ def sweep(case, solvers=None, hs=None, params: dict | None = None, tols=None, jo
             for which, spec in prep.needed:
                 bar.log(f"reference: {spec} on {plan.case.name} (t_end = {prep.t_end:g} s, grid "
                         f"{prep.dt:g} s)" if which == "reference" else f"reference check: {spec}")
-                ref_runs[(g, which)] = _tight_run(plan.case, spec, prep.params, prep.t_end, prep.dt)
+                ref_runs[(g, which)] = tight_run(plan.case, spec, prep.params, prep.t_end, prep.dt)
         bar.total = len(plan.tasks)
         if executor == "dask":
-            results = _map_dask(plan.tasks, scheduler, bar)
+            results = map_dask(plan.tasks, scheduler, bar)
         else:
-            results = _map_local(plan.tasks, plan.jobs, bar)
+            results = map_local(plan.tasks, plan.jobs, bar)
     else:
         # one pool for the reference's tight runs and the grid: both cores busy from the start
-        results, ref_runs = _map_local_with_refs(plan, bar)
+        results, ref_runs = map_local_with_refs(plan, bar)
     sw = plan.finish(results, ref_runs)
     if out is not None:
         sw.write(out)

@@ -3,15 +3,27 @@ Dask cluster; where a task runs never changes a number."""
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..case import get_case
-from .reference import _tight_run
+from ..runspec import RunSpec
+from .reference import tight_run
 
-if TYPE_CHECKING:
-    from .plan import SweepPlan, Task
+
+
+@dataclass(frozen=True)
+class Task:
+    """One run of a sweep: its :class:`harness.runspec.RunSpec`, the solver as swept (``solver``,
+    without the swept tolerance), the tolerance ``tol`` of an adaptive run (None: fixed step),
+    its position ``index`` in the table and a ``label`` for progress lines."""
+
+    index: int
+    label: str
+    solver: str
+    tol: float | None
+    run: RunSpec
 
 
 def run_task(task: Task) -> dict:
@@ -26,7 +38,7 @@ def run_task(task: Task) -> dict:
 
 def run_of_task(task: Task):
     """The :class:`harness.simulate.Run` of a sweep task (exceptions propagate)."""
-    _warm_case(task.run.case, task.run.param_dict)
+    warm_case(task.run.case, task.run.param_dict)
     return task.run.run()
 
 
@@ -59,15 +71,15 @@ def task_result(task: Task, r) -> dict:
 _WARMED: set = set()
 
 
-def _warm_case(case: str, params) -> None:
-    """Once per process and problem: the lazily generated Jacobians (see :func:`_warm`), so that a
+def warm_case(case: str, params) -> None:
+    """Once per process and problem: the lazily generated Jacobians (see :func:`warm_jacobians`), so that a
     worker not forked from a warmed parent does not count code generation in a run's ``wall_s``."""
     case_obj = get_case(case)
     setup = case_obj.setup(params)
     key = id(setup.problem)
     if key not in _WARMED:
         _WARMED.add(key)
-        _warm(setup, [True])
+        warm_jacobians(setup, [True])
 
 
 def _expected_cost(task) -> float:
@@ -78,7 +90,7 @@ def _expected_cost(task) -> float:
     return 10.0 * task.tol ** (-1.0 / 8.0)
 
 
-def _map_local(tasks, jobs, progress):
+def map_local(tasks, jobs, progress):
     results = {}
     if jobs <= 1 or len(tasks) <= 1:
         for t in tasks:
@@ -103,7 +115,7 @@ def _map_local(tasks, jobs, progress):
     return results
 
 
-def _map_dask(tasks, scheduler, progress):
+def map_dask(tasks, scheduler, progress):
     from distributed import Client, as_completed
 
     own = not isinstance(scheduler, Client)
@@ -129,8 +141,8 @@ def _map_dask(tasks, scheduler, progress):
             client.close()
 
 
-def _map_local_with_refs(plan: SweepPlan, progress):
-    """The reference's tight runs and the grid's runs in one local process pool (the tight runs
+def map_local_with_refs(plan, progress):
+    """``plan``: a :class:`harness.sweep.plan.SweepPlan`.  The reference's tight runs and the grid's runs in one local process pool (the tight runs
     first: the longest), so that no core waits while the reference is computed."""
     from concurrent.futures import as_completed
 
@@ -165,7 +177,7 @@ def _on_grid(t, h):
     return np.abs(r - np.round(r)) < 1e-9 * np.maximum(1.0, r)
 
 
-def _warm(setup, objs):
+def warm_jacobians(setup, objs):
     """Generate the lazily compiled Jacobians in this process when a solver needs them, so that the
     forked workers inherit them (and no run's ``wall_s`` contains code generation)."""
     if objs:  # the reference's check solver (Radau) uses them too
@@ -185,5 +197,5 @@ def task_cost(task: Task, setup=None) -> float:
 
 def tight_task(case: str, spec: str, params, t_end: float, dt: float):
     """A reference's tight run in a worker (by case name): the :class:`harness.simulate.Run`."""
-    _warm_case(case, params)
-    return _tight_run(get_case(case), spec, params, t_end, dt)
+    warm_case(case, params)
+    return tight_run(get_case(case), spec, params, t_end, dt)

@@ -10,8 +10,8 @@ from .. import budget
 from ..case import SweepDefaults, case_key, get_case
 from ..errors import InputError
 from ..runspec import RunSpec
-from .analysis import Sweep, _column_order, _orders, _row
-from .execute import _warm
+from .analysis import Sweep, column_order, fitted_orders, table_row
+from .execute import Task, warm_jacobians
 from .reference import CHECK_SOLVER, REFERENCE_SOLVER, prepare_reference
 
 
@@ -87,19 +87,6 @@ def _validate(solvers, jobs, executor, scheduler):
     return objs
 
 
-@dataclass(frozen=True)
-class Task:
-    """One run of a sweep: its :class:`harness.runspec.RunSpec`, the solver as swept (``solver``,
-    without the swept tolerance), the tolerance ``tol`` of an adaptive run (None: fixed step),
-    its position ``index`` in the table and a ``label`` for progress lines."""
-
-    index: int
-    label: str
-    solver: str
-    tol: float | None
-    run: RunSpec
-
-
 @dataclass
 class SweepPlan:
     """A sweep before its runs: the validated inputs, the reference preparations per grid
@@ -161,10 +148,10 @@ class SweepPlan:
         for t in self.tasks:
             res = results[t.index]
             ref = ref_of_h.get(t.run.h, refs[adaptive_grid])
-            rows.append(_row(case_obj, p, t, res, ref, self.damp, self.omega, setup, dflt))
+            rows.append(table_row(case_obj, p, t, res, ref, self.damp, self.omega, setup, dflt))
         table = pd.DataFrame(rows)
-        orders = _orders(table, self.objs, refs, setup)
-        table = _column_order(table)
+        orders = fitted_orders(table, self.objs, refs, setup)
+        table = column_order(table)
         ref_info = {"grids": {repr(g): r.info for g, r in refs.items()},
                     "kind": next(iter(refs.values())).kind}
         first = next(iter(refs.values())).info
@@ -189,7 +176,7 @@ def plan_sweep(case, solvers=None, hs=None, params: dict | None = None, tols=Non
                land_on_events: bool = False) -> SweepPlan:
     """Validate the inputs of :func:`sweep` (same arguments), compile the model, prepare the
     references (exact, cached or still to run) and list the run tasks."""
-    from solvers import make_solver, unavailable
+    from solvers import unavailable
 
     case_obj = get_case(case)
     dflt = defaults_for(case_obj)
@@ -199,7 +186,7 @@ def plan_sweep(case, solvers=None, hs=None, params: dict | None = None, tols=Non
     params = {**dflt.params, **(params or {})}
     p = case_obj.resolve(params)
     setup = case_obj.setup(params)  # compiles the model once, before any worker is forked
-    _warm(setup, objs)
+    warm_jacobians(setup, objs)
     t_end = setup.t_end
     fixed = [o for o in objs if not o.adaptive]
     adaptive = [o for o in objs if o.adaptive]

@@ -107,7 +107,7 @@ def _exact_q(fn, t, n):
     return q
 
 
-def _tight_run(case, spec, params, t_end, dt):
+def tight_run(case, spec, params, t_end, dt):
     from ..simulate import run
 
     return run(case, spec, params=params, t_end=t_end, output_dt=dt)
@@ -143,7 +143,7 @@ def get_reference(case, params: dict, t_end: float, dt: float, cache=True, check
         if log:
             log(f"reference: {spec} on {case.name} (t_end = {t_end:g} s, grid {dt:g} s)"
                 if which == "reference" else f"reference check: {spec}")
-        runs[which] = _tight_run(case, spec, params, t_end, dt)
+        runs[which] = tight_run(case, spec, params, t_end, dt)
     return prep.finish(runs)
 
 
