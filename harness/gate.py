@@ -276,7 +276,7 @@ def _sweep_module():
 
 
 # ---------------------------------------------------------------------------------------------
-def _setting(h):
+def setting_label(h):
     return "adaptive" if h is None else f"h={h:g}"
 
 
@@ -319,7 +319,7 @@ def evaluate(checks: list[Check], progress=None, on_run=None) -> list[Result]:
         # a run without an expected status must end as the case intends (ok, or a declared stop)
         finished = get_case(c.case).setup(c.params or None).problem.finished_statuses
         for h, status, vals in rows:
-            base = dict(check=c.label, case=c.case, solver=c.solver, setting=_setting(h), status=status)
+            base = dict(check=c.label, case=c.case, solver=c.solver, setting=setting_label(h), status=status)
             if c.status is not None:
                 ok = status == c.status
                 out.append(Result(**base, quantity="status", kind="eq", bound=math.nan,
@@ -364,38 +364,3 @@ def format_table(results: list[Result]) -> str:
     w = [max(len(str(x)) for x in col) for col in zip(head, *rows)]
     line = lambda xs: "  ".join(str(x).ljust(n) for x, n in zip(xs, w)).rstrip()  # noqa: E731
     return "\n".join([line(head), line(["-" * n for n in w]), *map(line, rows)])
-
-
-# ---------------------------------------------------------------------------------------------
-def add_arguments(parser):
-    from . import gate_output
-    from .progress import add_arguments as add_progress_arguments
-
-    parser.add_argument("--config", metavar="FILE",
-                        help="TOML file with the thresholds (default: [tool.harness.gate] in pyproject.toml)")
-    add_progress_arguments(parser, quiet_help="print only the failures; no progress")
-    gate_output.add_arguments(parser)
-
-
-def main(args) -> int:
-    from . import gate_output
-    from .progress import wanted
-
-    paths = gate_output.targets(args)            # an unusable output path: exit 2 before any run
-    checks = load_config(args.config)
-    rep = gate_output.evaluate_all(checks, progress=wanted(args), config=args.config or "")
-    results = rep.results
-    failed = [r for r in results if not r.passed]
-    if not getattr(args, "quiet", False):
-        print(format_table(results))
-        print()
-    for line in gate_output.write(rep, paths):
-        print(line)
-    n = len(rep.thresholds)          # a run that did not finish: its row "status" is no threshold
-    if failed:
-        print(f"gate FAILED: {rep.count('failed')} failed, {rep.count('error')} errors of {n} "
-              f"thresholds ({rep.wall_s:.1f} s)")
-        print(format_table(failed))
-        return 1
-    print(f"gate passed: {n} thresholds in {len(checks)} checks ({rep.wall_s:.1f} s)")
-    return 0

@@ -38,8 +38,9 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from .errors import BAD_INPUT, InputError
-from .gate import BOUNDS, Check, Result, _setting, evaluate, table_cells
+from .gate import BOUNDS, Check, Result, setting_label, evaluate, table_cells
 from .io import atomic_write_text, summary_json
+from .verdict import delta_E_message
 
 #: bound (quantity, kind) -> its configuration key ("delta_E", "max") -> "delta_E_max"
 KEY_OF = {v: k for k, v in BOUNDS.items()}
@@ -112,8 +113,6 @@ class Threshold:
     @property
     def text(self) -> str:
         """The full failure or error text (the pytest item's message)."""
-        from .testing import delta_E_message
-
         o, r = self.outcome, self.result
         run = o.runs.get(r.setting)
         if o.error:
@@ -149,11 +148,11 @@ def planned(check: Check) -> list[tuple]:
     coarsest = max((h for h in check.hs if h is not None), default=None)
     for h in check.hs:
         if check.status is not None:
-            out.append((_setting(h), "status", "eq", math.nan))
+            out.append((setting_label(h), "status", "eq", math.nan))
         for qty, (kind, bound) in check.bounds.items():
             if qty == "order" and h == coarsest:
                 continue
-            out.append((_setting(h), qty, kind, bound))
+            out.append((setting_label(h), qty, kind, bound))
     return out
 
 
@@ -163,7 +162,7 @@ def evaluate_check(check: Check, index: int = 0) -> CheckOutcome:
     runs = {}
     t0 = time.perf_counter()
     try:
-        res = evaluate([check], on_run=lambda c, h, r: runs.__setitem__(_setting(h), r))
+        res = evaluate([check], on_run=lambda c, h, r: runs.__setitem__(setting_label(h), r))
     except BAD_INPUT:
         raise
     except Exception as exc:  # noqa: BLE001  (a crashed check is an <error>, not the end of CI)
