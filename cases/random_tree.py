@@ -8,8 +8,11 @@ Optionally the root is a **floating base** ``(y, z, phi)`` standing on two unila
 
 Masses [kg] and central inertias [kg m^2] follow laws that are constant, linear, piecewise linear
 or smooth, designed to stay above 40 % of their initial value on ``[0, T_DESIGN]``; a mass centre
-may move along the body's own ``y`` axis (a law ``c_<body>``).  Joints may carry springs and dampers,
-bodies an applied force ``(F_y cos(w t), F_z sin(w t))`` at the mass centre.
+may move along the body's own ``y`` axis (a law ``c_<body>``).  The shed mass leaves at rest
+(``mass_flow=paper``, the default: ``d(m v)/dt = F``), with the body (``comoving``: ``m dv/dt = F``),
+or each body's law is drawn (``mixed``, from a stream of its own: the tree is otherwise the same).
+Joints may carry springs and dampers, bodies an applied force ``(F_y cos(w t), F_z sin(w t))`` at
+the mass centre.
 
 Kinematics (ground frame ``y`` right, ``z`` up; ``R(th)`` the counter-clockwise rotation):
 ``O_k = O_p + R(th_p) a_k`` (revolute) or ``O_p + R(th_p) (a_k + s_k e(alpha_k))`` (prismatic),
@@ -38,6 +41,8 @@ T_DESIGN = 2.0
 #: the largest tree the case builds (bodies including the base); a seed alone draws 1..DRAWN_MAX
 MAX_BODIES = 20
 DRAWN_MAX = 6
+#: ``mass_flow`` of a tree: the model's law for every body, or ``mixed`` (drawn per body)
+MASS_FLOWS = ("paper", "comoving", "mixed")
 #: a tight adaptive solver under which a correct tree has delta_E far below 1e-7
 TIGHT_SOLVER = "DOP853:rtol=1e-10:atol=1e-10"
 
@@ -104,6 +109,7 @@ class BodySpec:
     rest: float = 0.0          # its rest value
     damping: float = 0.0       # joint damper [N m s/rad or N s/m]
     force: tuple | None = None  # (F_y, F_z, omega): applied force at G [N], [rad/s]
+    mass_flow: str = "paper"   # paper | comoving: where the shed mass goes
 
 
 @dataclass
@@ -139,6 +145,11 @@ class TreeSpec:
     def constant_mass(self) -> bool:
         return all(b.mass.kind == "constant" and (b.inertia is None or b.inertia.kind == "constant")
                    for b in self.bodies)
+
+    @property
+    def mass_flows(self) -> set:
+        """The mass-flow laws of the bodies (the base's mass is constant: it has none)."""
+        return {b.mass_flow for b in self.bodies}
 
     def params(self) -> dict:
         """The case parameters that rebuild this tree."""
@@ -187,7 +198,8 @@ def _motion_law(rng, joint, x0) -> LawSpec:
     return LawSpec("trapezoidal", x0, times=times, accels=(acc, 0.0, -acc, 0.0))
 
 
-def random_spec(seed: int, bodies: int = 0, base: str = "random", masses: str = "random") -> TreeSpec:
+def random_spec(seed: int, bodies: int = 0, base: str = "random", masses: str = "random",
+                mass_flow: str = "paper") -> TreeSpec:
     """The tree drawn from ``seed``.
 
     Parameters
@@ -196,7 +208,11 @@ def random_spec(seed: int, bodies: int = 0, base: str = "random", masses: str = 
     bodies : number of bodies including the base (1..MAX_BODIES); 0 draws it (1..DRAWN_MAX).
     base : ``random`` (30 % of the trees), ``yes`` or ``no``: a floating base as the root.
     masses : ``random`` or ``constant`` (every mass and inertia constant; offsets may still move).
+    mass_flow : ``paper``, ``comoving`` (every body) or ``mixed`` (each body's drawn, 50 %, from
+        ``default_rng([seed, 13])``: the other numbers are those of the same seed under ``paper``).
     """
+    if mass_flow not in MASS_FLOWS:
+        raise InputError(f"random-tree: mass_flow={mass_flow!r} is not one of {', '.join(MASS_FLOWS)}")
     rng = np.random.default_rng([int(seed), 7])
     n = int(bodies) if bodies else int(rng.integers(1, DRAWN_MAX + 1))
     has_base = {"yes": True, "no": False}.get(base, bool(rng.random() < 0.3))
@@ -262,6 +278,10 @@ def random_spec(seed: int, bodies: int = 0, base: str = "random", masses: str = 
                       qd0=tuple(float(v) for v in rng.uniform(-0.2, 0.2, 3)))
     if not has_base and not any(b.free for b in specs):
         specs[0].free, specs[0].motion = True, None
+    frng = np.random.default_rng([int(seed), 13])
+    for b in specs:
+        b.mass_flow = (("comoving" if frng.random() < 0.5 else "paper") if mass_flow == "mixed"
+                       else mass_flow)
     opts = {}
     if bodies:
         opts["bodies"] = int(bodies)
@@ -269,6 +289,8 @@ def random_spec(seed: int, bodies: int = 0, base: str = "random", masses: str = 
         opts["base"] = base
     if masses != "random":
         opts["masses"] = masses
+    if mass_flow != "paper":
+        opts["mass_flow"] = mass_flow
     return TreeSpec(int(seed), specs, bs, opts)
 
 
@@ -370,10 +392,13 @@ def build_model(spec: TreeSpec, order: int = 0, offset_frame: str = "body") -> M
         if b.force is not None:
             Fy, Fz, w = b.force
             m.add_point_force(f"F_{b.name}", G, (Fy * sp.cos(w * t), Fz * sp.sin(w * t)))
+    # comoving bodies say so; the others (and the base, of constant mass) keep the model's paper
+    # law, so that a paper tree is the same model (and code-cache key) as before mass_flow existed
+    flows = {b.name: b.mass_flow for b in spec.bodies if b.mass_flow != "paper"}
     order_b = ([0] if spec.base is not None else []) + [i + (spec.base is not None) for i in bperm]
     for i in order_b:
         name, mass, G, inertia, th = bodies_out[i]
-        m.add_body(name, mass, G, inertia=inertia, angle=th)
+        m.add_body(name, mass, G, inertia=inertia, angle=th, mass_flow=flows.get(name))
     return m
 
 
@@ -385,9 +410,9 @@ class RandomTree(Case):
     in_report = False  # a generator of models: the mutation matrix reports on its trees
     description = (f"random planar body tree from a seed: 1-{MAX_BODIES} bodies, revolute/prismatic joints free or "
                    "prescribed, varying masses, moving mass centres, optional floating base on pads")
-    params = {"seed": 0, "bodies": 0, "base": "random", "masses": "random", "order": 0,
-              "offset_frame": "body", "t_end": T_DESIGN}
-    choices = {"base": ("random", "yes", "no"), "masses": ("random", "constant"),
+    params = {"seed": 0, "bodies": 0, "base": "random", "masses": "random", "mass_flow": "paper",
+              "order": 0, "offset_frame": "body", "t_end": T_DESIGN}
+    choices = {"base": ("random", "yes", "no"), "masses": ("random", "constant"), "mass_flow": MASS_FLOWS,
                "offset_frame": ("body", "parent", "transposed")}
     param_info = {
         "seed": ("", "seed of the tree: every body, joint, law and initial value is drawn from it"),
@@ -397,6 +422,8 @@ class RandomTree(Case):
                      "the trees)"),
         "masses": ("", "random | constant: mass and inertia laws drawn, or all constant (mass "
                        "centres may still move)"),
+        "mass_flow": ("", "paper | comoving | mixed: the shed mass leaves at rest (d(m v)/dt = F), "
+                          "with the body (m dv/dt = F), or each body's law drawn"),
         "order": ("", "0: bodies and coordinates listed as generated; other: seed of a permutation "
                       "of the listing (same machine)"),
         "offset_frame": ("", "body | parent | transposed: frame of the mass-centre offset; parent and "
@@ -418,7 +445,7 @@ class RandomTree(Case):
                              f"(<= {5 * T_DESIGN:g} s)")
 
     def spec(self, p) -> TreeSpec:
-        return random_spec(p["seed"], p["bodies"], p["base"], p["masses"])
+        return random_spec(p["seed"], p["bodies"], p["base"], p["masses"], p["mass_flow"])
 
     def build_model(self, p):
         return build_model(self.spec(p), order=p["order"], offset_frame=p["offset_frame"])
@@ -429,10 +456,12 @@ class RandomTree(Case):
 
 
 def tree_specs(max_bodies: int = DRAWN_MAX, base: str = "random", masses: str = "random",
-               min_bodies: int = 1):
-    """A hypothesis strategy of :class:`TreeSpec`: a body count in ``min_bodies..max_bodies`` and a
-    seed, so that a failing example prints the seed and the command that rebuilds the tree."""
+               min_bodies: int = 1, mass_flow=("paper", "comoving", "mixed")):
+    """A hypothesis strategy of :class:`TreeSpec`: a body count in ``min_bodies..max_bodies``, a
+    seed and a mass-flow law (one of ``mass_flow``), so that a failing example prints the seed and
+    the command that rebuilds the tree."""
     from hypothesis import strategies as st
 
+    flows = (mass_flow,) if isinstance(mass_flow, str) else tuple(mass_flow)
     return st.builds(random_spec, seed=st.integers(0, 2**31 - 1), bodies=st.integers(min_bodies, max_bodies),
-                     base=st.just(base), masses=st.just(masses))
+                     base=st.just(base), masses=st.just(masses), mass_flow=st.sampled_from(flows))

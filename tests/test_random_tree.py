@@ -7,16 +7,26 @@ Each property is checked against something independent of the generator under te
 * for constant-mass trees, ``M`` and ``r`` agree with ``sympy.physics.mechanics`` (tests/tree_mechanics.py,
   built from the tree's numbers only);
 * ``C`` and the trajectory do not depend on the order in which bodies and coordinates are listed;
+* under the ``comoving`` mass-flow law (``m dv/dt = F``) ``q''`` is the paper law's with the comoving
+  bodies' mass and inertia rates set to zero (the harness adds the law as a force instead);
 * ``delta_E`` falls with the step size at the solver's declared order: RK4's 4 and the Newmark
   family's 2 (1 for ``newmark-damped``); step sizes scaled by the tree's spectral radius, the order
   from a two-term expansion fit (see :func:`observed_order`).
 
-Each has a seeded-failure twin (a mutated equation, model or listing that the same check rejects).
-Profiles: the default (fast) runs a few trees per property inside the default suite; the
-``slow`` tests (``pytest -m slow tests/test_random_tree.py``) run the same checks on many more
-(``RANDOM_TREE_SLOW_EXAMPLES``, default 500 trees for the delta_E bound, a fifth of that for
-Nielsen = Lagrange and a tenth for each of the others).
-A failing example prints ``TreeSpec(seed=..., ...; rebuild: python -m harness run random-tree --set seed=...)``.
+Each has a seeded-failure twin (a mutated equation, model, mass-flow law or listing that the same
+check rejects).
+
+Profiles: the default (fast) checks the ``delta_E`` bound on the 32 explicit trees of
+:data:`FAST_TREES` (seeds 1000-1031: 1-8 bodies, the ``paper``, ``comoving`` and per-body ``mixed``
+mass-flow laws, floating bases on pads, prescribed joints; :func:`test_fast_trees_cover_the_class`
+says what the set must span), Nielsen = Lagrange on 16 of them, the listing order on 8 others, the
+comoving law's second derivation on those of the 8 with comoving bodies and the costlier properties on
+a few (measured 45-50 s of CPU for the file with an empty code cache, 32-39 s with a warm one, on 2
+shared cores).  The ``slow`` tests (``pytest -m slow tests/test_random_tree.py``) run the same
+checks on hypothesis-drawn trees of all three mass-flow laws (``RANDOM_TREE_SLOW_EXAMPLES``, default
+500 trees of 1-8 bodies for the delta_E bound, a fifth of that for Nielsen = Lagrange and a tenth for
+each of the others).
+A failing tree prints ``TreeSpec(seed=..., ...; rebuild: python -m harness run random-tree --set seed=...)``.
 """
 from __future__ import annotations
 
@@ -38,7 +48,8 @@ from harness.nielsen import derive  # noqa: E402
 from harness.orders import FLOOR_FACTOR, fit_expansion_order  # noqa: E402
 from harness.problem import compile_model  # noqa: E402
 from harness.simulate import run  # noqa: E402
-from solvers.base import StepState, make_solver  # noqa: E402
+from solvers import make_solver  # noqa: E402
+from solvers.base import StepState  # noqa: E402
 from solvers.rk4 import RK4  # noqa: E402
 
 #: the bound on delta_E of a correct tree under TIGHT_SOLVER (the issue's 1e-7)
@@ -64,12 +75,16 @@ MAX_FLOOR = 1e-12
 #: order 1 there)
 PRE_ASYMPTOTIC = 0.25
 
+#: the fixed-step runs here are interpreted: ``backend="auto"`` JIT-compiles a tree's loop (about
+#: 5 s of CPU a tree) when 5 timed RHS calls predict a longer interpreted run, which a loaded
+#: machine's wall clock does (the compiled loop's equality with the interpreted one is
+#: tests/test_fast.py's)
+FIXED_STEP_BACKEND = "python"
+
 SLOW_N = int(os.environ.get("RANDOM_TREE_SLOW_EXAMPLES", "500"))
 _common = dict(deadline=None, database=None, print_blob=True,
                suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
-settings.register_profile("random-tree-fast", max_examples=3, derandomize=True, **_common)
 settings.register_profile("random-tree-slow", max_examples=SLOW_N, **_common)
-FAST = settings(settings.get_profile("random-tree-fast"))
 
 
 def slow(n=None):
@@ -78,6 +93,40 @@ def slow(n=None):
 
 CASE = get_case("random-tree")
 
+#: the largest tree of the fast set and of the slow profile's delta_E, Lagrange and listing checks
+TREE_BODIES = 8
+#: the fast profile's trees: explicit seeds, the same trees on every run and hypothesis version
+#: (derandomized draws start from the smallest example: seed 0 with one body).  Tree ``k``: seed
+#: ``1000 + k``, ``1 + k % 8`` bodies, mass flow paper / comoving / mixed by ``k % 3``, a floating
+#: base on two pads (unilateral contacts) when ``k % 5`` is 2 or 4 (a one-body tree with a base has
+#: two bodies); the rest (joint kinds, prescribed motions, mass laws) is drawn from the seed.
+FAST_FLOWS = ("paper", "comoving", "mixed")
+FAST_TREES = [random_spec(1000 + k, 1 + k % TREE_BODIES, base="yes" if k % 5 in (2, 4) else "no",
+                          mass_flow=FAST_FLOWS[k % 3]) for k in range(32)]
+#: Nielsen = Lagrange on one half of the set (every body count twice), the listing order (a second
+#: model and two runs a tree) on the first eight of the other half (every body count once)
+_HALF = [(k % TREE_BODIES + k // TREE_BODIES) % 2 for k in range(len(FAST_TREES))]
+LAGRANGE_TREES = [s for s, h in zip(FAST_TREES, _HALF) if h == 0]
+ORDER_TREES = [s for s, h in zip(FAST_TREES, _HALF) if h == 1][:TREE_BODIES]
+#: the comoving law derived a second way (check_mass_flow) on the comoving and mixed trees of those
+MASS_FLOW_TREES = [s for s in ORDER_TREES if s.mass_flows != {"paper"}]
+#: the convergence ladders (dozens of runs a tree) on the set's small trees without a base: RK4 on
+#: the first two, one tree for each Newmark-family scheme on the next five
+_SMALL = [s for s in FAST_TREES if s.base is None and s.n_bodies <= 3]
+RK4_TREES = _SMALL[:2]
+NEWMARK_TREES = list(zip(_SMALL[2:], NEWMARK_FAMILY))
+#: constant-mass trees for sympy.physics.mechanics (costly: about 1.3 s a tree)
+MECHANICS_TREES = [random_spec(1040, 2, masses="constant"), random_spec(1041, 3, masses="constant")]
+
+
+def _id(spec):
+    flow = spec.options.get("mass_flow", "paper")
+    return f"s{spec.seed}-{spec.n_bodies}b{'-base' if spec.base is not None else ''}-{flow}"
+
+
+def _varying(b):
+    return b.mass.kind != "constant" or (b.inertia is not None and b.inertia.kind != "constant")
+
 
 def _setup(spec, **extra):
     return CASE.setup({**spec.params(), **extra})
@@ -85,8 +134,8 @@ def _setup(spec, **extra):
 
 # ---------------------------------------------------------------------------------------------
 # properties (plain functions; the fast and slow tests call them)
-def check_delta_E(spec):
-    su = _setup(spec)
+def check_delta_E(spec, setup=None):
+    su = setup or _setup(spec)
     r = run(CASE, TIGHT_SOLVER, setup=su)
     assert r.status == "ok", f"{spec}: {r.summary_line()}"
     assert r.delta_E < DELTA_E_BOUND, f"{spec}: delta_E = {r.delta_E:.3e} >= {DELTA_E_BOUND:g}"
@@ -112,6 +161,33 @@ def check_nielsen_lagrange(spec, nielsen_problem=None):
     return d
 
 
+def check_mass_flow(spec, problem=None):
+    """The comoving law, derived a second way: ``m dv/dt = F`` is ``d(m v)/dt = F`` with the body's
+    mass and inertia rates ``m', j'`` set to zero, so the accelerations of ``problem`` (default: the
+    tree's) equal those of the same tree under the paper law with the rates of its comoving bodies'
+    mass and inertia laws zeroed in ``r`` (the harness adds the comoving law as a generalized force
+    ``m' (dG/dq)^T v + j' (dth/dq) w`` instead, which the checking function and Lagrange's form
+    share with the equations of motion: neither of them can see an error in it)."""
+    import dataclasses
+
+    from harness import nielsen
+
+    pn = problem or _setup(spec).problem
+    comoving = {b.name for b in spec.bodies if b.mass_flow == "comoving"}
+    paper = dataclasses.replace(spec, bodies=[dataclasses.replace(b, mass_flow="paper") for b in spec.bodies])
+    mp = build_model(paper)
+    eq = derive(mp)
+    zero = {sd: 0 for ls, sd in zip(mp.laws, eq.S.law_d)
+            if ls.name in {f"{k}_{nm}" for nm in comoving for k in ("m", "j")}}
+    fields = {f.name: getattr(eq, f.name) for f in dataclasses.fields(nielsen.Equations)}
+    pz = compile_equations(mp, nielsen.Equations(**{**fields, "r": [ri.xreplace(zero) for ri in eq.r]}))
+    rng = np.random.default_rng(spec.seed)
+    q0 = [initial_state(spec)[nm][0] for nm in pn.names]
+    d = accel_difference(pn, pz, random_states(pn, q0, 2.0, 6, rng))
+    assert d < FORM_TOL, f"{spec}: mass flow: q'' differs from the paper law's without m', j' by {d:.3e} (relative)"
+    return d
+
+
 def check_mechanics(spec, problem=None):
     from tree_mechanics import compare_with_problem
 
@@ -123,7 +199,7 @@ def check_mechanics(spec, problem=None):
 
 def _run_listing(spec, order, t_end=1.0, h=0.002):
     su = _setup(spec, order=order)
-    return run(CASE, "rk4", h=h, t_end=t_end, setup=su)
+    return run(CASE, "rk4", h=h, t_end=t_end, setup=su, backend=FIXED_STEP_BACKEND)
 
 
 def check_order_invariance(spec, order=5):
@@ -165,7 +241,8 @@ def delta_E_ladder(spec, problem=None, t_end=0.5, guard=FLOOR_FACTOR * ROUNDOFF_
     for k in range(2 * halvings + 1):
         h = t_end / math.ceil(t_end * rho * 2 ** (k / 2) / rho_h0)
         hs.append(h)
-        ds.append(run(CASE, solver, h=h, t_end=t_end, setup=su, breakpoint_aware=True).delta_E)
+        ds.append(run(CASE, solver, h=h, t_end=t_end, setup=su, breakpoint_aware=True,
+                      backend=FIXED_STEP_BACKEND).delta_E)
         if not ds[-1] >= guard or (k >= 4 and not ds[-1] < ds[-5] / 2):
             break
     return np.array(hs), np.array(ds)
@@ -260,38 +337,68 @@ def test_case_registered_and_cli_params():
 
 # ---------------------------------------------------------------------------------------------
 # fast profile (default suite)
-@FAST
-@given(tree_specs(max_bodies=4))
+def test_fast_trees_cover_the_class():
+    """What the fast set spans: 1-8 bodies; varying masses under both mass-flow laws, and trees with
+    both laws; floating bases (contacts); prescribed joints of both kinds and both motion laws; every
+    mass law, moving mass centres, particles; each property's subset is spread over it too."""
+    T = FAST_TREES
+    assert len({repr(s) for s in T}) == len(T) >= 25
+    assert {s.n_bodies for s in T} == set(range(1, TREE_BODIES + 1))
+    for flow in ("paper", "comoving"):
+        n = sum(any(b.mass_flow == flow and _varying(b) for b in s.bodies) for s in T)
+        assert n >= 10, f"{n} trees with a varying mass under {flow}"
+    assert sum(s.mass_flows == {"paper", "comoving"} for s in T) >= 5
+    assert sum(s.base is not None for s in T) >= 10
+    assert sum(any(not b.free for b in s.bodies) for s in T) >= 16
+    bodies = [b for s in T for b in s.bodies]
+    assert {(b.joint, b.free) for b in bodies} == {(j, f) for j in ("revolute", "prismatic") for f in (True, False)}
+    assert {b.motion.kind for b in bodies if not b.free} == {"smooth", "trapezoidal"}
+    assert {b.mass.kind for b in bodies} == {"constant", "linear", "piecewise", "smooth"}
+    assert any(b.offset_motion is not None for b in bodies) and any(b.inertia is None for b in bodies)
+    assert not {repr(s) for s in LAGRANGE_TREES} & {repr(s) for s in ORDER_TREES}
+    for sub in (LAGRANGE_TREES, ORDER_TREES):
+        assert {s.n_bodies for s in sub} == set(range(1, TREE_BODIES + 1))
+        assert {s.options.get("mass_flow", "paper") for s in sub} == set(FAST_FLOWS)
+        assert sum(s.base is not None for s in sub) >= 3
+    assert len(MASS_FLOW_TREES) >= 5 and {s.options["mass_flow"] for s in MASS_FLOW_TREES} == {"comoving", "mixed"}
+    assert sum(any(b.mass_flow == "comoving" and _varying(b) for b in s.bodies) for s in MASS_FLOW_TREES) >= 4
+    assert len(RK4_TREES) == 2 and [sol for _, sol in NEWMARK_TREES] == list(NEWMARK_FAMILY)
+    assert {s.options.get("mass_flow", "paper") for s in RK4_TREES + [s for s, _ in NEWMARK_TREES]} == set(FAST_FLOWS)
+
+
+@pytest.mark.parametrize("spec", FAST_TREES, ids=_id)
 def test_delta_E_below_bound(spec):
-    check_delta_E(spec)
+    r = check_delta_E(spec)
+    # what the set is for, not a property: its floating bases do switch contact within the run
+    assert spec.base is None or r.events, f"{spec}: no contact switch (the fast set should exercise contacts)"
 
 
-@FAST
-@given(tree_specs(max_bodies=4))
+@pytest.mark.parametrize("spec", LAGRANGE_TREES, ids=_id)
 def test_nielsen_equals_lagrange(spec):
     check_nielsen_lagrange(spec)
 
 
-@settings(FAST, max_examples=2)
-@given(tree_specs(max_bodies=3, masses="constant"))
-def test_constant_mass_matches_sympy_mechanics(spec):
-    check_mechanics(spec)
-
-
-@settings(FAST, max_examples=2)
-@given(tree_specs(max_bodies=4))
+@pytest.mark.parametrize("spec", ORDER_TREES, ids=_id)
 def test_C_invariant_to_body_order(spec):
     check_order_invariance(spec)
 
 
-@settings(FAST, max_examples=2)
-@given(tree_specs(max_bodies=3, base="no"))
+@pytest.mark.parametrize("spec", MASS_FLOW_TREES, ids=_id)
+def test_comoving_is_paper_without_mass_rates(spec):
+    check_mass_flow(spec)
+
+
+@pytest.mark.parametrize("spec", MECHANICS_TREES, ids=_id)
+def test_constant_mass_matches_sympy_mechanics(spec):
+    check_mechanics(spec)
+
+
+@pytest.mark.parametrize("spec", RK4_TREES, ids=_id)
 def test_delta_E_falls_at_rk4_order(spec):
     check_convergence(spec)
 
 
-@settings(FAST, max_examples=2)
-@given(tree_specs(max_bodies=3, base="no"), st.sampled_from(NEWMARK_FAMILY))
+@pytest.mark.parametrize("spec,solver", NEWMARK_TREES, ids=[f"{_id(s)}-{sol}" for s, sol in NEWMARK_TREES])
 def test_delta_E_falls_at_newmark_order(spec, solver):
     check_convergence(spec, solver=solver, halvings=NEWMARK_HALVINGS)
 
@@ -308,6 +415,52 @@ def test_twin_delta_E_bound_fails_on_mutated_eom():
     bad = dataclasses.replace(su, problem=compile_equations(su.problem.model, eq, share=su.problem))
     r = run(CASE, TIGHT_SOLVER, setup=bad)
     assert r.delta_E > 10 * DELTA_E_BOUND
+
+
+def _with_equations_of(spec, eom_model):
+    """The setup of ``spec`` whose ``M q'' = r`` are derived from ``eom_model`` (same coordinates),
+    the checking function's rates left those of ``spec``'s correct model.  Compiled without
+    ``share=``: a shared problem keeps the clean problem's ``mass_matrix_and_rhs`` (only its
+    accelerations are the given equations')."""
+    import dataclasses
+
+    from harness import nielsen
+
+    su = _setup(spec)
+    eq, wrong = su.problem.eq, derive(eom_model)
+    fields = {f.name: getattr(eq, f.name) for f in dataclasses.fields(nielsen.Equations)}
+    bad = nielsen.Equations(**{**fields, "M": wrong.M, "r": list(wrong.r)})
+    return dataclasses.replace(su, problem=compile_equations(su.problem.model, bad))
+
+
+def test_twin_comoving_tree_fails_with_paper_equations():
+    """A comoving tree whose equations of motion were derived under the paper law (the shed mass's
+    momentum ``m' v`` forgotten): the delta_E bound and Nielsen = Lagrange both reject it."""
+    spec = random_spec(1010, 3, base="no", mass_flow="comoving")
+    assert spec in FAST_TREES and any(_varying(b) for b in spec.bodies)
+    paper = random_spec(1010, 3, base="no")
+    assert [b.mass_flow for b in paper.bodies] == ["paper"] * 3
+    bad = _with_equations_of(spec, build_model(paper))
+    with pytest.raises(AssertionError, match="delta_E = .* >= 1e-07"):
+        check_delta_E(spec, bad)
+    with pytest.raises(AssertionError, match="Nielsen and Lagrange differ"):
+        check_nielsen_lagrange(spec, bad.problem)
+    with pytest.raises(AssertionError, match="mass flow: q'' differs"):
+        check_mass_flow(spec, bad.problem)
+
+
+def test_twin_delta_E_bound_fails_on_ungated_pad_dampers():
+    """Contacts: pad dampers left acting while the pad is off the ground (a tree of the fast set
+    whose base lifts off) break the delta_E bound."""
+    import dataclasses
+
+    spec = FAST_TREES[9]
+    assert spec.base is not None and spec.base.pad_damping > 0
+    su = _setup(spec)
+    eq = mutate_equations(su.problem.eq, su.problem.model, "ungated_dampers")
+    bad = dataclasses.replace(su, problem=compile_equations(su.problem.model, eq, share=su.problem))
+    with pytest.raises(AssertionError, match="delta_E = .* >= 1e-07"):
+        check_delta_E(spec, bad)
 
 
 def test_twin_second_formulation_fails_on_factor_1():
@@ -338,7 +491,7 @@ def test_twin_order_check_fails_on_positional_state():
     import dataclasses
     bad = dataclasses.replace(su, q0=np.array([st[nm][0] for nm in names]),
                               qd0=np.array([st[nm][1] for nm in names]))
-    rb = run(CASE, "rk4", h=0.002, t_end=0.5, setup=bad)
+    rb = run(CASE, "rk4", h=0.002, t_end=0.5, setup=bad, backend=FIXED_STEP_BACKEND)
     idx = [ra.names.index(nm) for nm in rb.names]
     assert np.max(np.abs(ra.q[:, idx] - rb.q)) > 1e-3
 
@@ -412,7 +565,7 @@ def test_twin_convergence_fails_on_mutated_eom():
 # slow profile: pytest -m slow tests/test_random_tree.py
 @pytest.mark.slow
 @slow()
-@given(tree_specs())
+@given(tree_specs(max_bodies=TREE_BODIES))
 @example(random_spec(1751, 3))  # a 4.6 ms lift-off inside one DOP853 step (tests/test_events.py)
 def test_slow_delta_E_below_bound(spec):
     _record("delta_E", spec, check_delta_E(spec).delta_E)
@@ -420,7 +573,7 @@ def test_slow_delta_E_below_bound(spec):
 
 @pytest.mark.slow
 @slow(max(SLOW_N // 5, 10))
-@given(tree_specs())
+@given(tree_specs(max_bodies=TREE_BODIES))
 def test_slow_nielsen_equals_lagrange(spec):
     _record("lagrange", spec, check_nielsen_lagrange(spec))
 
@@ -434,7 +587,7 @@ def test_slow_constant_mass_matches_sympy_mechanics(spec):
 
 @pytest.mark.slow
 @slow(max(SLOW_N // 10, 10))
-@given(tree_specs())
+@given(tree_specs(max_bodies=TREE_BODIES))
 def test_slow_C_invariant_to_body_order(spec):
     _record("order", spec, check_order_invariance(spec)[1])
 

@@ -1,8 +1,10 @@
 """The report as a reader sees it: one self-contained page, every figure loads, nothing overflows.
 
 The default tests build a small internal configuration (the oscillator section with a thinned
-sweep, a one-run gate) and render it in headless Chromium (skipped with a message where Chromium is
-not installed: ``apt-get install -y chromium``).  The full report is ``-m slow``.
+sweep, a one-run gate, and the mutation detection matrix as the quick report builds it: every seeded
+error of the catalogue on 2 random trees, in a background worker) and render it in headless
+Chromium (skipped with a message where Chromium is not installed: ``apt-get install -y chromium``).
+The full report is ``-m slow``.
 """
 from __future__ import annotations
 
@@ -59,7 +61,8 @@ window.addEventListener('load', function () {
 
 @pytest.fixture(scope="module")
 def small_report(tmp_path_factory):
-    """The oscillator section (one sweep of 2 step sizes, 2 tolerances) and a one-run gate."""
+    """The oscillator section (one sweep of 2 step sizes, 2 tolerances), the quick report's mutation
+    matrix (``MUTATION_TREES[1]`` trees; about 6 s of CPU in the worker) and a one-run gate."""
     mp = pytest.MonkeyPatch()
     osc = get_case("oscillator")
     mp.setattr(osc, "report", dict(osc.report, sweeps=[dict(params={"mu": 0.0})]))
@@ -72,16 +75,6 @@ def small_report(tmp_path_factory):
                         progress=False, gate_config=cfg)
     mp.undo()
     return path, time.perf_counter() - t0
-
-
-@pytest.fixture(scope="module", autouse=True)
-def _no_mutation_trees():
-    """The mutation matrix takes ~10 s a tree: the default test uses the missing-module path."""
-    mp = pytest.MonkeyPatch()
-    mp.setattr(sections, "optional_module",
-               lambda name, _orig=sections.optional_module: None if name == "harness.mutation" else _orig(name))
-    yield
-    mp.undo()
 
 
 def test_page_structure(small_report):
@@ -100,8 +93,7 @@ def test_page_structure(small_report):
     assert "gate: all 1 thresholds pass" in text
     for k in ("versions", "harness 0.1", "numpy", "CPUs", "date", "UTC"):
         assert k in text, k
-    # a missing source module is named in the page
-    assert "<code>harness.mutation</code> is not in this build" in text
+    assert "is not in this build" not in text                       # every section's module is here
     # every figure has a caption, a regenerating command and its CSV
     figs = re.findall(r"<figure.*?</figure>", text, flags=re.S)
     assert len(figs) >= 5
@@ -111,6 +103,64 @@ def test_page_structure(small_report):
         assert 'href="data/' in f
     for href in re.findall(r'href="(data/[^"]+)"', text):
         assert (path.parent / href).is_file(), href
+
+
+def test_mutation_matrix(small_report):
+    """The matrix of the quick report, read back from its CSV: every seeded error that does work
+    along q' is caught by C on every tree where it changes the equations, with delta_E over 1e4
+    times the clean run's; the power-free ones are left to the second formulation, which catches
+    every error; the clean runs flag nothing."""
+    import math
+
+    import pandas as pd
+
+    from harness import mutation
+    from harness.report.plans import MUTATION_SEED, MUTATION_TREES
+
+    path, _ = small_report
+    n = MUTATION_TREES[1]
+    d = pd.read_csv(path.parent / "data" / "mutation-matrix.csv").set_index("mutation")
+    assert list(d.index) == ["clean", *mutation.CATALOGUE]
+    assert (d["n_trees"] == n).all()
+    clean = d.loc["clean"]
+    assert clean["C_detect"] == 0 and clean["second_detect"] == 0 and clean["n_failed_runs"] == 0
+    assert 0 < clean["max_clean_delta_E"] < 1e-8                    # the tight solver's runs
+    assert clean["max_clean_second_diff"] < mutation.SECOND_FORM_TOL
+    assert clean["threshold"] == pytest.approx(mutation.THRESHOLD_FACTOR * clean["max_clean_delta_E"])
+    work, free = [], []
+    for name, mut in mutation.CATALOGUE.items():
+        row = d.loc[name]
+        assert bool(row["power_free"]) == mut.power_free, name
+        if row["n_applicable"] == 0:                                # e.g. no pad dampers on these trees
+            continue
+        assert row["second_detect"] == 1, name
+        if mut.power_free:
+            free.append(name)
+            assert row["C_detect"] == 0, name                       # C' = q'^T e = 0: C cannot see it
+            assert row["min_ratio"] < 1e2, name
+        else:
+            work.append(name)
+            assert row["C_detect"] == 1, name
+            # mutated / clean delta_E on each tree: 5e8 and more on these (1.7e5 on trees 5, 6)
+            assert row["min_ratio"] > 1e4 or math.isinf(row["min_ratio"]), (name, row["min_ratio"])
+    assert len(work) >= 7 and sorted(free) == ["skew", "transposed_jacobian"], (work, free)
+    assert all(d.loc[w, "n_applicable"] == n for w in work)
+    # the page shows the table with the row of every mutation
+    text = path.read_text()
+    sec = text[text.index("Mutation detection matrix"):]
+    assert f"{n} random body trees (seed {MUTATION_SEED})" in sec
+    for name in mutation.CATALOGUE:
+        assert f">{name}<" in sec, name
+
+
+def test_missing_mutation_module_is_named(tmp_path, monkeypatch):
+    """A build without ``harness.mutation`` (an import of it fails) gets a note in its section."""
+    monkeypatch.setitem(sys.modules, "harness.mutation", None)
+    path = build_report(tmp_path / "out", quick=True, cases=["mutation"], jobs=2, gate=False, progress=False)
+    text = path.read_text()
+    assert "Mutation detection matrix" in text
+    assert "<code>harness.mutation</code> is not in this build: the mutation detection matrix is missing" in text
+    assert not (path.parent / "data" / "mutation-matrix.csv").exists()
 
 
 def test_figures_decode(small_report):
