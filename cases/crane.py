@@ -148,7 +148,14 @@ class Crane(Case):
         chains=[["P_L", "chassis", "P_R"], ["chassis", "superstructure", "jib", "rB", "load"]],
         zoom=dict(params={"load": "variable"}, h=0.005, window=(1.6, 2.2), events=True,
                   what="the contact switches of pad L (lift-off cluster, spec: 1.70-2.09 s)"),
-        crane=True,
+        # the crane's own figures (cases/crane_report.py) and the tight runs they compare
+        sections=[("Crane: forces, lift-off, trajectories, mass contrast",
+                   "cases.crane_report:crane_blocks")],
+        variants=[("variable m4, paper (d(m v)/dt = F)", {"load": "variable"}, "tab:blue"),
+                  ("variable m4, comoving (m dv/dt = F)", {"load": "variable", "mass_flow": "comoving"},
+                   "tab:purple"),
+                  ("constant m4 = 3500 kg", {"load": "constant"}, "tab:red")],
+        switch_timing=True,
     )
     t_end = 8.0
     h = 0.01

@@ -19,7 +19,7 @@ from .progress import add_arguments as add_progress_arguments
 
 #: subcommands implemented in their own modules: name -> (module, help)
 EXTERNAL = {
-    "sweep": ("harness.sweep", "convergence table of (solver, h) runs on one case"),
+    "sweep": ("harness.sweep.cli", "convergence table of (solver, h) runs on one case"),
     "report": ("harness.report", "HTML + CSV report on the built-in cases"),
     "gate": ("harness.gate_cli", "CI gate: thresholds on delta_E; exit 0 pass, 1 fail, 2 bad config"),
     "check": ("harness.trajectory_check", "judge a trajectory computed elsewhere: C(t), delta_E, "

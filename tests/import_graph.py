@@ -17,12 +17,12 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("harness", "solvers", "cases")
 
 
-def modules() -> dict[str, Path]:
+def modules(root: Path = ROOT, packages=PACKAGES) -> dict[str, Path]:
     """``{dotted name: file}`` of every product module (a package by its ``__init__.py``)."""
     out = {}
-    for pkg in PACKAGES:
-        for f in sorted((ROOT / pkg).rglob("*.py")):
-            parts = list(f.relative_to(ROOT).with_suffix("").parts)
+    for pkg in packages:
+        for f in sorted((root / pkg).rglob("*.py")):
+            parts = list(f.relative_to(root).with_suffix("").parts)
             if parts[-1] == "__init__":
                 parts = parts[:-1]
             out[".".join(parts)] = f
@@ -47,9 +47,9 @@ def _targets(mod: str, is_pkg: bool, node, known) -> list[tuple[str, int]]:
     return out
 
 
-def graph() -> dict[str, dict[str, int]]:
+def graph(root: Path = ROOT, packages=PACKAGES) -> dict[str, dict[str, int]]:
     """``{module: {imported module: line of the first such import}}`` among product modules."""
-    mods = modules()
+    mods = modules(root, packages)
     g: dict[str, dict[str, int]] = defaultdict(dict)
     for mod, path in mods.items():
         tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
@@ -95,14 +95,14 @@ def cycles(g: dict[str, dict[str, int]]) -> list[list[str]]:
     return out
 
 
-def describe(g, comp: list[str]) -> str:
+def describe(g, comp: list[str], root: Path = ROOT, packages=PACKAGES) -> str:
     """The edges inside one component, ``a -> b (file:line)``."""
-    mods = modules()
+    mods = modules(root, packages)
     lines = []
     for a in comp:
         for b, line in sorted(g[a].items()):
             if b in comp:
-                lines.append(f"  {a} -> {b} ({mods[a].relative_to(ROOT)}:{line})")
+                lines.append(f"  {a} -> {b} ({mods[a].relative_to(root)}:{line})")
     return "\n".join(lines)
 
 

@@ -59,13 +59,32 @@ window.addEventListener('load', function () {
 """
 
 
+def own_section(cc) -> list:
+    """A case's own section, as a user would write it (the plan's ``sections``): the variant's tight
+    run against the section's, built with the report's kit."""
+    from harness.report import figures as F
+    from harness.report.kit import figure, run_frame
+
+    (label, vp, colour), = cc.plan["variants"]
+    base = cc.run(sections.REFERENCE, None, cc.plan["params"], output_dt=cc.plan["h_good"])
+    var = cc.run(sections.REFERENCE, None, vp, output_dt=cc.plan["h_good"])
+    fig = F.series([("x [m]", [("the section's run", base.t, base.q[:, 0], dict(color="tab:blue")),
+                               (label, var.t, var.q[:, 0], dict(color=colour))])])
+    return [figure(cc, "own-variant", "The variant against the section's run", fig,
+                   "OWN-CAPTION: x of the two tight runs. What to see: without mass loss the "
+                   "amplitude stays.", run_frame(var, ["x"]),
+                   [cc.cmd(sections.REFERENCE, None, vp, output_dt=cc.plan["h_good"])])]
+
+
 @pytest.fixture(scope="module")
 def small_report(tmp_path_factory):
     """The oscillator section (one sweep of 2 step sizes, 2 tolerances), the quick report's mutation
     matrix (``MUTATION_TREES[1]`` trees; about 6 s of CPU in the worker) and a one-run gate."""
     mp = pytest.MonkeyPatch()
     osc = get_case("oscillator")
-    mp.setattr(osc, "report", dict(osc.report, sweeps=[dict(params={"mu": 0.0})]))
+    mp.setattr(osc, "report", dict(osc.report, sweeps=[dict(params={"mu": 0.0})],
+                                   sections=[("Own figures of the case", own_section)],
+                                   variants=[("no mass loss", {"mu": 0.0}, "tab:red")]))
     mp.setattr(sections, "QUICK_HS", 2)
     tmp = tmp_path_factory.mktemp("report")
     cfg = tmp / "gate.toml"
@@ -295,3 +314,30 @@ def test_unknown_section_is_refused_before_the_work(tmp_path):
 def test_table_numbers(v, text):
     """Four significant digits, fixed notation in [1e-3, 1e5) (10000 is not 1e+04), else scientific."""
     assert sections.fmt(v) == text
+
+
+def test_a_case_declares_its_own_section(small_report):
+    """The plan's ``sections`` and ``variants`` (the crane's figures are declared the same way, in
+    cases/crane.py): the builder's figure, caption and data file are in the page, and the variant's
+    run is among the report's runs."""
+    path, _ = small_report
+    text = path.read_text()
+    assert "Own figures of the case" in text and "OWN-CAPTION" in text
+    assert (path.parent / "data" / "oscillator-own-variant.csv").exists()
+    assert "mu=0.0" in text or "mu=0" in text
+
+
+def test_a_section_builder_that_cannot_be_loaded_is_one_line():
+    with pytest.raises(InputError, match="section builder 'no_such_module:f' cannot be loaded"):
+        sections.section_builder("no_such_module:f")
+    assert sections.section_builder("cases.crane_report:crane_blocks").__name__ == "crane_blocks"
+
+
+def test_the_report_names_no_case():
+    """The report's modules do not know a case: no crane column, coordinate or variant in them."""
+    import harness.report as R
+
+    for f in Path(R.__file__).parent.glob("*.py"):
+        src = f.read_text()
+        for word in ("crane", "R_L", "S_g", "m4", "r4_y", "q[:, 2]", "q[:, 3]"):
+            assert word not in src, (f.name, word)

@@ -6,7 +6,7 @@ written to a temporary sibling and renamed at the end, so an interrupted report 
 one intact.  Progress goes to stderr.
 
 Sections: a header (gate verdict per threshold, versions, machine, date), then one section per case
-(model, checking function, discontinuity instants, responses, the crane's forces and trajectories,
+(model, checking function, discontinuity instants, responses, the case's own subsections (its plan's ``sections``),
 runs, convergence/damping/work-precision from ``harness.sweep``) and the mutation detection matrix
 (``harness.mutation``).  A section whose source module is not in this build says so.
 

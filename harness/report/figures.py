@@ -30,7 +30,7 @@ def png_b64(fig) -> tuple[str, int]:
     return base64.b64encode(buf.getvalue()).decode("ascii"), w
 
 
-def _fig(nrows=1, ncols=1, height=3.2, **kw):
+def axes_grid(nrows=1, ncols=1, height=3.2, **kw):
     return plt.subplots(nrows, ncols, figsize=(WIDTH_IN, height), constrained_layout=True,
                         squeeze=False, **kw)
 
@@ -42,7 +42,7 @@ def schematic(bodies, points, chain, title=""):
     ``bodies``: list of ``(name, y, z, mass)``; ``points``: dict name -> (y, z); ``chain``: list of
     point names (bodies or points) joined in that order by a line.
     """
-    fig, ax = _fig(height=3.6)
+    fig, ax = axes_grid(height=3.6)
     ax = ax[0, 0]
     allpts = {b[0]: (b[1], b[2]) for b in bodies} | dict(points)
     if len(chain) > 1:
@@ -74,7 +74,7 @@ def schematic(bodies, points, chain, title=""):
 
 def checking_panels(runs):
     """The paper's Fig. 3: ``E, Z_T, Z`` (top) and ``C`` (bottom) [J] for each ``(label, run)``."""
-    fig, axs = _fig(2, len(runs), height=4.6, sharex="col")
+    fig, axs = axes_grid(2, len(runs), height=4.6, sharex="col")
     for j, (label, r) in enumerate(runs):
         top, bot = axs[0, j], axs[1, j]
         for nm, c in (("E", "tab:blue"), ("Z_T", "tab:green"), ("Z", "tab:purple")):
@@ -92,7 +92,7 @@ def checking_panels(runs):
 def zoom_C(runs, window, marks, marks_label="discontinuity instants"):
     """The paper's Fig. 5b: ``C`` [J] on the solver's steps in ``window`` with ``marks`` (times [s])
     as dashed vertical lines; ``runs`` a list of ``(label, run, colour)``."""
-    fig, axs = _fig(1, 1, height=3.2)
+    fig, axs = axes_grid(1, 1, height=3.2)
     ax = axs[0, 0]
     t0, t1 = window
     for label, r, color in runs:
@@ -115,7 +115,7 @@ def response(names, units, curves, ncols=2):
     n = len(names)
     ncols = min(ncols, n)
     nrows = -(-n // ncols)
-    fig, axs = _fig(nrows, ncols, height=2.6 * nrows, sharex=True)
+    fig, axs = axes_grid(nrows, ncols, height=2.6 * nrows, sharex=True)
     for i, (nm, un) in enumerate(zip(names, units)):
         ax = axs[i // ncols, i % ncols]
         for label, t, Q, style in curves:
@@ -134,7 +134,7 @@ def response(names, units, curves, ncols=2):
 def series(panels, shade=None, height_per=2.4):
     """Stacked time series; ``panels``: list of ``(ylabel, [(label, t, x, style), ...])``;
     ``shade``: list of ``(t_a, t_b)`` intervals [s] shaded in every panel (e.g. pad lift-off)."""
-    fig, axs = _fig(len(panels), 1, height=height_per * len(panels), sharex=True)
+    fig, axs = axes_grid(len(panels), 1, height=height_per * len(panels), sharex=True)
     for k, (ylabel, lines) in enumerate(panels):
         ax = axs[k, 0]
         for label, t, x, style in lines:
@@ -150,7 +150,7 @@ def series(panels, shade=None, height_per=2.4):
 
 def trajectories(panels):
     """Paths in the vertical plane; ``panels``: list of ``(title, [(label, y, z, style), ...])``."""
-    fig, axs = _fig(1, len(panels), height=3.4)
+    fig, axs = axes_grid(1, len(panels), height=3.4)
     for k, (title, lines) in enumerate(panels):
         ax = axs[0, k]
         for label, y, z, style in lines:
@@ -166,7 +166,7 @@ def trajectories(panels):
 
 def work_precision(table, x="n_rhs", y="err_ref"):
     """Error against work, one line per solver, log-log (from a sweep table)."""
-    fig, axs = _fig(1, 2, height=3.4)
+    fig, axs = axes_grid(1, 2, height=3.4)
     for k, yy in enumerate((y, "delta_E")):
         ax = axs[0, k]
         for solver, g in table.groupby("solver", sort=False):

@@ -1,9 +1,11 @@
 """The report's view of a blind spot of ``C`` (docs/limits.md): ``delta_E`` against the true error
-for plain and landed RK4 over ``h``, with the switch counts (the crane section)."""
+for plain and landed RK4 over ``h``, with the switch counts (for a case whose plan sets
+``switch_timing=True``: a case with contact switches)."""
 from __future__ import annotations
 
 from ..switch_timing import switch_timing
 from . import figures as F
+from .kit import figure, shown_frame, table
 
 #: step sizes [s] of the figure (full report, quick report)
 SWITCH_TIMING_HS = ((0.01, 0.005, 0.0025, 0.00125), (0.005, 0.0025))
@@ -12,7 +14,7 @@ SWITCH_TIMING_REFERENCE = "DOP853:rtol=1e-12:atol=1e-14"
 
 
 def _figure(df, n_ref):
-    fig, axs = F._fig(1, 1, height=3.6)
+    fig, axs = F.axes_grid(1, 1, height=3.6)
     ax = axs[0, 0]
     # plain labels to the left of their points, landed ones to the right (the plain points crowd)
     for landing, col, mk, dx, ha in (("plain", F.COLORS["bad"], "o", -6, "right"),
@@ -35,18 +37,20 @@ def _figure(df, n_ref):
 
 def switch_timing_blocks(cc) -> list:
     """The figure and its table, for a case with contacts (``cc``: the section's case context)."""
-    from .sections import _fig, _table, shown_frame
-
     p = cc.plan["params"]
     hs = SWITCH_TIMING_HS[1 if cc.ctx.quick else 0]
     df = switch_timing(cc.case, hs, params=p, reference=SWITCH_TIMING_REFERENCE, runner=cc.run)
     n_ref = df.attrs["reference"]["switches"]
+    by_unit = {}
+    for name, unit in df.attrs["units"].items():
+        by_unit.setdefault(unit, []).append(name)
+    unit_text = "; ".join(f"{u} for {', '.join(names)}" for u, names in by_unit.items())
     plain = df[df["landing"] == "plain"]
     landed = df[df["landing"] != "plain"]
     stall = plain["err_max"].min() / landed["err_max"].min()
     caption = (f"Each point is one RK4 run at the step h shown, with its number of contact switches "
                f"(sw); x: the largest coordinate error against the tight reference "
-               f"{SWITCH_TIMING_REFERENCE} on t = n h [m for y, z; rad for phi, gamma]; y: its "
+               f"{SWITCH_TIMING_REFERENCE} on t = n h [{unit_text}]; y: its "
                f"delta_E. What to see: the landed runs (--land-on-events) move down and left "
                f"together, so delta_E tracks the error; the plain runs' delta_E falls with h too, "
                f"but their error stalls (smallest plain error {plain['err_max'].min():.2g}, "
@@ -58,9 +62,9 @@ def switch_timing_blocks(cc) -> list:
     cmds += [cc.cmd("rk4", h, p, land_on_events=True) for h in hs[-1:]]
     cols = [c for c in df.columns if c != "warned"] + ["warned"]
     data = df[cols]
-    return [_fig(cc, "switch-timing", "delta_E against the true error (switch timing)",
+    return [figure(cc, "switch-timing", "delta_E against the true error (switch timing)",
                  _figure(df, n_ref), caption, data, cmds),
-            _table(cc, "switch-timing-table", "Switch timing: plain and landed RK4", data,
+            table(cc, "switch-timing-table", "Switch timing: plain and landed RK4", data,
                    caption="The figure's numbers; err_* are max errors per coordinate against the "
                            "reference [m, rad], warned: the run's summary carries the stepping "
                            "warning.", commands=cmds, shown=shown_frame(data))]

@@ -15,9 +15,11 @@ import pandas as pd
 import sympy as sp
 
 from ..case import get_case
+from ..errors import InputError
 from ..runspec import RunSpec
 from . import figures as F
-from .blocks import Figure, Note, Section, Table, run_command
+from .blocks import Note, Section, Table, run_command
+from .kit import figure, fmt, params_text, run_frame, shown_frame, table  # noqa: F401 (fmt: the report's)
 from .limits import switch_timing_blocks
 from .plans import MUTATION_SEED, MUTATION_TREES, QUICK_HS, REFERENCE
 
@@ -37,43 +39,6 @@ def optional_module(name: str):
 def missing(module: str, what: str) -> Note:
     return Note(f"Source module <code>{module}</code> is not in this build: {what} is missing "
                 f"from this page.", kind="missing")
-
-
-def _fig(ctx, key, title, fig, caption, data=None, commands=()):
-    b64, w = F.png_b64(fig)
-    cmds = [f"python -m harness report --cases {ctx.case}"] + list(commands)
-    return Figure(key=f"{ctx.case}-{key}", title=title, png_b64=b64, caption=caption, data=data,
-                  commands=cmds, width_px=w)
-
-
-def _table(ctx, key, title, df, caption="", commands=(), shown=None, classes=None):
-    cmds = [f"python -m harness report --cases {ctx.case}"] + list(commands)
-    return Table(key=f"{ctx.case}-{key}", title=title, data=df, caption=caption, commands=cmds,
-                 shown=shown, classes=classes)
-
-
-def fmt(v, digits=4):
-    """A number for a table cell: 4 significant digits, scientific outside [1e-3, 1e5)."""
-    if isinstance(v, (bool, np.bool_)):
-        return "yes" if v else "no"
-    if isinstance(v, (int, np.integer)):
-        return str(int(v))
-    if isinstance(v, (float, np.floating)):
-        if not math.isfinite(v):
-            return "" if math.isnan(v) else str(v)
-        if v == 0:
-            return "0"
-        if 1e-3 <= abs(v) < 1e5:
-            # fixed notation (``.4g`` would print 10000 as 1e+04); trailing zeros dropped
-            dec = max(digits - 1 - math.floor(math.log10(abs(v))), 0)
-            txt = f"{v:.{dec}f}"
-            return txt.rstrip("0").rstrip(".") if "." in txt else txt
-        return f"{v:.{digits - 1}e}"
-    return str(v)
-
-
-def shown_frame(df: pd.DataFrame) -> pd.DataFrame:
-    return df.apply(lambda col: col.map(fmt)) if len(df) else df.astype(str)
 
 
 def _unit(name, units):
@@ -111,10 +76,10 @@ def model_blocks(cc: CaseContext) -> list:
     shown = pd.DataFrame({"parameter": keys, "value": [f"{v:.12g}" if isinstance(v, float) else str(v)
                                                        for v in setup.params.values()],
                           "unit": par["unit"], "meaning": par["meaning"]})
-    blocks.append(_table(cc, "params", "Parameters", par.astype({"value": str}),
+    blocks.append(table(cc, "params", "Parameters", par.astype({"value": str}),
                          caption=f"{case.description}. Defaults, units and meanings of "
                                  f"<code>python -m harness cases {cc.case}</code>; this section uses "
-                                 f"{_pstr(p) or 'the defaults'}.",
+                                 f"{params_text(p) or 'the defaults'}.",
                          shown=shown))
     t_end = setup.t_end
     laws = pd.DataFrame([{"law": ls.name, "kind": ls.kind, "describe()": ls.law.describe(),
@@ -122,7 +87,7 @@ def model_blocks(cc: CaseContext) -> list:
                           "breakpoints in (0, t_end) [s]": ", ".join(f"{b:g}" for b in
                                                                      ls.law.breakpoints(0.0, t_end))}
                          for ls in model.laws])
-    blocks.append(_table(cc, "laws", "Mass and excitation laws", laws,
+    blocks.append(table(cc, "laws", "Mass and excitation laws", laws,
                          caption="Each time law as it describes itself; at a breakpoint the new piece "
                                  "applies (m' or p'' jumps there: a discontinuity instant of C).",
                          shown=shown_frame(laws) if len(laws) else None))
@@ -137,7 +102,7 @@ def model_blocks(cc: CaseContext) -> list:
                b.mass_flow or model.mass_flow) for b in model.bodies]
     btab = pd.DataFrame(bodies, columns=["body", "y(0) [m]", "z(0) [m]", "m(0) [kg]",
                                          "j(0) [kg m^2]", "mass flow"])
-    blocks.append(_table(cc, "bodies", "Bodies at t = 0", btab,
+    blocks.append(table(cc, "bodies", "Bodies at t = 0", btab,
                          caption="Mass centres evaluated from the model's expressions at the initial "
                                  "state q(0) (static equilibrium where the case defines one).",
                          shown=shown_frame(btab)))
@@ -146,7 +111,7 @@ def model_blocks(cc: CaseContext) -> list:
         points[base] = (num(model.outputs[base + "_y"]), num(model.outputs[base + "_z"]))
     chains = cc.plan.get("chains") or [[b[0] for b in bodies]]
     fig = F.schematic([b[:4] for b in bodies], points, chains[0],
-                      title=f"{cc.case} at t = 0 ({_pstr(p) or 'defaults'})")
+                      title=f"{cc.case} at t = 0 ({params_text(p) or 'defaults'})")
     ax = fig.axes[0]
     allpts = {b[0]: (b[1], b[2]) for b in bodies} | points
     for ch in chains[1:]:
@@ -157,7 +122,7 @@ def model_blocks(cc: CaseContext) -> list:
                          for k, v in ((b[0], b[1:3]) for b in bodies)]
                         + [{"name": k, "kind": "point", "y": v[0], "z": v[1]} for k, v in points.items()])
     pads = list(cc.plan.get("pads", ()))
-    blocks.append(_fig(cc, "schematic", "Schematic at t = 0", fig,
+    blocks.append(figure(cc, "schematic", "Schematic at t = 0", fig,
                        "Filled dots: body mass centres (size ~ mass), joined in the kinematic chain; "
                        "hollow dots: the points the case's report plan names"
                        + (f"; triangles: pads {', '.join(pads)}" if pads else
@@ -167,15 +132,6 @@ def model_blocks(cc: CaseContext) -> list:
     return blocks
 
 
-def _pstr(p):
-    return " ".join(f"{k}={v}" for k, v in (p or {}).items())
-
-
-def _run_frame(r, cols):
-    df = r.to_dataframe()
-    return df[[c for c in ["t"] + cols if c in df.columns]]
-
-
 def checking_blocks(cc: CaseContext) -> list:
     """The paper's Fig. 3 (C, E, Z_T, Z for a correct and a too-large step) and Fig. 4 (responses)."""
     pl, p = cc.plan, cc.plan["params"]
@@ -183,11 +139,11 @@ def checking_blocks(cc: CaseContext) -> list:
     runs = [(f"RK4 h = {pl['h_good']:g} s", good), (f"RK4 h = {pl['h_bad']:g} s", bad)]
     parts = []
     for label, r in runs:
-        d = _run_frame(r, ["E", "Z_T", "Z", "C"])
+        d = run_frame(r, ["E", "Z_T", "Z", "C"])
         d.insert(0, "run", label)
         parts.append(d)
     fig = F.checking_panels(runs)
-    blocks = [_fig(cc, "checking", "Checking function (paper Fig. 3)", fig,
+    blocks = [figure(cc, "checking", "Checking function (paper Fig. 3)", fig,
                    f"Energy E = T + V, the kinetic-energy term Z_T and the work term Z [J] (top) and "
                    f"the checking function C = E - E(0) + Z_T + Z [J] (bottom), on RK4's steps. "
                    f"What to see: with h = {pl['h_good']:g} s C stays small against the energy scale "
@@ -212,16 +168,16 @@ def checking_blocks(cc: CaseContext) -> list:
         curves.append((f"tight ({REFERENCE.split(':')[0]})", ref.t, ref.q,
                        dict(color=F.COLORS["ref"], lw=2.2, alpha=0.5)))
         ref_label = f"the tight reference ({REFERENCE})"
-        d = _run_frame(ref, names)
+        d = run_frame(ref, names)
         d.insert(0, "run", "reference")
         data.append(d)
     for (label, r), col in zip(runs, ("good", "bad")):
         curves.append((label, r.t, r.q, dict(color=F.COLORS[col], lw=0.9)))
-        d = _run_frame(r, names)
+        d = run_frame(r, names)
         d.insert(0, "run", label)
         data.append(d)
     fig = F.response(names, units, curves)
-    blocks.append(_fig(cc, "response", "Response: correct against damped run (paper Fig. 4)", fig,
+    blocks.append(figure(cc, "response", "Response: correct against damped run (paper Fig. 4)", fig,
                        f"Generalized coordinates over time: {ref_label} (grey, wide), RK4 with the "
                        f"correct step (blue) and the too-large step (red). What to see: the blue "
                        f"curve lies on the reference; the red one loses amplitude or phase "
@@ -238,7 +194,7 @@ def checking_blocks(cc: CaseContext) -> list:
             zc.append((label, t[sel], Q[sel], style))
         fig = F.response(names, units, zc)
         d = pd.concat(data, ignore_index=True)
-        blocks.append(_fig(cc, "response-zoom", f"Response in {a:g} <= t <= {b:g} s", fig,
+        blocks.append(figure(cc, "response-zoom", f"Response in {a:g} <= t <= {b:g} s", fig,
                            f"The curves above in the window {a:g}-{b:g} s: "
                            f"{pl.get('response_what', 'the fast base vibration')}. What to see: the "
                            f"correct step (blue) lies on the reference; the large step (red) "
@@ -286,34 +242,10 @@ def zoom_blocks(cc: CaseContext) -> list:
     else:
         what = (f"no discontinuity instant in the window: C varies smoothly from step to step "
                 f"(delta_E = {plain.delta_E:.2e}).")
-    return [_fig(cc, "zoom", "Zoom of C at the discontinuity instants (paper Fig. 5b)", fig,
-                 f"C [J] on RK4's steps for {t0:g} <= t <= {t1:g} s ({_pstr(p) or 'defaults'}), "
+    return [figure(cc, "zoom", "Zoom of C at the discontinuity instants (paper Fig. 5b)", fig,
+                 f"C [J] on RK4's steps for {t0:g} <= t <= {t1:g} s ({params_text(p) or 'defaults'}), "
                  f"dashed: {z['what']}. What to see: {what}",
                  pd.concat(data, ignore_index=True), cmds)]
-
-
-def _intervals(t, u):
-    """Maximal intervals [s] where ``u <= 0`` (linear interpolation of the crossings)."""
-    t, u = np.asarray(t), np.asarray(u)
-    off = u <= 0
-    out, start = [], None
-    for k in range(len(t)):
-        if off[k] and start is None:
-            start = t[k] if k == 0 else t[k - 1] + (t[k] - t[k - 1]) * u[k - 1] / (u[k - 1] - u[k])
-        if not off[k] and start is not None:
-            end = t[k - 1] + (t[k] - t[k - 1]) * u[k - 1] / (u[k - 1] - u[k])
-            out.append((float(start), float(end)))
-            start = None
-    if start is not None:
-        out.append((float(start), float(t[-1])))
-    return out
-
-
-#: the crane's mass-contrast variants (label, parameters, colour)
-CRANE_VARIANTS = [("variable m4, paper (d(m v)/dt = F)", {"load": "variable"}, "tab:blue"),
-                  ("variable m4, comoving (m dv/dt = F)", {"load": "variable", "mass_flow": "comoving"},
-                   "tab:purple"),
-                  ("constant m4 = 3500 kg", {"load": "constant"}, "tab:red")]
 
 
 def planned_runs(case: str) -> list:
@@ -330,81 +262,21 @@ def planned_runs(case: str) -> list:
         out.append(("rk4", z["h"], z["params"], {}))
         if z.get("aware"):
             out.append(("rk4", z["h"], z["params"], {"breakpoint_aware": True}))
-    if pl.get("crane"):
-        out += [(REFERENCE, None, vp, {"output_dt": pl["h_good"]}) for _, vp, _ in CRANE_VARIANTS]
+    # the variants a case's own sections compare (tight runs on the section's grid)
+    out += [(REFERENCE, None, vp, {"output_dt": pl["h_good"]}) for _, vp, _ in pl.get("variants", ())]
     return out
 
 
-def crane_blocks(cc: CaseContext) -> list:
-    """Paper Figs. 6-11: rope force, pad reactions with lift-off, trajectories; mass contrast."""
-    p = cc.plan["params"]
-    dt = cc.plan["h_good"]
-    ref = cc.run(REFERENCE, None, p, output_dt=dt)
-    cmd = cc.cmd(REFERENCE, None, p, output_dt=dt)
-    c = ref.columns
-    blocks = []
-    st = lambda col, **k: dict(color=col, lw=1.0, **k)  # noqa: E731
-    fig = F.series([("cord force [N]", [("S (from the load's radial equation)", ref.t, c["S"], st("tab:blue")),
-                                        ("S_g = m4 g cos(gamma)", ref.t, c["S_g"], st("tab:orange", ls="--"))]),
-                    ("load mass m4 [kg]", [("m4", ref.t, c["m4"], st("0.3"))])], height_per=2.4)
-    blocks.append(_fig(cc, "rope", "Rope force S against its gravitational part S_g", fig,
-                       "Cord force S [N] of the tight run against S_g = m4 g cos(gamma); below, the "
-                       "load mass [kg]. What to see: S oscillates about S_g with the swing "
-                       "(centripetal part m4 h gamma'^2 and the boom-tip acceleration) while both "
-                       "fall with m4.", _run_frame(ref, ["S", "S_g", "m4"]), [cmd]))
-    lift = _intervals(ref.t, c["u_L"])
-    fig = F.series([("vertical pad forces [N]", [("R_L (pad L, away from the load)", ref.t, c["R_L"], st("tab:blue")),
-                                                 ("R_R (pad R, load side)", ref.t, c["R_R"], st("tab:red"))]),
-                    ("horizontal force Q [N]", [("Q = H_L + H_R", ref.t, c["Q"], st("tab:green"))])],
-                   shade=lift, height_per=2.4)
-    tot = sum(b - a for a, b in lift)
-    lt = pd.DataFrame(lift, columns=["t_start [s]", "t_end [s]"])
-    blocks.append(_fig(cc, "pads", "Pad reactions R_L, R_R, Q with the lift-off intervals", fig,
-                       f"Vertical pad reactions R_L, R_R and the total horizontal reaction Q [N] of "
-                       f"the tight run; shaded: pad L lifted off (u_L <= 0), {len(lift)} intervals, "
-                       f"{tot:.3f} s in total"
-                       + (f", first at t = {lift[0][0]:.3f} s" if lift else "")
-                       + ". What to see: R_L falls towards zero as the load swings out and the pad "
-                         "lifts off in short intervals; R_R carries the rest.",
-                       _run_frame(ref, ["R_L", "R_R", "Q", "u_L", "u_R"]), [cmd]))
-    blocks.append(_table(cc, "liftoff", "Lift-off intervals of pad L", lt,
-                         caption="Maximal intervals with u_L <= 0 on the tight run's output grid "
-                                 f"(dt = {dt:g} s, crossings interpolated linearly).",
-                         shown=shown_frame(lt), commands=[cmd]))
-    traj = [("base C1 (r1)", [("r1", c["r1_y"], c["r1_z"], st("tab:blue"))]),
-            ("boom end B (rB)", [("rB", c["rB_y"], c["rB_z"], st("tab:green"))]),
-            ("load (r4)", [("r4", c["r4_y"], c["r4_z"], st("tab:red"))])]
-    fig = F.trajectories(traj)
-    blocks.append(_fig(cc, "trajectories", "Trajectories of base, boom end and load", fig,
-                       "Paths in the vertical plane [m] of the chassis mass centre, the jib tip and "
-                       "the load (dot: t = 0). What to see: the base moves by millimetres, the boom "
-                       "end follows it magnified by the jib, the load swings on a widening arc.",
-                       _run_frame(ref, ["r1_y", "r1_z", "rB_y", "rB_z", "r4_y", "r4_z"]), [cmd]))
-    # stable (variable mass) against constant mass; the mass-flow law as a third line
-    variants = CRANE_VARIANTS
-    runs, data, cmds = [], [], []
-    for lab, vp, col in variants:
-        r = cc.run(REFERENCE, None, vp, output_dt=dt)
-        runs.append((lab, r, col))
-        d = _run_frame(r, ["phi", "gamma", "R_L"])
-        d.insert(0, "variant", lab)
-        data.append(d)
-        cmds.append(cc.cmd(REFERENCE, None, vp, output_dt=dt))
-    panels = [("phi [rad]", [(f"{lab} ({r.status})", r.t, r.q[:, 2], st(col)) for lab, r, col in runs]),
-              ("gamma [rad]", [(lab, r.t, r.q[:, 3], st(col)) for lab, r, col in runs]),
-              ("R_L [N]", [(lab, r.t, r.columns["R_L"], st(col)) for lab, r, col in runs])]
-    fig = F.series(panels, height_per=2.2)
-    const = runs[2][1]
-    tip = f"stops with status {const.status} at t = {const.t_stop:.3f} s" if const.status != "ok" \
-        else "does not tip"
-    blocks.append(_fig(cc, "contrast", "Stable (decreasing load) against constant load", fig,
-                       "Chassis rotation phi, cord angle gamma [rad] and the pad-L reaction R_L [N] "
-                       "of the tight runs of the three variants. What to see: with the decreasing "
-                       f"load the crane stays on its pads (max |phi| = "
-                       f"{np.max(np.abs(runs[0][1].q[:, 2])):.2e} rad); with the constant load pad L "
-                       f"lifts off for good and the crane {tip}.",
-                       pd.concat(data, ignore_index=True), cmds))
-    return blocks
+def section_builder(spec):
+    """A case's own section builder: a callable ``builder(cc) -> blocks``, or ``"module:function"``
+    (imported when the section is built, so that loading the case does not load the report)."""
+    if callable(spec):
+        return spec
+    mod, _, fn = str(spec).partition(":")
+    try:
+        return getattr(importlib.import_module(mod), fn)
+    except (ImportError, AttributeError) as exc:
+        raise InputError(f"report plan: section builder {spec!r} cannot be loaded ({exc})") from None
 
 
 def runs_table(cc: CaseContext, keys_before: set) -> list:
@@ -417,7 +289,7 @@ def runs_table(cc: CaseContext, keys_before: set) -> list:
         h = r.stats.get("h")
         opts = " ".join(k.replace("_", "-") for k in ("breakpoint_aware", "land_on_events")
                         if getattr(key, k))
-        rows.append({"params": _pstr(key.param_dict), "solver": r.solver + (f" ({opts})" if opts else ""),
+        rows.append({"params": params_text(key.param_dict), "solver": r.solver + (f" ({opts})" if opts else ""),
                      "h [s]": h if isinstance(h, float) else math.nan, "status": r.status,
                      "delta_E": r.delta_E, "delta_K": r.delta_K, "max|C| [J]": r.max_abs_C,
                      "t_peak_C [s]": r.t_peak_C, "n_rhs": r.stats["n_rhs"], "events": len(r.events),
@@ -425,7 +297,7 @@ def runs_table(cc: CaseContext, keys_before: set) -> list:
     if not rows:
         return []
     df = pd.DataFrame(rows)
-    return [_table(cc, "runs", "Runs behind the figures", df,
+    return [table(cc, "runs", "Runs behind the figures", df,
                    caption="Every run of this section, from <code>harness.simulate.run</code>; delta_E "
                            "and delta_K are measured on the solver's own steps (ground datum).",
                    shown=shown_frame(df))]
@@ -501,7 +373,7 @@ def _one_sweep(cc, mod, plan, suffix):
     notes = [missing("solvers.newmark" if any(x.startswith(("newmark", "hht", "genalpha"))
                                               for x in absent) else "solvers",
                      f"the solvers {', '.join(absent)} of the default sweep")] if absent else []
-    cc.ctx.progress(f"{cc.case} {_pstr(params)} sweep: {len(solvers)} solvers, {len(hs)} h, "
+    cc.ctx.progress(f"{cc.case} {params_text(params)} sweep: {len(solvers)} solvers, {len(hs)} h, "
                     f"{len(tols)} tol")
     sw = cc.ctx.sweep(mod, a)
     tab = sw.table
@@ -511,7 +383,7 @@ def _one_sweep(cc, mod, plan, suffix):
            + (f" --tols {','.join(f'{t:g}' for t in tols)}" if tols else "")
            + "".join(f" --set {k}={v}" for k, v in params.items()))
     show = plan.get("show", ("convergence", "damping", "work-precision"))
-    tag = f" ({_pstr(params)})" if params else ""
+    tag = f" ({params_text(params)})" if params else ""
     quick = (" Quick report: fewer step sizes and tolerances, the reference not cross-checked by "
              "the sweep's second tight solver." if cc.ctx.quick else "")
     blocks = list(notes)
@@ -520,7 +392,7 @@ def _one_sweep(cc, mod, plan, suffix):
         classes = pd.DataFrame("", index=conv.index, columns=conv.columns)
         if "status" in conv:
             classes.loc[~conv["status"].isin(sw.finished), "status"] = "fail"
-        blocks.append(_table(
+        blocks.append(table(
             cc, "convergence" + suffix, "Convergence table" + tag, tab,
             caption="From <code>harness.sweep.sweep</code> (the case's default solvers and step "
                     "sizes): delta_E, delta_K on the solver's own steps; err_ref = max error of q "
@@ -532,7 +404,7 @@ def _one_sweep(cc, mod, plan, suffix):
                     + quick, commands=[cmd], shown=shown_frame(conv), classes=classes))
         orders = getattr(sw, "orders", None)
         if orders is not None and len(orders):
-            blocks.append(_table(cc, "orders" + suffix, "Fitted orders" + tag, orders,
+            blocks.append(table(cc, "orders" + suffix, "Fitted orders" + tag, orders,
                                  caption="Least-squares slope of log(err_ref) and log(delta_E) on "
                                          "log(h) over the asymptotic range, per solver (adaptive "
                                          "solvers: against the tolerance).", commands=[cmd],
@@ -540,7 +412,7 @@ def _one_sweep(cc, mod, plan, suffix):
     if "damping" in show and "amp_ratio_theory" in tab.columns and tab["amp_ratio_theory"].notna().any():
         d = tab[[c for c in DAMP_COLS if c in tab.columns]]
         d = d[d["amp_ratio_theory"].notna()].reset_index(drop=True)
-        blocks.append(_table(
+        blocks.append(table(
             cc, "damping" + suffix, "Algorithmic damping beside theory" + tag, d,
             caption="Amplitude ratio per period and relative period error measured on the response, "
                     "next to the linear theory of each scheme's amplification matrix (Omega = omega "
@@ -551,7 +423,7 @@ def _one_sweep(cc, mod, plan, suffix):
     if "work-precision" in show and "n_rhs" in tab.columns:
         yk = "err_ref" if "err_ref" in tab.columns and tab["err_ref"].notna().any() else "delta_E"
         fig = F.work_precision(tab, "n_rhs", yk)
-        blocks.append(_fig(
+        blocks.append(figure(
             cc, "work-precision" + suffix, "Work-precision" + tag, fig,
             "Left: max error of q against the reference [m, rad]; right: delta_E [-]; both against "
             "the work (right-hand-side evaluations), log-log, one line per solver. What to see: "
@@ -568,9 +440,9 @@ def case_section(ctx, name: str) -> Section:
     sec = Section(f"{name}: {cc.plan['title']}", intro=cc.obj.description)
     steps = [("Model", model_blocks), ("Checking function", checking_blocks),
              ("Discontinuity instants", zoom_blocks)]
-    if cc.plan.get("crane"):
-        steps.append(("Crane: forces, lift-off, trajectories, mass contrast", crane_blocks))
-        steps.append(("Crane: what C cannot see (switch timing)", switch_timing_blocks))
+    steps += [(title, section_builder(fn)) for title, fn in cc.plan.get("sections", ())]
+    if cc.plan.get("switch_timing"):
+        steps.append(("What C cannot see (switch timing)", switch_timing_blocks))
     for title, fn in steps:
         ctx.progress(f"{name}: {title.lower()}")
         sub = Section(title, blocks=fn(cc))

@@ -31,7 +31,6 @@ The package: :mod:`.plan` (inputs validated, reference grids, the run tasks), :m
 (:func:`sweep`) and :mod:`.cli` (``python -m harness sweep``).
 """
 from .analysis import SWEEP_FILES, Sweep, check_out
-from .cli import add_arguments, format_table, main
 from .driver import sweep
 from .execute import Task, run_of_task, run_task, task_cost, tight_task, warm_case
 from .plan import SweepPlan, common_grid, defaults_for, parse_list, plan_sweep
@@ -47,6 +46,6 @@ from .reference import (
 )
 
 __all__ = ["CHECK_SOLVER", "REFERENCE_SOLVER", "SWEEP_FILES", "PreparedReference", "Reference", "Sweep",
-           "SweepPlan", "Task", "add_arguments", "check_out", "common_grid", "default_cache_dir", "defaults_for",
-           "format_table", "get_reference", "main", "parse_list", "plan_sweep", "prepare_reference",
+           "SweepPlan", "Task", "check_out", "common_grid", "default_cache_dir", "defaults_for",
+           "get_reference", "parse_list", "plan_sweep", "prepare_reference",
            "reference_key", "run_of_task", "run_task", "sweep", "task_cost", "tight_task", "warm_case"]
