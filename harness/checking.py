@@ -48,26 +48,25 @@ def delta_E(C, E, Z_T, Z) -> float:
     return float(np.max(np.abs(C)) / max(energy_scale(E, Z_T, Z), _TINY))
 
 
-def absolute_power_integral(t, E, Z_T, Z) -> float:
+def absolute_power_integral(E, Z_T, Z) -> float:
     """``sum over steps |dE| + |dZ_T| + |dZ|`` [J]: the energy moved by the balance, datum-free."""
     d = np.abs(np.diff(E)) + np.abs(np.diff(Z_T)) + np.abs(np.diff(Z))
     return float(np.sum(d))
 
 
-def delta_P(t, C, E, Z_T, Z) -> float:
+def delta_P(C, E, Z_T, Z) -> float:
     """Datum-free measure ``sup|C| / accumulated absolute power``."""
     C = np.asarray(C, float)
     if not np.all(np.isfinite(C)):
         return float("inf")
-    return float(np.max(np.abs(C)) / max(absolute_power_integral(t, E, Z_T, Z), _TINY))
+    return float(np.max(np.abs(C)) / max(absolute_power_integral(E, Z_T, Z), _TINY))
 
 
-def dynamic_energy_scale(T_rel, V_s=None) -> float:
+def dynamic_energy_scale(T_rel) -> float:
     """``sup_t T_rel`` [J]: the peak kinetic energy of the generalized velocities,
     ``T_rel = 1/2 q'^T M(q, t) q'`` (the part of ``T`` of degree 2 in ``q'``).
 
-    ``V_s`` is accepted for backward compatibility and not used: the range of the elastic energy
-    was measured as a candidate and rejected, because a quasi-static redistribution of spring
+    The range of the elastic energy was measured as a candidate scale and rejected, because a quasi-static redistribution of spring
     loads (the excavator's pads as the boom rises: 167 J against 0.08 J of vibration) hides the
     error as the gravity energy does (docs/error_measure.md).
     """
@@ -75,12 +74,12 @@ def dynamic_energy_scale(T_rel, V_s=None) -> float:
     return float(np.max(np.abs(T_rel))) if T_rel.size else 0.0
 
 
-def delta_K(C, T_rel, V_s=None) -> float:
+def delta_K(C, T_rel) -> float:
     """Error against the dynamic energy of the run: ``sup|C| / sup T_rel`` (dimensionless).
 
     Datum-free and blind to gravity energy and drive work: on the excavator it reads 5e-4 at
     ``h = 0.005`` and 6e-2 at ``h = 0.03`` (algorithmically damped base), where ``delta_E`` reads
-    1e-10 and 1e-8.  ``V_s`` is ignored (kept for the call signature).  Non-finite ``C`` gives ``inf``.
+    1e-10 and 1e-8.  Non-finite ``C`` gives ``inf``.
     """
     C = np.asarray(C, float)
     if not np.all(np.isfinite(C)):

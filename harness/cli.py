@@ -67,10 +67,15 @@ def cmd_solvers(args):
         kind = "adaptive" if cls.adaptive else "fixed-step"
         if cls.implicit:
             kind += ", implicit"
-        sets = ", ".join(f"{k}={p.default}" for k, p in cls.params.items()) or "-"
         where = "" if origin.get(name, "built-in") == "built-in" else f" [{origin[name]}]"
         print(f"{name:16s} order {cls.order:<2d} {kind:22s} {cls.description}{where}")
-        print(f"{'':16s} settings: {sets}")
+        roles = cls.tolerance_settings()
+        for k, p in cls.params.items():
+            role = {"relative": " [--rtol; a sweep's tol]",
+                    "absolute": " [--atol; a sweep's atol_ratio * tol]"}.get(roles.get(k), "")
+            print(f"{'':16s} {f'{k}={p.default}':22s} {p.doc or '-'}{role}")
+        if not cls.params:
+            print(f"{'':16s} (no settings)")
     return 0
 
 

@@ -93,14 +93,6 @@ def fit_mode(t, x) -> Mode | None:
     return Mode(lam, complex(cr, ci), h, float(t[0]), float(np.sqrt(np.mean(res**2))))
 
 
-def peak_amplitude(t, x, window, degree: int | None = 2) -> float:
-    """``max |x - trend|`` over the window (the excavator spec's amplitude), in x's unit."""
-    m = window_mask(t, window)
-    if m.sum() < 3:
-        return math.nan
-    return float(np.max(np.abs(detrend(np.asarray(t)[m], np.asarray(x)[m], degree))))
-
-
 def dominant_frequency(t, x) -> float:
     """Frequency [Hz] of the largest periodogram peak of a (detrended) uniform sample, zero excluded."""
     t = np.asarray(t, float)

@@ -296,9 +296,6 @@ class Model:
         if len(set(names)) != len(names):
             raise ModelError("body names must be unique")
 
-    def law_symbols(self):
-        return [ls.symbol for ls in self.laws]
-
     def breakpoints(self, t0: float, t1: float) -> list[float]:
         """All law breakpoints strictly inside ``(t0, t1)``, sorted, merged within 1e-12 s."""
         pts = sorted({b for ls in self.laws for b in ls.law.breakpoints(t0, t1)})

@@ -24,7 +24,7 @@ Symbols: for a coordinate ``y`` the velocity is ``y_dot`` and the acceleration `
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import sympy as sp
 
@@ -107,7 +107,6 @@ class Energies:
     V_g: sp.Expr
     V_s: sp.Expr
     f: list
-    body_velocities: dict = field(default_factory=dict)
 
 
 def _gate(model: Model, S: Symbols, el) -> sp.Expr:

@@ -37,7 +37,6 @@ class Problem:
     eq: Equations
     n: int
     names: list
-    law_names: list
     contact_names: list
     _accel: object = field(repr=False, default=None)
     _eom: object = field(repr=False, default=None)
@@ -95,7 +94,6 @@ class Problem:
         t0 = time.perf_counter()
         n = len(eq.S.q)
         p = cls(model=model, eq=eq, n=n, names=[s.name for s in model.q],
-                law_names=[ls.name for ls in model.laws],
                 contact_names=[c.name for c in model.contacts],
                 output_names=list(model.outputs), stop_names=[s.name for s in model.stops],
                 stop_status=[s.status for s in model.stops])
@@ -517,7 +515,6 @@ def compile_model(model: Model, form: str = "nielsen") -> Problem:
         eq = derive(model, form=form)
     n = len(model.q)
     p = Problem(model=model, eq=eq, n=n, names=[s.name for s in model.q],
-                law_names=[ls.name for ls in model.laws],
                 contact_names=[c.name for c in model.contacts],
                 output_names=list(model.outputs), stop_names=[s.name for s in model.stops],
                 stop_status=[s.status for s in model.stops])

@@ -525,8 +525,8 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
         cols = postprocess(problem, t_out, y_out)
     sc = step_cols
     dE = checking.delta_E(sc["C"], sc["E"], sc["Z_T"], sc["Z"])
-    dP = checking.delta_P(ts, sc["C"], sc["E"], sc["Z_T"], sc["Z"])
-    dK = checking.delta_K(sc["C"], sc["T_rel"], sc["V_s"])
+    dP = checking.delta_P(sc["C"], sc["E"], sc["Z_T"], sc["Z"])
+    dK = checking.delta_K(sc["C"], sc["T_rel"])
     finite = np.isfinite(sc["C"])
     max_C = float(np.max(np.abs(sc["C"]))) if finite.all() else float("inf")
     if status in ("diverged", "failed"):

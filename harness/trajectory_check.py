@@ -445,7 +445,7 @@ def check(trajectory, case, params: dict | None = None, max_delta_E: float | Non
     return CheckResult(
         case=case_obj.name, params=setup.params, source=s.source, t=s.t, T=T, V=V, E=E, Z_T=ZT, Z=Z,
         C=C, T_rel=T_rel, delta_E=checking.delta_E(C, E, ZT, Z),
-        delta_K=checking.delta_K(C, T_rel), delta_P=checking.delta_P(s.t, C, E, ZT, Z),
+        delta_K=checking.delta_K(C, T_rel), delta_P=checking.delta_P(C, E, ZT, Z),
         max_abs_C=max_C, max_scale=scale, t_peak_C=checking.peak_time(s.t, C),
         datum=problem.model.datum, accelerations="columns" if s.qdd is not None else "model",
         quadrature_order=order, quadrature_observed_order=q_order, quadrature_error=q_err, quadrature_limited=bool(limited),

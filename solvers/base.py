@@ -3,8 +3,8 @@
 The contract, written once (as scipy's ``OdeSolver`` does):
 
 1. A solver is a small object made from validated settings: ``SolverClass(**settings)``.  Its class
-   declares ``name``, ``order`` (of the coordinates, on smooth problems), ``adaptive``, ``implicit``,
-   ``second_order`` and ``params`` (setting name -> :class:`Param`).  ``solvers.registry`` maps the
+   declares ``name``, ``order`` (of the coordinates, on smooth problems), ``adaptive``, ``implicit``
+   and ``params`` (setting name -> :class:`Param`).  ``solvers.registry`` maps the
    name a user types to the class; ``solvers.make_solver("hht:alpha=-0.1")`` parses a spec string.
 2. A solver sees the problem only through an :class:`Evaluator` (built by :mod:`harness.simulate`),
    which applies the current segment's mode (law pieces, frozen contact states) and counts
@@ -190,7 +190,6 @@ class Solver:
     order: ClassVar[int] = 0
     adaptive: ClassVar[bool] = False
     implicit: ClassVar[bool] = False
-    second_order: ClassVar[bool] = False
     params: ClassVar[dict] = {}
     description: ClassVar[str] = ""
 

@@ -346,7 +346,6 @@ class GeneralizedAlpha(KernelSolver):
     and the rate of ``q''`` over it; None: no step-size shift)."""
 
     implicit = True
-    second_order = True
     params = dict(_NEWTON)
     step_kernel = ALPHA_KERNEL
 

@@ -39,6 +39,21 @@ def test_cases_and_solvers_listing():
         assert name in out
 
 
+def test_solvers_listing_says_what_each_setting_means():
+    """Every setting of every solver has its line: ``key=default``, its meaning (``Param.doc``, none
+    empty) and, for a tolerance, the flag that sets it."""
+    from solvers import load_all, registry
+
+    load_all()
+    lines = cli("solvers").stdout.splitlines()
+    for cls in registry.values():
+        for key, par in cls.params.items():
+            assert par.doc, (cls.name, key)
+            assert any(ln.split()[:1] == [f"{key}={par.default}"] and par.doc in ln for ln in lines), \
+                (cls.name, key)
+    assert any(ln.split()[:1] == ["eps=0.001"] and "--rtol" in ln for ln in lines)
+
+
 @pytest.mark.parametrize("args,needle", [
     (["run", "nope"], "valid: "),
     (["run", "oscillator", "--solver", "foo"], "valid: "),

@@ -306,7 +306,6 @@ def runs_table(cc: CaseContext, keys_before: set) -> list:
 # ---------------------------------------------------------------------------------------------
 CONV_COLS = ["solver", "h", "tol", "status", "delta_E", "delta_K", "err_ref", "order", "amp_ratio",
              "period_err", "n_rhs", "wall_s"]
-THEORY = [("amp_ratio", "amp_ratio_theory"), ("period_err", "period_err_theory")]
 DAMP_COLS = ["solver", "h", "Omega", "rho", "xi_bar", "amp_ratio", "amp_ratio_theory", "period_err",
              "period_err_theory"]
 
