@@ -128,11 +128,9 @@ def energies(model: Model, S: Symbols, gate_dampers: bool = True) -> Energies:
     T = sp.S.Zero
     Vg = sp.S.Zero
     f = [sp.S.Zero] * len(S.q)
-    vel = {}
     g = model.g
     for b in model.bodies:
         v, w = _body_velocity(b, S)
-        vel[b.name] = (v, w)
         T += sp.Rational(1, 2) * b.mass * (v[0] ** 2 + v[1] ** 2)
         if b.inertia != 0:
             T += sp.Rational(1, 2) * b.inertia * w ** 2
@@ -163,7 +161,7 @@ def energies(model: Model, S: Symbols, gate_dampers: bool = True) -> Energies:
             f[i] += gate * (_diff(pf.point[0], qi) * pf.force[0] + _diff(pf.point[1], qi) * pf.force[1])
     for gf in model.generalized_forces:
         f = [a + b for a, b in zip(f, gf)]
-    return Energies(T, V, Vg, Vs, f, vel)
+    return Energies(T, V, Vg, Vs, f)
 
 
 @dataclass

@@ -81,14 +81,15 @@ def test_dense_matrix_keeps_the_identity_order():
 def test_the_code_cache_key_covers_every_module_that_shapes_the_code():
     """Editing any harness module the generator imports changes the disk cache's key (a stale entry
     written by the old text would otherwise be served).  ``fast/linalg.py`` (the interpreted solve,
-    called at run time) and ``cache.py`` itself do not shape the generated text."""
+    called at run time), ``errors.py`` (exception classes) and ``cache.py`` itself do not shape the
+    generated text."""
     import ast
     from pathlib import Path
 
     from harness.cache import GENERATOR_FILES
 
     root = Path(__file__).resolve().parent.parent / "harness"
-    runtime_only = {"fast/linalg.py", "cache.py", "__init__.py"}
+    runtime_only = {"fast/linalg.py", "cache.py", "__init__.py", "errors.py"}
     listed = set(GENERATOR_FILES)
     for rel in GENERATOR_FILES:
         pkg = Path(rel).parent
