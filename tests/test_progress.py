@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import re
+import time
 
 import pytest
 
@@ -58,16 +59,53 @@ def test_quiet_on_a_terminal():
     assert s.getvalue() == ""
 
 
+class FakeTime:
+    """``harness.progress.time`` with a clock that only the test moves: ``perf_counter()`` reads
+    ``now``; anything else is the real module."""
+
+    def __init__(self, now: float):
+        self.now = now
+
+    def perf_counter(self) -> float:
+        return self.now
+
+    def __getattr__(self, name):
+        return getattr(time, name)
+
+
 def test_stage_line_and_clock(monkeypatch):
+    fake = FakeTime(100.0)
+    monkeypatch.setattr(P, "time", fake)     # the Bar's clock: no wall time in what is asserted
     s = io.StringIO()
-    P.Bar(None, "report", enabled=True, stream=s).update("crane sweep")
-    assert re.fullmatch(r"\[report +\d+\.\d s\] crane sweep\n", s.getvalue())
-    # a run's clock: at most one line a second in a log ...
+    stage = P.Bar(None, "report", enabled=True, stream=s)
+    fake.now = 102.5
+    stage.update("crane sweep")
+    assert s.getvalue() == "[report    2.5 s] crane sweep\n"
+    # a run's clock in a log: a line at the first call, then one when LINE_INTERVAL_S = 1 s has
+    # passed since the last line (not since the last call), however many calls come between
+    assert P.LINE_INTERVAL_S == 1.0
+    s = io.StringIO()
+    fake.now = 200.0
+    clock = P.Bar(desc="run crane", unit="s", enabled=True, stream=s)
+    calls = [(200.0, 0), (200.0, 1), (200.5, 2), (200.999, 3),     # (wall clock [s], t [s])
+             (201.0, 4), (201.5, 5), (201.999, 6),
+             (202.0, 7), (205.0, 8), (205.75, 9), (205.999, 10)]
+    printed = []
+    for now, t in calls:
+        fake.now = now
+        before = len(s.getvalue().splitlines())
+        clock(float(t), 10.0)
+        printed += [t] * (len(s.getvalue().splitlines()) - before)
+    assert printed == [0, 4, 7, 8]
+    lines = s.getvalue().splitlines()
+    assert lines[0].startswith("run crane:   0%") and "t = 0/10 s [00:00<" in lines[0]
+    assert "t = 4/10 s [00:01<" in lines[1] and "t = 8/10 s [00:05<" in lines[3]
+    # eleven calls at one instant: one line
     s = io.StringIO()
     clock = P.Bar(desc="run crane", unit="s", enabled=True, stream=s)
     for t in range(11):
         clock(float(t), 10.0)
-    assert len(s.getvalue().splitlines()) == 1 and "t = 0/10 s" in s.getvalue()
+    assert s.getvalue().splitlines() == [lines[0]]
     # ... and every call without the throttle
     monkeypatch.setattr(P, "LINE_INTERVAL_S", 0.0)
     s = io.StringIO()
