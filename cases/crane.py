@@ -270,7 +270,7 @@ def _static_functions(problem):
     ``residual(q3, gamma0, S0, lv)`` for ``k in (y, z, phi)``:
     ``-d(V_g,123 + V_s)/dq_k + f_k(q, 0) + S0 e_r(gamma0) . d rB/dq_k`` with both pads closed.
     """
-    cached = getattr(problem, "_crane_static", None)
+    cached = problem.memo.get("crane_static")
     if cached is not None:
         return cached
     model, eq = problem.model, problem.eq
@@ -293,7 +293,7 @@ def _static_functions(problem):
     args = (q3, S.q[3], g0, S0, S.laws_all, S.t)
     fr = sp.lambdify(args, res, "math")
     fj = sp.lambdify(args, jac, "math")
-    problem._crane_static = (fr, fj)
+    problem.memo["crane_static"] = (fr, fj)
     return fr, fj
 
 

@@ -207,7 +207,7 @@ def _static_functions(problem):
     The static potential is ``V`` plus ``1/2 k u^2`` of every (gated) force element: at rest the
     shear springs of ``shear=f`` load the pads exactly as they do in ``V`` with ``shear=V``.
     """
-    fns = getattr(problem, "_excavator_static", None)
+    fns = problem.memo.get("excavator_static")
     if fns is None:
         S = problem.eq.S
         # the static load of the force elements' springs (shear=f) acts as a potential at rest
@@ -219,7 +219,7 @@ def _static_functions(problem):
         hess = [[sp.diff(gi, qj) for qj in S.q] for gi in grad]
         args = (S.q, S.laws_all, S.J)
         fns = (sp.lambdify(args, grad, "math"), sp.lambdify(args, hess, "math"))
-        problem._excavator_static = fns
+        problem.memo["excavator_static"] = fns
     return fns
 
 

@@ -40,7 +40,7 @@ def cache_dir() -> Path | None:
 #: the modules whose text shapes the generated code (``tests/test_codegen.py`` checks that every
 #: harness module they import is listed)
 GENERATOR_FILES = ("nielsen.py", "symdiff.py", "cse.py", "codegen.py", "model.py", "laws.py", "problem.py",
-                   "fast/source.py")
+                   "protocol.py", "fast/source.py")
 
 
 def generator_fingerprint() -> str:

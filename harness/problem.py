@@ -24,6 +24,7 @@ import sympy as sp
 from .codegen import compile_source, emit_block, emit_spd_solve, make_function
 from .model import Model
 from .nielsen import Equations, derive
+from .protocol import Balance
 from solvers.errors import SingularMassMatrix  # noqa: F401 (re-exported: harness.problem.SingularMassMatrix)
 
 
@@ -53,8 +54,11 @@ class Problem:
     _numba_src: object = field(repr=False, default=None)
     _cache_text: object = field(repr=False, default=None)
     _step_fns: object = field(repr=False, default=None)
-    #: the compiled module of each step kernel (:func:`harness.fast.compiled.load`)
-    _compiled_modules: dict = field(init=False, repr=False, compare=False, default_factory=dict)
+    #: derived objects computed once per problem, keyed by their owner: the compiled module of each
+    #: step kernel (``compiled_modules``), the numba Jacobian kernel (``numba_jac``), the body-mass
+    #: function (``masses``), a case's static solution (``crane_static``, ``excavator_static``);
+    #: never shared by ``dataclasses.replace``
+    memo: dict = field(init=False, repr=False, compare=False, default_factory=dict)
     cache_hit: bool = False
 
     @property
@@ -196,9 +200,8 @@ class Problem:
         y = list(q) + list(v)
         if J is None:
             J = self.contact_state(t, y, lv)
-        out = self._eom(t, y, lv, J)
-        n = self.n
-        return np.array(out[:n * n]).reshape(n, n), np.array(out[n * n:n * n + n])
+        b = Balance.split(self._eom(t, y, lv, J), self.n)
+        return np.array(b.M).reshape(self.n, self.n), np.array(b.r)
 
     def rates(self, t, q, v, a, lv=None, J=None):
         """``(Z_T', Z')`` at ``(q, q', q'')``: the checking-function rates (paper eqs. 3, 4)."""
@@ -206,17 +209,14 @@ class Problem:
         y = list(q) + list(v)
         if J is None:
             J = self.contact_state(t, y, lv)
-        _, _, zt0, coef, z = self.balance_terms(t, y, lv, J)
-        return zt0 + float(np.dot(coef, a)), z
+        b = self.balance_terms(t, y, lv, J)
+        return b.ZT0 + float(np.dot(b.ZT_coef, a)), b.Z_rate
 
     def balance_terms(self, t, y, lv, J):
         """``(M, r, Z_T'_0, c, Z')`` at the state ``y = [q, q', ...]`` from one evaluation: the
         equations ``M q'' = r`` (M row-major, a flat tuple of n*n) and the rates, ``Z_T' = Z_T'_0 +
         c . q''`` [W] and ``Z'`` [W] (for callers that batch the solve, e.g. harness check)."""
-        out = self._eom(t, y, lv, J)
-        n = self.n
-        return (out[:n * n], out[n * n:n * n + n], out[n * n + n],
-                out[n * n + n + 1:n * n + 2 * n + 1], out[-1])
+        return Balance.split(self._eom(t, y, lv, J), self.n)
 
     def second_order_jacobians(self, t, q, v, a, lv=None, J=None):
         """``(M, dr/dq, dr/dq', d(M a)/dq)`` at ``(q, q', a, t)``, each (n, n)."""
@@ -373,20 +373,19 @@ def _step_functions(p: Problem):
 
 def _mass_function(p: Problem):
     """``masses(t, lv) -> (m_1.., j_1..)`` of every body, compiled on first use."""
-    if getattr(p, "_massfn", None) is None:
+    if p.memo.get("masses") is None:
         S = p.eq.S
         exprs = [b.mass for b in p.model.bodies] + [b.inertia for b in p.model.bodies]
-        p._massfn = make_function("masses", [[], S.laws_all], ["t", "lv"], exprs, "masses")
-    return p._massfn
+        p.memo["masses"] = make_function("masses", [[], S.laws_all], ["t", "lv"], exprs, "masses")
+    return p.memo["masses"]
 
 
 def _compile_accel(eq: Equations, n: int):
     """``accel(t, y, lv, J) -> (q'' list, Z_T', Z')``: one cse block, unrolled Cholesky."""
     S = eq.S
-    exprs = list(eq.M) + list(eq.r) + [eq.ZT0] + list(eq.ZT_coef) + [eq.Z_rate]
+    exprs = Balance.of(eq).flat()
     lines, res, _ = emit_block([S.state, S.laws_all, S.J], ["y[:%d]" % (2 * n), "lv", "J"], exprs)
-    m_names, r_names = res[:n * n], res[n * n:n * n + n]
-    zt0, coef, z = res[n * n + n], res[n * n + n + 1:n * n + 2 * n + 1], res[-1]
+    m_names, r_names, zt0, coef, z = Balance.split(res, n)
     lines += emit_spd_solve(n, m_names, r_names)
     acc = [f"a_{i}" for i in range(n)]
     zt = " + ".join([zt0] + [f"{c}*{a}" for c, a in zip(coef, acc)])
@@ -396,9 +395,10 @@ def _compile_accel(eq: Equations, n: int):
 
 
 def _compile_eom(eq: Equations, n: int):
-    """``eom(t, y, lv, J) -> M (row-major), r, Z_T0, Z_T coefficients, Z'`` as one flat tuple."""
+    """``eom(t, y, lv, J) -> M (row-major), r, Z_T0, Z_T coefficients, Z'`` as one flat tuple (the
+    order of :class:`harness.protocol.Balance`)."""
     S = eq.S
-    exprs = list(eq.M) + list(eq.r) + [eq.ZT0] + list(eq.ZT_coef) + [eq.Z_rate]
+    exprs = Balance.of(eq).flat()
     lines, res, _ = emit_block([S.state, S.laws_all, S.J], ["y[:%d]" % (2 * n), "lv", "J"], exprs)
     lines.append(f"return ({', '.join(res)},)")
     src = "def eom(t, y, lv, J):\n    " + "\n    ".join(lines) + "\n"

@@ -74,10 +74,10 @@ def module_source(problem, kernel=None) -> str:
         from .source import jacobian_kernel
 
         entry = cache.load(problem.cache_key_text) if problem.cache_key_text else None
-        jac = (entry or {}).get("numba_jac") or getattr(problem, "_numba_jac", None)
+        jac = (entry or {}).get("numba_jac") or problem.memo.get("numba_jac")
         if jac is None:
             jac = jacobian_kernel(problem.eq, problem.model)
-            problem._numba_jac = jac
+            problem.memo["numba_jac"] = jac
             if entry is not None:
                 cache.store(problem.cache_key_text, {**{k: v for k, v in entry.items() if k != "key_text"},
                                                   "numba_jac": jac})
@@ -125,7 +125,7 @@ def load(problem, kernel=None):
         raise RuntimeError("this problem has no generated numba module")
     # the module of a (problem, kernel) is found once: assembling its text, hashing it and (for a
     # kernel with a Jacobian) reading the code cache took a tenth of a short compiled run
-    mine = problem._compiled_modules
+    mine = problem.memo.setdefault("compiled_modules", {})
     if kernel in mine:
         return mine[kernel]
     path = _module_path(problem, module_source(problem, kernel))

@@ -26,6 +26,7 @@ import sympy as sp
 from ..codegen import _pyname, emit_spd_solve
 from ..cse import cse_lines, printer
 from ..laws import BREAKPOINT_TOL
+from ..protocol import Balance
 from ..symdiff import Replacer
 
 #: bump when the generated text changes (part of the disk-cache key)
@@ -144,12 +145,10 @@ class Blocks:
                                                  self.names, "g_") if self.nc else ([], [])
         self.J_from_gaps = [f"{j} = 1.0 if {g} > 0.0 else 0.0" for j, g in zip(self.J_names, self.gap_res)]
         # equations of motion and rates: M (row-major), r, Z_T0, Z_T coefficients, Z'
-        ex = list(eq.M) + list(eq.r) + [eq.ZT0] + list(eq.ZT_coef) + [eq.Z_rate]
-        ex = [folded(e) for e in ex]
+        ex = [folded(e) for e in Balance.of(eq).flat()]
         self.eom_lines, res = cse_lines(ex, self.names, "c_")
         self.eom_res = res
-        self.m_names, self.r_names = res[:n * n], res[n * n:n * n + n]
-        self.zt0, self.coef, self.z = res[n * n + n], res[n * n + n + 1:n * n + 2 * n + 1], res[-1]
+        self.m_names, self.r_names, self.zt0, self.coef, self.z = Balance.split(res, n)
         self.solve = emit_spd_solve(n, self.m_names, self.r_names, zero=[e == 0 for e in ex[:n * n]])
         acc = [f"a_{i}" for i in range(n)]
         self.acc = acc
