@@ -30,9 +30,9 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import sympy as sp
 
 from .case import Case, get_case
+from .model import coordinate_units  # noqa: F401 (harness.error_estimate.coordinate_units)
 from .errors import InputError
 
 #: fixed-step solvers: the second run's step is ``H_FACTOR * h``
@@ -45,18 +45,6 @@ RTOL_FLOOR = 100 * np.finfo(float).eps
 ROUND_OFF_DELTA_E = 1e-12
 #: relative tolerance of "the same time" on two runs' grids
 SAME_TIME = 1e-9
-
-
-def coordinate_units(model) -> dict:
-    """``{coordinate: "rad" | "m"}``: a coordinate is an angle when it occurs in a body's absolute
-    angle or inside a trigonometric function of a mass-centre position, else a length."""
-    angles = set()
-    for b in model.bodies:
-        angles |= sp.sympify(b.angle).free_symbols
-        for comp in b.position:
-            for f in sp.sympify(comp).atoms(sp.sin, sp.cos, sp.tan):
-                angles |= f.free_symbols
-    return {str(q): ("rad" if q in angles else "m") for q in model.q}
 
 
 def common_indices(ta, tb) -> tuple[np.ndarray, np.ndarray]:

@@ -304,3 +304,15 @@ class Model:
             if not merged or b - merged[-1] > 1e-12:
                 merged.append(b)
         return merged
+
+
+def coordinate_units(model) -> dict:
+    """``{coordinate: "rad" | "m"}``: a coordinate is an angle when it occurs in a body's absolute
+    angle or inside a trigonometric function of a mass-centre position, else a length."""
+    angles = set()
+    for b in model.bodies:
+        angles |= sp.sympify(b.angle).free_symbols
+        for comp in b.position:
+            for f in sp.sympify(comp).atoms(sp.sin, sp.cos, sp.tan):
+                angles |= f.free_symbols
+    return {str(q): ("rad" if q in angles else "m") for q in model.q}

@@ -16,6 +16,7 @@ import sympy as sp
 
 from ..case import get_case
 from ..errors import InputError
+from ..model import coordinate_units
 from ..runspec import RunSpec
 from . import figures as F
 from .blocks import Note, Section, Table, run_command
@@ -23,7 +24,6 @@ from .kit import figure, fmt, params_text, run_frame, shown_frame, table  # noqa
 from .limits import switch_timing_blocks
 from .plans import MUTATION_SEED, MUTATION_TREES, QUICK_HS, REFERENCE
 
-ANGLES = {"phi", "theta", "gamma", "beta", "eta", "psi", "alpha"}
 
 
 def optional_module(name: str):
@@ -41,8 +41,6 @@ def missing(module: str, what: str) -> Note:
                 f"from this page.", kind="missing")
 
 
-def _unit(name, units):
-    return units.get(name, "rad" if name in ANGLES else "m")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -154,7 +152,10 @@ def checking_blocks(cc: CaseContext) -> list:
                    [cc.cmd("rk4", pl["h_good"], p), cc.cmd("rk4", pl["h_bad"], p)])]
     # responses: reference (exact or tight) against both steps
     names = list(good.names)
-    units = [_unit(n, pl.get("units", {})) for n in names]
+    # the plan's units, else the model's (harness.model.coordinate_units: an angle is a coordinate
+    # that turns a body or enters a trigonometric function of a position)
+    from_model = coordinate_units(cc.obj.setup(p).problem.model)
+    units = [pl.get("units", {}).get(n, from_model[n]) for n in names]
     curves, data = [], []
     if pl.get("exact"):
         sol = cc.obj.exact(cc.obj.resolve(p))
