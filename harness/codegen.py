@@ -15,7 +15,7 @@ import sympy as sp
 from .cse import cse_lines
 
 
-def _pyname(sym: sp.Symbol) -> str:
+def pyname(sym: sp.Symbol) -> str:
     return "s_" + "".join(ch if ch.isalnum() else "_" for ch in sym.name)
 
 
@@ -31,7 +31,7 @@ def emit_block(args: Sequence[Sequence[sp.Symbol]], arg_names: Sequence[str],
     for group, gname in zip(args, arg_names):
         if len(group) == 0:
             continue
-        pyn = [_pyname(s) for s in group]
+        pyn = [pyname(s) for s in group]
         for s, n in zip(group, pyn):
             names[s] = n
         lines.append(", ".join(pyn) + ("," if len(pyn) == 1 else "") + f" = {gname}")

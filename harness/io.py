@@ -22,14 +22,14 @@ def _json_default(o):
     return str(o)
 
 
-def _clean(o):
+def clean_for_json(o):
     """JSON has no inf/nan: write them as strings."""
     if isinstance(o, float) and not math.isfinite(o):
         return str(o)
     if isinstance(o, dict):
-        return {k: _clean(v) for k, v in o.items()}
+        return {k: clean_for_json(v) for k, v in o.items()}
     if isinstance(o, (list, tuple)):
-        return [_clean(v) for v in o]
+        return [clean_for_json(v) for v in o]
     return o
 
 
@@ -52,7 +52,7 @@ def atomic_write_text(path: str | Path, text: str):
 
 
 def summary_json(summary: dict) -> str:
-    return json.dumps(_clean(summary), indent=2, default=_json_default) + "\n"
+    return json.dumps(clean_for_json(summary), indent=2, default=_json_default) + "\n"
 
 
 #: the files of a run's output set (``python -m harness run --out DIR``)

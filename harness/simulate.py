@@ -41,7 +41,7 @@ from .case import Case, Setup, get_case
 from .errors import InputError
 from .evaluator import Evaluator  # noqa: F401 (harness.simulate.Evaluator)
 from .fast import skeleton
-from .fast.skeleton import LoopResult
+from .fast.skeleton import LoopResult, switch_event
 
 #: stop a run whose contacts switch more often than this (chattering)
 MAX_EVENTS = 20000
@@ -170,13 +170,12 @@ def _deflated_gap(ev, i, t0, y0, n):
     return fn
 
 
-_event = skeleton._event
 _CHATTER = f"more than {MAX_EVENTS} contact switches (chattering)"
 
 
 def _flip(events, J, names, k, t) -> bool:
     """Record the switch of contact ``k`` at ``t`` and flip its state; True if the run chatters."""
-    events.append(_event(t, names[k], "opening" if J[k] > 0 else "closing"))
+    events.append(switch_event(t, names[k], "opening" if J[k] > 0 else "closing"))
     J[k] = 0.0 if J[k] > 0 else 1.0
     return len(events) > MAX_EVENTS
 

@@ -194,14 +194,14 @@ def test_results_repeat_no_work():
                                           ("crane", {}), ("random-tree", {"seed": 3, "bodies": 10})])
 def test_model_code_is_as_small_as_sympys(spec, params):
     from harness.case import get_case
-    from harness.codegen import _pyname
+    from harness.codegen import pyname
     from harness.cse import printer
 
     spec = os.path.join(os.path.dirname(HERE), spec) if spec.endswith("ChainOnCart") else spec
     eq = get_case(spec).setup(params).problem.eq
     S = eq.S
     ex = list(eq.M) + list(eq.r) + [eq.ZT0] + list(eq.ZT_coef) + [eq.Z_rate]
-    names = {s: _pyname(s) for s in S.state + S.qdd + S.laws_all + S.J}
+    names = {s: pyname(s) for s in S.state + S.qdd + S.laws_all + S.J}
     ours, _ = cse_lines(ex, names)
     repl, red = sp.cse(ex, order="none")
     sub = {s: sp.Symbol(n) for s, n in names.items()}

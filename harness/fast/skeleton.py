@@ -279,7 +279,7 @@ def buffers(problem, h: float, t_end: float, split: bool, land: bool, extra: int
             np.zeros(len(INFO)))
 
 
-def _event(t, contact, kind, located=True):
+def switch_event(t, contact, kind, located=True):
     return {"t": float(t), "contact": contact, "kind": kind, "located": located}
 
 
@@ -294,7 +294,7 @@ def events_from_gaps(G: np.ndarray, kfull: int, h: float, contact_names) -> list
     for k, i in zip(*np.nonzero(flip)):
         u0, u1 = float(g0[k, i]), float(g1[k, i])
         frac = u0 / (u0 - u1) if u0 != u1 else 1.0
-        events.append(_event(k * h + frac * h, contact_names[i],
+        events.append(switch_event(k * h + frac * h, contact_names[i],
                              "opening" if u0 > 0 else "closing", located=False))
     return events
 
@@ -309,7 +309,7 @@ def outcome(problem, h: float, land: bool, ts, ys, G, EV, info, failure):
     ts, ys = ts[:nrec].copy(), ys[:nrec].copy()
     names = problem.contact_names
     if land:
-        events = [_event(EV[k, 0], names[int(EV[k, 1])], "opening" if EV[k, 2] > 0 else "closing")
+        events = [switch_event(EV[k, 0], names[int(EV[k, 1])], "opening" if EV[k, 2] > 0 else "closing")
                   for k in range(nev)]
     else:
         events = events_from_gaps(G, kfull, h, names)

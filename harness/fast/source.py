@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..codegen import _pyname, emit_spd_solve
+from ..codegen import pyname, emit_spd_solve
 from ..cse import cse_lines, printer
 from ..laws import BREAKPOINT_TOL
 from ..protocol import Balance
@@ -66,7 +66,7 @@ def law_lines(model, S, sel: str = "sel", memo: dict | None = None) -> list[str]
     memo = {} if memo is None else memo
     lines = []
     for i, form in enumerate(_forms(model)):
-        x, d1, d2 = _pyname(S.law[i]), _pyname(S.law_d[i]), _pyname(S.law_dd[i])
+        x, d1, d2 = pyname(S.law[i]), pyname(S.law_d[i]), pyname(S.law_dd[i])
         if form.kind == "constant":
             lines += [f"{x} = {_lit(form.c)}", f"{d1} = 0.0", f"{d2} = 0.0"]
         elif form.kind == "piecewise":
@@ -127,18 +127,18 @@ class Blocks:
         self.no = len(model.outputs)
         self.ns = len(model.stops)
         syms = S.state + S.qdd + S.laws_all + S.J
-        self.names = {s: _pyname(s) for s in syms}
+        self.names = {s: pyname(s) for s in syms}
         memo = {}
         self.laws = law_lines(model, S, memo=memo)
         fold = folded_laws(model, S)
         self.laws_loop = law_lines(model, S, "sel_", memo)
-        self.unpack_y = [f"{_pyname(s)} = y[{i}]" for i, s in enumerate(S.state)]
+        self.unpack_y = [f"{pyname(s)} = y[{i}]" for i, s in enumerate(S.state)]
         self.unpack_q = self.unpack_y[:n]
-        self.unpack_lv = [f"{_pyname(s)} = lv[{i}]" for i, s in enumerate(S.laws_all)]
-        self.unpack_J = [f"{_pyname(s)} = J[{i}]" for i, s in enumerate(S.J)]
-        self.unpack_qdd = [f"{_pyname(s)} = qdd[{i}]" for i, s in enumerate(S.qdd)]
-        self.J_names = [_pyname(s) for s in S.J]
-        self.lv_names = [_pyname(s) for s in S.laws_all]
+        self.unpack_lv = [f"{pyname(s)} = lv[{i}]" for i, s in enumerate(S.laws_all)]
+        self.unpack_J = [f"{pyname(s)} = J[{i}]" for i, s in enumerate(S.J)]
+        self.unpack_qdd = [f"{pyname(s)} = qdd[{i}]" for i, s in enumerate(S.qdd)]
+        self.J_names = [pyname(s) for s in S.J]
+        self.lv_names = [pyname(s) for s in S.laws_all]
         # gaps (q and laws only)
         folded = Replacer(fold)
         self.gap_lines, self.gap_res = cse_lines([folded(c.deformation) for c in model.contacts],
@@ -164,7 +164,7 @@ class Blocks:
 
     def unpack(self, arr: str, k: int | None = None) -> list[str]:
         k = 2 * self.n if k is None else k
-        return [f"{_pyname(s)} = {arr}[{i}]" for i, s in enumerate(self.S.state[:k])]
+        return [f"{pyname(s)} = {arr}[{i}]" for i, s in enumerate(self.S.state[:k])]
 
     def contacts(self, ind="    "):
         """Contact-state statements of a fused function (``jfree`` / given ``J``)."""
@@ -213,7 +213,7 @@ def python_module(B: Blocks) -> str:
     for i in range(n):
         row = " + ".join(f"{B.m_names[i * n + j]} * y[{n + j}]" for j in range(n))
         body.append(f"trel_ += y[{n + i}] * ({row})")
-    body += B.solve + [f"{_pyname(a)} = a_{i}" for i, a in enumerate(B.S.qdd)] + B.post_lines
+    body += B.solve + [f"{pyname(a)} = a_{i}" for i, a in enumerate(B.S.qdd)] + B.post_lines
     parts.append("def post_at(t, y):\n" + _body(body + [f"return [{', '.join(B.post_res)}, 0.5 * trel_]"]))
     if B.ns:
         jl = (B.gap_lines + B.J_from_gaps) if B.nc else []
@@ -275,7 +275,7 @@ def numba_module(B: Blocks) -> str:
     body += [f"out[k, {len(B.post_res)}] = 0.5 * trel_", "sing_ = False"]
     body += _guarded_solve(B, "sing_ = True")
     body += ["if sing_:"] + [f"    a_{i} = math.nan" for i in range(n)]
-    body += [f"{_pyname(a)} = a_{i}" for i, a in enumerate(B.S.qdd)]
+    body += [f"{pyname(a)} = a_{i}" for i, a in enumerate(B.S.qdd)]
     body += B.post_lines + po
     parts.append(nj + "def post_all(ts, ys, out):\n"
                  + '    """Per sample: T, V, V_g, V_s, outputs, stops, T_rel."""\n'
@@ -291,7 +291,7 @@ def jacobian_kernel(eq, model) -> str:
     S = eq.S
     n = len(S.q)
     fold = folded_laws(model, S)
-    names = {s: _pyname(s) for s in S.state + S.qdd + S.laws_all + S.J}
+    names = {s: pyname(s) for s in S.state + S.qdd + S.laws_all + S.J}
     a = S.qdd
     Ma = [sum((eq.M[i, j] * a[j] for j in range(n)), sp.S.Zero) for i in range(n)]
     ex = (list(eq.M) + [sp.diff(eq.r[i], S.q[j]) for i in range(n) for j in range(n)]
@@ -299,14 +299,14 @@ def jacobian_kernel(eq, model) -> str:
           + [sp.diff(Ma[i], S.q[j]) for i in range(n) for j in range(n)])
     ex = [sp.sympify(e).xreplace(fold) for e in ex]
     lines, res = cse_lines(ex, names, "j_")
-    unpack = ([f"{_pyname(s)} = y[{i}]" for i, s in enumerate(S.state)]
-              + [f"{_pyname(s)} = a[{i}]" for i, s in enumerate(S.qdd)])
+    unpack = ([f"{pyname(s)} = y[{i}]" for i, s in enumerate(S.state)]
+              + [f"{pyname(s)} = a[{i}]" for i, s in enumerate(S.qdd)])
     if model.contacts:
         glines, gres = cse_lines([sp.sympify(c.deformation).xreplace(fold) for c in model.contacts],
                                  names, "g_")
         ctc = (["if jfree:"] + ["    " + ln for ln in glines]
-               + [f"    {_pyname(j)} = 1.0 if {g} > 0.0 else 0.0" for j, g in zip(S.J, gres)]
-               + ["else:"] + [f"    {_pyname(j)} = J[{i}]" for i, j in enumerate(S.J)])
+               + [f"    {pyname(j)} = 1.0 if {g} > 0.0 else 0.0" for j, g in zip(S.J, gres)]
+               + ["else:"] + [f"    {pyname(j)} = J[{i}]" for i, j in enumerate(S.J)])
     else:
         ctc = []
     del B

@@ -246,9 +246,9 @@ def _store_reference(path: Path, ref, key: dict, info: dict):
     """Write a reference to the cache atomically, with the digest of its arrays and texts; an
     unwritable cache gives one warning line and no caching."""
     from ..cache import warn
-    from ..io import _clean
+    from ..io import clean_for_json
 
-    key_text, info_text = json.dumps(key, sort_keys=True), json.dumps(_clean(info))
+    key_text, info_text = json.dumps(key, sort_keys=True), json.dumps(clean_for_json(info))
     tmp = path.with_name(path.name + f".{os.getpid()}.tmp.npz")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
