@@ -13,6 +13,8 @@ from __future__ import annotations
 
 from typing import Callable
 
+from .settings import SAME_TIME
+
 
 #: where the blind spots are measured and their remedies explained
 DOC = "docs/limits.md"
@@ -39,7 +41,7 @@ def stepping_warnings(events, stats: dict, t_stop: float,
     fixed = stats.get("h") is not None
     split = stats.get("breakpoint_aware") or stats.get("land_on_events")
     if fixed and not split:
-        t1 = t_stop + 1e-9 * max(1.0, abs(t_stop))
+        t1 = t_stop + SAME_TIME * max(1.0, abs(t_stop))
         n_bp = len(breakpoints(0.0, t1))
         if n_bp:
             out.append(f"{n_bp} law breakpoint(s) (jumps of m', p'') stepped across without splitting "

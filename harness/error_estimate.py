@@ -34,6 +34,7 @@ import numpy as np
 from .case import Case, get_case
 from .model import coordinate_units  # noqa: F401 (harness.error_estimate.coordinate_units)
 from .errors import InputError
+from .settings import SAME_TIME
 
 #: fixed-step solvers: the second run's step is ``H_FACTOR * h``
 H_FACTOR = 0.5
@@ -43,8 +44,6 @@ TOL_FACTOR = 0.01
 RTOL_FLOOR = 100 * np.finfo(float).eps
 #: a delta_E at or below this is at round-off: its ratio between two runs says nothing of the order
 ROUND_OFF_DELTA_E = 1e-12
-#: relative tolerance of "the same time" on two runs' grids
-SAME_TIME = 1e-9
 
 
 def common_indices(ta, tb) -> tuple[np.ndarray, np.ndarray]:

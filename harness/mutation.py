@@ -32,9 +32,10 @@ from . import nielsen
 from .case import get_case
 from .model import Model
 from .problem import Problem
+from .settings import MUTATION_SOLVER
 
-#: the tight solver of the detection runs
-SOLVER = "DOP853:rtol=1e-10:atol=1e-10"
+#: the tight solver of the detection runs (:mod:`harness.settings`)
+SOLVER = MUTATION_SOLVER
 #: delta_E flags a mutation when above this factor times the largest clean delta_E of the sample
 THRESHOLD_FACTOR = 10.0
 #: the second formulation flags a relative difference of q'' above this

@@ -39,6 +39,7 @@ from . import budget
 from .blind_spots import stepping_warnings
 from .case import Case, Setup, get_case
 from .errors import InputError
+from .settings import SAME_TIME
 from .evaluator import Evaluator  # noqa: F401 (harness.simulate.Evaluator)
 from .fast import skeleton
 from .fast.skeleton import LoopResult, switch_event
@@ -470,7 +471,7 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
         budget.check_output_grid(output_dt, t_end, problem)
         if not slv.adaptive:
             ratio = output_dt / h
-            if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+            if abs(ratio - round(ratio)) > SAME_TIME * max(1.0, ratio) or round(ratio) < 1:
                 raise InputError(f"--output-dt {output_dt:g} must be a multiple of h = {h:g} for "
                                  f"fixed-step solver {slv.name}")
             if land_on_events:
@@ -514,7 +515,7 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
     if output_dt is None:
         t_out, y_out, cols = ts, ys, step_cols
     else:
-        t_out = np.arange(0.0, ts[-1] + 1e-9 * output_dt, output_dt)
+        t_out = np.arange(0.0, ts[-1] + SAME_TIME * output_dt, output_dt)
         if slv.adaptive:
             y_out = _dense_eval(dense, t_out, ts, ys)
         else:

@@ -11,10 +11,11 @@ import pandas as pd
 
 from .case import get_case
 from .error_estimate import coordinate_difference, coordinate_units, estimate
+from .settings import SWITCH_TIMING_REFERENCE
 from .simulate import run
 
 
-def switch_timing(case, hs, params=None, reference: str = "DOP853:rtol=1e-12:atol=1e-14",
+def switch_timing(case, hs, params=None, reference: str = SWITCH_TIMING_REFERENCE,
                   runner=None, t_end=None, with_estimate: bool = False):
     """The switch-timing blind spot measured: plain and landed RK4 at each ``h`` [s] against a
     tight adaptive ``reference`` run (events located, restarted at breakpoints).

@@ -13,7 +13,8 @@ import import_graph as ig
 COMMANDS = ("harness.cli", "harness.__main__", "harness.report", "harness.gate", "harness.gate_cli",
             "harness.gate_output", "harness.pytest_plugin", "harness.testing", "harness.sweep.cli")
 #: the bottom: these import nothing of the product but the modules named
-BOTTOM = {"harness.errors": {"solvers.errors"}, "harness.version": set(), "solvers.errors": set()}
+BOTTOM = {"harness.errors": {"solvers.errors"}, "harness.version": set(), "harness.settings": set(),
+          "harness.protocol": set(), "solvers.errors": set()}
 
 
 def _is_command(mod: str) -> bool:

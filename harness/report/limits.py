@@ -3,14 +3,13 @@ for plain and landed RK4 over ``h``, with the switch counts (for a case whose pl
 ``switch_timing=True``: a case with contact switches)."""
 from __future__ import annotations
 
+from ..settings import SWITCH_TIMING_REFERENCE
 from ..switch_timing import switch_timing
 from . import figures as F
 from .kit import figure, shown_frame, table
 
 #: step sizes [s] of the figure (full report, quick report)
 SWITCH_TIMING_HS = ((0.01, 0.005, 0.0025, 0.00125), (0.005, 0.0025))
-#: the tight reference the errors are measured against (events located)
-SWITCH_TIMING_REFERENCE = "DOP853:rtol=1e-12:atol=1e-14"
 
 
 def _figure(df, n_ref):

@@ -8,8 +8,7 @@ Fig. 3-4 (``h = 0.03`` s against ``0.005`` s).
 """
 from __future__ import annotations
 
-#: tight reference solver (adaptive, events located, restarted at breakpoints)
-REFERENCE = "DOP853:rtol=1e-10:atol=1e-12"
+from ..settings import REPORT_REFERENCE as REFERENCE  # noqa: F401 (the report's tight runs)
 
 #: step sizes of the quick report's convergence tables: the sweep's default list thinned to this many
 QUICK_HS = 3

@@ -9,6 +9,7 @@ import numpy as np
 
 from ..case import get_case
 from ..runspec import RunSpec
+from ..settings import SAME_TIME
 from .reference import tight_run
 
 
@@ -174,7 +175,7 @@ def map_local_with_refs(plan, progress):
 
 def _on_grid(t, h):
     r = np.asarray(t, float) / h
-    return np.abs(r - np.round(r)) < 1e-9 * np.maximum(1.0, r)
+    return np.abs(r - np.round(r)) < SAME_TIME * np.maximum(1.0, r)
 
 
 def warm_jacobians(setup, objs):

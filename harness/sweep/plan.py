@@ -10,6 +10,7 @@ from .. import budget
 from ..case import SweepDefaults, case_key, get_case
 from ..errors import InputError
 from ..runspec import RunSpec
+from ..settings import SAME_TIME
 from .analysis import Sweep, column_order, fitted_orders, table_row
 from .execute import Task, warm_jacobians
 from .reference import CHECK_SOLVER, REFERENCE_SOLVER, prepare_reference
@@ -47,7 +48,7 @@ def common_grid(hs, max_ratio: int = 2000) -> float | None:
     hmin = min(hs)
     for k in range(1, max_ratio + 1):
         dt = hmin / k
-        if all(abs(h / dt - round(h / dt)) < 1e-9 * (h / dt) for h in hs):
+        if all(abs(h / dt - round(h / dt)) < SAME_TIME * (h / dt) for h in hs):
             return dt
     return None
 

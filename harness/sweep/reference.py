@@ -15,13 +15,8 @@ from typing import Any, Callable
 
 import numpy as np
 
-#: the tight reference and its independent check (a different method family: DOP853 is a one-step
-#: explicit Runge-Kutta method, LSODA a variable-order multistep method, Adams-Moulton switching to
-#: BDF with the analytic Jacobian when stiff).  The check was Radau (implicit Runge-Kutta) at
-#: rtol 1e-10 until issue 9: 5x slower on the excavator's pad contacts, with the same agreement
-#: (crane 2e-11 Radau, 1e-11 LSODA; excavator 3e-14, 1e-12 [m, rad])
-REFERENCE_SOLVER = "DOP853:rtol=1e-12:atol=1e-13"
-CHECK_SOLVER = "LSODA:rtol=1e-12:atol=1e-14"
+#: the tight reference and its independent check (:mod:`harness.settings` says why these)
+from ..settings import CHECK_SOLVER, REFERENCE_SOLVER, SAME_TIME  # noqa: F401 (harness.sweep re-exports)
 
 
 def _code_files() -> list[Path]:
@@ -92,7 +87,7 @@ class Reference:
         if self.exact is not None:
             return _exact_q(self.exact, t, self.q.shape[1])
         k = np.round(t / self.dt).astype(int)
-        if np.any(np.abs(k * self.dt - t) > 1e-9 * max(1.0, float(np.max(np.abs(t), initial=0)))) \
+        if np.any(np.abs(k * self.dt - t) > SAME_TIME * max(1.0, float(np.max(np.abs(t), initial=0)))) \
                 or np.any(k >= len(self.t)):
             raise ValueError("time not on the reference grid")
         return self.q[k]

@@ -1,0 +1,30 @@
+"""The harness's own settings, in one place: the tight solvers its comparisons are made against and
+its tolerance of "the same time".  Each value says why it is what it is; the modules that use them
+import them from here (nothing else of ours is imported: this module is at the bottom).
+
+The tight solvers differ on purpose, by what each comparison needs:
+
+* :data:`REFERENCE_SOLVER` and :data:`CHECK_SOLVER`: a sweep's reference trajectory and its
+  independent check, from two method families (DOP853 a one-step explicit Runge-Kutta method,
+  LSODA a variable-order multistep method switching to BDF when stiff).  The check was Radau at
+  rtol 1e-10 until issue 9: 5x slower on the excavator's pad contacts, with the same agreement
+  (crane 2e-11 Radau, 1e-11 LSODA; excavator 3e-14, 1e-12 [m, rad]).
+* :data:`REPORT_REFERENCE`: the report's response figures and mass-contrast runs (many per page:
+  looser, still far below the plotted differences).
+* :data:`SWITCH_TIMING_REFERENCE`: the switch-timing blind spot (docs/limits.md, section 1): the
+  errors of RK4 runs down to 1e-7 are measured against it, so it is tighter than those.
+* :data:`MUTATION_SOLVER`: the detection runs of the mutation matrix; a clean tree's delta_E at it
+  is ~1e-10, ten orders below what a seeded error gives.
+"""
+from __future__ import annotations
+
+REFERENCE_SOLVER = "DOP853:rtol=1e-12:atol=1e-13"
+CHECK_SOLVER = "LSODA:rtol=1e-12:atol=1e-14"
+REPORT_REFERENCE = "DOP853:rtol=1e-10:atol=1e-12"
+SWITCH_TIMING_REFERENCE = "DOP853:rtol=1e-12:atol=1e-14"
+MUTATION_SOLVER = "DOP853:rtol=1e-10:atol=1e-10"
+
+#: two times are "the same" (a grid point and ``k h``, two runs' grids, ``t_stop`` and a
+#: breakpoint) within this, relative to ``max(1, |t|)``: far above the round-off of ``k * h``
+#: (1e-16 relative) and far below any step (``h`` is at least 1e-6 s relative to the interval)
+SAME_TIME = 1e-9
