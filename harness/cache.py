@@ -9,8 +9,9 @@ harness version and a hash of the generator's own source files.  An entry
 stores its full key text and is used only if that text equals the current one (a hash collision
 or a stale file can never be returned).
 
-Location: ``$HARNESS_CODE_CACHE`` if set (``off`` disables the cache), else
-``$XDG_CACHE_HOME/harness`` or ``~/.cache/harness``.  Entries are written atomically.
+Location: ``code/`` below the harness's cache root (:func:`harness.settings.cache_root`:
+``$HARNESS_CACHE``, else ``$XDG_CACHE_HOME/harness`` or ``~/.cache/harness``), or
+``$HARNESS_CODE_CACHE`` if set (``off`` disables this cache alone).  Entries are written atomically.
 """
 from __future__ import annotations
 
@@ -22,19 +23,18 @@ from pathlib import Path
 import sympy as sp
 
 from .io import atomic_write_text
+from .settings import CACHE_OFF, cache_root
 
 _GEN_HASH = None
 
 
 def cache_dir() -> Path | None:
-    """The cache folder, or None if caching is disabled."""
+    """The code cache's folder, or None if caching is disabled."""
     env = os.environ.get("HARNESS_CODE_CACHE")
     if env is not None:
-        if env.strip().lower() in ("", "0", "off", "none", "false"):
-            return None
-        return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "harness"
+        return None if env.strip().lower() in CACHE_OFF else Path(env)
+    root = cache_root()
+    return None if root is None else root / "code"
 
 
 #: the modules whose text shapes the generated code (``tests/test_codegen.py`` checks that every

@@ -1,5 +1,5 @@
-"""The harness's own settings, in one place: the tight solvers its comparisons are made against and
-its tolerance of "the same time".  Each value says why it is what it is; the modules that use them
+"""The harness's own settings, in one place: the tight solvers its comparisons are made against, its
+tolerance of "the same time", and where its caches live.  Each value says why it is what it is; the modules that use them
 import them from here (nothing else of ours is imported: this module is at the bottom).
 
 The tight solvers differ on purpose, by what each comparison needs:
@@ -18,6 +18,9 @@ The tight solvers differ on purpose, by what each comparison needs:
 """
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 REFERENCE_SOLVER = "DOP853:rtol=1e-12:atol=1e-13"
 CHECK_SOLVER = "LSODA:rtol=1e-12:atol=1e-14"
 REPORT_REFERENCE = "DOP853:rtol=1e-10:atol=1e-12"
@@ -28,3 +31,23 @@ MUTATION_SOLVER = "DOP853:rtol=1e-10:atol=1e-10"
 #: breakpoint) within this, relative to ``max(1, |t|)``: far above the round-off of ``k * h``
 #: (1e-16 relative) and far below any step (``h`` is at least 1e-6 s relative to the interval)
 SAME_TIME = 1e-9
+
+
+#: values of ``$HARNESS_CACHE`` / ``$HARNESS_CODE_CACHE`` that switch caching off
+CACHE_OFF = ("", "0", "off", "none", "false")
+
+
+def cache_root() -> Path | None:
+    """The one root of the harness's disk caches, or None when caching is off.
+
+    ``$HARNESS_CACHE`` if set (``off`` switches every cache off), else ``$XDG_CACHE_HOME/harness``
+    or ``~/.cache/harness``.  Below it: ``code/`` (generated code and the compiled loops,
+    :mod:`harness.cache`; ``$HARNESS_CODE_CACHE`` still names another folder for it, or ``off``
+    for it alone) and ``references/`` (the sweeps' reference trajectories,
+    :mod:`harness.sweep.reference`; ``sweep --cache DIR`` names another).  Nothing is written into
+    the working directory."""
+    env = os.environ.get("HARNESS_CACHE")
+    if env is not None:
+        return None if env.strip().lower() in CACHE_OFF else Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "harness"

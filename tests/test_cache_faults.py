@@ -16,8 +16,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def harness(args, tmp: Path, **env):
-    e = dict(os.environ, PYTHONPATH=str(ROOT), XDG_CACHE_HOME=str(tmp / "xdg"),
-             HARNESS_CACHE=str(tmp / "refs"))
+    e = dict(os.environ, PYTHONPATH=str(ROOT), XDG_CACHE_HOME=str(tmp / "xdg"))
+    e.pop("HARNESS_CACHE", None)    # the root from XDG_CACHE_HOME: code/ and references/ below it
     e.pop("HARNESS_CODE_CACHE", None)
     e.pop("NUMBA_CACHE_DIR", None)  # numba writes its files beside the module, where the test looks
     e.update(env)
@@ -121,7 +121,7 @@ def test_numba_cache_corrupt(tmp_path, clean_oscillator, kind):
     _, ref = clean_oscillator
     r = harness(RUN + ["--backend", "numba", "--out", "o"], tmp_path)
     assert r.returncode == 0
-    files = sorted((tmp_path / "xdg" / "harness" / "__pycache__").glob("*.nbc"))
+    files = sorted((tmp_path / "xdg" / "harness" / "code" / "__pycache__").glob("*.nbc"))
     assert files
     for f in files:
         NUMBA_CORRUPTIONS[kind](f)
@@ -228,3 +228,23 @@ def test_two_models_loops_from_numbas_cache_in_one_process(tmp_path):
     assert proc("oscillator") == {"oscillator": ["numba", "ok", True]}
     both = proc("pendulum", "oscillator")
     assert both == {"pendulum": ["numba", "ok", True], "oscillator": ["numba", "ok", True]}, both
+
+
+def test_one_cache_root_holds_both_caches_and_off_writes_none(tmp_path):
+    """``$HARNESS_CACHE`` is the one root: the generated code under ``code/``, a sweep's reference
+    under ``references/``, nothing in the working directory; ``off`` writes no cache at all."""
+    sweep = ["sweep", "pendulum", "--solvers", "rk4", "--h", "0.02,0.01", "--set", "t_end=1",
+             "--jobs", "1", "--no-check", "--quiet", "--out", "sw"]
+    root = tmp_path / "root"
+    work = tmp_path / "work"
+    work.mkdir()
+    xdg = tmp_path / "xdg"          # matplotlib keeps its font cache there: only ours is looked for
+    r = harness(sweep, work, HARNESS_CACHE=str(root), XDG_CACHE_HOME=str(xdg))
+    assert r.returncode == 0, r.stderr
+    assert list((root / "code").glob("*.json")) and list((root / "references").glob("ref-pendulum-*.npz"))
+    assert sorted(p.name for p in work.iterdir()) == ["sw"] and not (xdg / "harness").exists()
+    off = tmp_path / "off"
+    off.mkdir()
+    r = harness(sweep, off, HARNESS_CACHE="off", XDG_CACHE_HOME=str(xdg))
+    assert r.returncode == 0, r.stderr
+    assert sorted(p.name for p in off.iterdir()) == ["sw"] and not (xdg / "harness").exists()

@@ -26,7 +26,8 @@ def add_arguments(p):
                    help="fixed step: split steps at law breakpoints")
     p.add_argument("--land-on-events", action="store_true",
                    help="fixed step: also cut steps at located contact switches")
-    p.add_argument("--cache", help="reference cache folder (default .harness-cache or $HARNESS_CACHE)")
+    p.add_argument("--cache", help="reference cache folder (default: references/ below the cache root, "
+                                   "$HARNESS_CACHE or ~/.cache/harness)")
     p.add_argument("--no-cache", action="store_true", help="recompute the reference, store nothing")
     p.add_argument("--no-check", action="store_true", help="skip the reference's second tight solver")
     add_progress_arguments(p)

@@ -29,7 +29,8 @@ def sweep(case, solvers=None, hs=None, params: dict | None = None, tols=None, jo
         (:mod:`harness.progress`).
     executor : ``"local"`` (process pool) or ``"dask"`` (an existing dask.distributed cluster at
         ``scheduler``, an address or a ``distributed.Client``).
-    cache : reference cache: True (``.harness-cache`` or ``$HARNESS_CACHE``), False, or a folder.
+    cache : reference cache: True (``references/`` below :func:`harness.settings.cache_root`),
+        False, or a folder.
     check : also run the reference's independent check solver.
     breakpoint_aware : fixed-step runs split their steps at law breakpoints.
     land_on_events : fixed-step runs also cut their steps at located contact switches (``err_ref``

@@ -16,7 +16,7 @@ from typing import Any, Callable
 import numpy as np
 
 #: the tight reference and its independent check (:mod:`harness.settings` says why these)
-from ..settings import CHECK_SOLVER, REFERENCE_SOLVER, SAME_TIME  # noqa: F401 (harness.sweep re-exports)
+from ..settings import CHECK_SOLVER, REFERENCE_SOLVER, SAME_TIME, cache_root  # noqa: F401
 
 
 def _code_files() -> list[Path]:
@@ -49,9 +49,11 @@ def _code_hash(case) -> str:
     return hsh.hexdigest()[:16]
 
 
-def default_cache_dir() -> Path:
-    """``$HARNESS_CACHE`` or ``.harness-cache`` in the working directory."""
-    return Path(os.environ.get("HARNESS_CACHE", ".harness-cache"))
+def default_cache_dir() -> Path | None:
+    """``references/`` below the harness's cache root (:func:`harness.settings.cache_root`), or
+    None when caching is off."""
+    root = cache_root()
+    return None if root is None else root / "references"
 
 
 def reference_key(case, p: dict, t_end: float, dt: float, check: bool) -> dict:
@@ -212,8 +214,8 @@ def prepare_reference(case, params: dict, t_end: float, dt: float, cache=True,
             prep.needed = [("check", REFERENCE_SOLVER)]
         return prep
 
-    if cache is not False:
-        folder = default_cache_dir() if cache is True else Path(cache)
+    folder = None if cache is False else default_cache_dir() if cache is True else Path(cache)
+    if folder is not None:
         digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
         path = folder / f"ref-{case.name}-{digest}.npz"
         prep.path = path
