@@ -15,13 +15,19 @@ from .argtypes import parse_sets, positive_float  # noqa: F401 (harness.cli.pars
 from .case import case_names, case_origin, get_case
 from .errors import BAD_INPUT, InputError, OutputError
 from .progress import Bar, wanted
+from .version import __version__
 from .progress import add_arguments as add_progress_arguments
+
+#: what ``--help`` says first
+DESCRIPTION = ("Verification and benchmarks for machines whose mass changes while they move: run a case "
+               "with a solver and judge it by the checking function C(t) and delta_E.")
 
 #: subcommands implemented in their own modules: name -> (module, help)
 EXTERNAL = {
     "sweep": ("harness.sweep.cli", "convergence table of (solver, h) runs on one case"),
     "report": ("harness.report", "HTML + CSV report on the built-in cases"),
-    "gate": ("harness.gate_cli", "CI gate: thresholds on delta_E; exit 0 pass, 1 fail, 2 bad config"),
+    "gate": ("harness.gate_cli", "CI gate: bounds on delta_E, delta_K, err_ref, orders and statuses; "
+                                 "exit 0 pass, 1 fail, 2 bad config"),
     "check": ("harness.trajectory_check", "judge a trajectory computed elsewhere: C(t), delta_E, "
               "delta_K; exit 0, 1 a bound exceeded, 2 bad input"),
 }
@@ -103,18 +109,24 @@ def cmd_run(args):
 
 
 def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
-    p = _Parser(prog=prog, description=__doc__.splitlines()[0])
+    p = _Parser(prog=prog, description=DESCRIPTION)
+    p.add_argument("--version", action="version", version=f"harness {__version__}")
     sub = p.add_subparsers(dest="command", parser_class=_Parser)
     cs = sub.add_parser("cases", help="list the cases; with NAME: its parameters, units and meanings")
     cs.add_argument("name", nargs="?", metavar="NAME",
                     help="one case: a line per parameter (name, default, unit, meaning)")
-    sub.add_parser("solvers", help="list the solvers and their settings")
+    sub.add_parser("solvers", help="list the solvers and their settings",
+                   description="The registered solvers (built-in and plugins'): order, kind, and a "
+                               "line per setting with its default and meaning.")
     r = sub.add_parser("run", help="run one case with one solver")
-    r.add_argument("case")
-    r.add_argument("--solver", default="rk4", help="NAME[:KEY=VALUE]... (see `solvers`)")
-    r.add_argument("--h", type=positive_float("--h"), help="step size [s] (fixed-step solvers)")
-    r.add_argument("--rtol", type=positive_float("--rtol"))
-    r.add_argument("--atol", type=positive_float("--atol"))
+    r.add_argument("case", help="a case name (see `cases`), FILE.py:CLASS or module:CLASS")
+    r.add_argument("--solver", default="rk4", help="NAME[:KEY=VALUE]... (see `solvers`; default rk4)")
+    r.add_argument("--h", type=positive_float("--h"),
+                   help="step size [s] (fixed-step solvers; default: the case's)")
+    r.add_argument("--rtol", type=positive_float("--rtol"),
+                   help="the adaptive solver's relative tolerance (rtol, rk4-energy's eps)")
+    r.add_argument("--atol", type=positive_float("--atol"),
+                   help="the adaptive solver's absolute tolerance")
     r.add_argument("--t-end", type=positive_float("--t-end"), help="end time [s]")
     r.add_argument("--output-dt", type=positive_float("--output-dt"), help="output grid spacing [s]")
     r.add_argument("--set", action="append", metavar="KEY=VALUE", help="case parameter")
@@ -149,6 +161,9 @@ def main(argv=None, prog: str = "python -m harness") -> int:
     if threading.current_thread() is threading.main_thread():
         handle_termination()
     try:
+        from .outputs import lock_wait_s
+
+        lock_wait_s()                          # a bad $HARNESS_LOCK_WAIT: one line, before any work
         parser = build_parser(prog)
         args = parser.parse_args(argv)
         if args.command is None:

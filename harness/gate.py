@@ -169,7 +169,7 @@ def load_config(path: str | Path | None = None) -> list[Check]:
         raise InputError(f"{path}: {_key(prefix, k)}: unknown key (valid: check)")
     entries = table.get("check")
     if not isinstance(entries, list) or not entries:
-        raise InputError(f"{path}: {_key(prefix, 'check')}: need at least one [[check]] entry")
+        raise InputError(f"{path}: need at least one [[{_key(prefix, 'check')}]] table")
     return [_parse_check(f"{path}: {_key(prefix, f'check[{i}]')}", e) for i, e in enumerate(entries)]
 
 

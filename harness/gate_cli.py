@@ -31,6 +31,9 @@ def main(args) -> int:
     if failed:
         print(f"gate FAILED: {rep.count('failed')} failed, {rep.count('error')} errors of {n} "
               f"thresholds ({rep.wall_s:.1f} s)")
+        # the failures again at the end of the output, where a CI log's tail shows them, under
+        # their own heading (the full table above has every threshold)
+        print("the failed thresholds:")
         print(format_table(failed))
         return 1
     print(f"gate passed: {n} thresholds in {len(checks)} checks ({rep.wall_s:.1f} s)")

@@ -30,6 +30,7 @@ from __future__ import annotations
 import ctypes
 import errno
 import json
+import math
 import os
 import re
 import shutil
@@ -165,6 +166,19 @@ def check_target(out, option: str = "--out", files=(), kind: str | None = None) 
 
 
 # --- writing --------------------------------------------------------------------------------------
+def lock_wait_s() -> float:
+    """``$HARNESS_LOCK_WAIT`` [s] (default 30): how long a writer waits for another's lock; a value
+    that is not a finite number >= 0 is bad input (checked before the work starts)."""
+    text = os.environ.get("HARNESS_LOCK_WAIT", "30")
+    try:
+        wait = float(text)
+    except ValueError:
+        wait = math.nan
+    if not (math.isfinite(wait) and wait >= 0):
+        raise InputError(f"HARNESS_LOCK_WAIT={text!r} is not a number of seconds >= 0 (e.g. 30)")
+    return wait
+
+
 class _ParentLock:
     """An exclusive advisory lock (flock) on the parent folder while a set is swapped in."""
 
@@ -177,7 +191,7 @@ class _ParentLock:
 
         self.target.parent.mkdir(parents=True, exist_ok=True)
         self.fd = os.open(self.target.parent, os.O_RDONLY)
-        wait = float(os.environ.get("HARNESS_LOCK_WAIT", "30"))
+        wait = lock_wait_s()
         t0 = time.monotonic()
         while True:
             try:

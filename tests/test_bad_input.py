@@ -33,6 +33,10 @@ def _setup_configs(d):
     (d / "bogus.toml").write_text('[[check]]\ncase = "oscillator"\nsolver = "rk4"\nstatus = "bogus"\n')
 
 
+def _setup_empty_gate(d):
+    (d / "pyproject.toml").write_text("[tool.harness.gate]\n")
+
+
 REPORT = ["report", "--quick", "--cases", "oscillator", "--no-gate"]
 #: (id, argv, set-up of the working directory, words the one line must contain)
 ROWS = [
@@ -68,7 +72,33 @@ ROWS = [
     ("full-width-digits", ["run", "oscillator", "--set", "k=１００"], None, "is not a number"),
     ("underscore-digits", ["run", "oscillator", "--set", "k=1_000"], None, "is not a number"),
     ("full-width-h", ["run", "oscillator", "--h", "０.01"], None, "is not a number"),
+    ("rtol-twice", ["run", "oscillator", "--solver", "DOP853:rtol=1e-12", "--rtol", "1e-10"], None,
+     "rtol given twice"),
+    ("eps-twice", ["run", "oscillator", "--solver", "rk4-energy:eps=1e-6", "--rtol", "1e-7"], None,
+     "eps given twice"),
+    ("gate-empty-table", ["gate"], _setup_empty_gate, "need at least one [[tool.harness.gate.check]] table"),
 ]
+
+
+@pytest.mark.parametrize("value", ["30s", "abc", "", "nan", "-1", "inf"])
+def test_bad_lock_wait_is_one_line_before_any_work(tmp_path, monkeypatch, capsys, value):
+    """``$HARNESS_LOCK_WAIT`` is checked when the command starts, not after the computation."""
+    import harness.simulate
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("HARNESS_LOCK_WAIT", value)
+    real_run = harness.simulate.run
+
+    def no_work(*a, **k):
+        raise AssertionError("the run started before HARNESS_LOCK_WAIT was checked")
+
+    monkeypatch.setattr(harness.simulate, "run", no_work)
+    assert main(["run", "oscillator", "--out", "o"]) == 2
+    monkeypatch.setattr(harness.simulate, "run", real_run)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "HARNESS_LOCK_WAIT" in err[0] and not (tmp_path / "o").exists()
+    monkeypatch.setenv("HARNESS_LOCK_WAIT", "0.5")                # twin: a good value runs
+    assert main(["run", "oscillator", "--t-end", "1", "--out", "o"]) == 0
 
 
 def _tree(d):

@@ -102,3 +102,20 @@ def test_singular_mass_matrix_is_a_status_for_every_solver_kind():
         r = run(Singular(), solver, backend="python") if solver in ("rk4", "newmark-avg") else run(Singular(), solver)
         assert r.status == "diverged" and "t = 0" in r.message, (solver, r.status, r.message)
         assert r.delta_E == float("inf") and r.delta_K == float("inf")  # never "correct"
+
+
+def test_version_and_help_say_what_they_should(capsys):
+    """``--version``; the top help's description is a whole sentence without reST markup; run's
+    help names its defaults and every option has a help text."""
+    from harness.cli import build_parser, main
+    from harness.version import __version__
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0 and capsys.readouterr().out.strip() == f"harness {__version__}"
+    p = build_parser()
+    assert p.description.endswith(".") and "``" not in p.description
+    run = p._subparsers._group_actions[0].choices["run"]
+    assert all(a.help for a in run._actions)
+    text = " ".join(run.format_help().split())
+    assert "default rk4" in text and "default: the case's" in text

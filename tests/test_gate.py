@@ -46,6 +46,7 @@ def test_broken_threshold_exits_1_with_table(tmp_path, measured, capsys):
     out = capsys.readouterr().out
     failed = out.split("gate FAILED")[1]
     assert "measured" in failed and "bound" in failed and "by" in failed
+    assert "the failed thresholds:" in failed                # the repeat has its heading
     row = [ln for ln in failed.splitlines() if "delta_E" in ln][0]
     assert f"{measured:.3e}" in row and f"{bound:.3e}" in row
     assert "x10 of bound" in row                      # by how much: measured / bound
