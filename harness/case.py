@@ -17,6 +17,32 @@ from solvers.base import parse_number
 from .errors import InputError  # noqa: F401 (harness.case.InputError: the name users know)
 
 
+def exit_text(exc: SystemExit, tb) -> str:
+    """``sys.exit(CODE) at FILE:LINE`` of a ``SystemExit`` raised by a user's model code."""
+    import traceback
+
+    frames = traceback.extract_tb(tb)
+    where = f" at {frames[-1].filename}:{frames[-1].lineno}" if frames else ""
+    return f"sys.exit({exc.code!r}){where}"
+
+
+class _no_exit:
+    """A model's ``SystemExit`` (``sys.exit`` in ``build_model`` or ``initial_state``) is a model
+    error: one line naming the method, the file and the line, not a silent end of the command."""
+
+    def __init__(self, case, method: str):
+        self.case, self.method = case, method
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, exc, tb):
+        if kind is not None and issubclass(kind, SystemExit):
+            raise InputError(f"{self.case.name}.{self.method} called {exit_text(exc, tb)}; a model "
+                             f"must not end the process (raise an exception or return)") from None
+        return False
+
+
 @dataclass
 class Setup:
     """A built case: the compiled problem, the initial state and the interval."""
@@ -168,9 +194,12 @@ class Case:
         key = (form, tuple(sorted((k, v) for k, v in p.items() if k not in self.state_params)))
         cache = self.__dict__.setdefault("_cache", {})
         if key not in cache:
-            cache[key] = compile_model(self.build_model(p), form=form)
+            with _no_exit(self, "build_model"):
+                model = self.build_model(p)
+            cache[key] = compile_model(model, form=form)
         problem = cache[key]
-        state = self.initial_state(problem, p)
+        with _no_exit(self, "initial_state"):
+            state = self.initial_state(problem, p)
         names = ", ".join(problem.names)
         try:
             q0, qd0 = (np.asarray(x, float) for x in state)
@@ -304,6 +333,9 @@ def _from_file(path_text: str, cls_name: str, spec: str) -> Case:
                 raise
     except SyntaxError as exc:
         raise InputError(f"case {spec!r}: {path}:{exc.lineno}: {exc.msg}") from None
+    except SystemExit as exc:
+        raise InputError(f"case {spec!r}: importing {path} called {exit_text(exc, exc.__traceback__)}; "
+                         f"a model file must not end the process") from None
     except Exception as exc:  # noqa: BLE001  (the user's error, with its line, not our traceback)
         frames = [f for f in traceback.extract_tb(exc.__traceback__)
                   if Path(f.filename).resolve() == path.resolve()]
@@ -325,6 +357,9 @@ def _from_module(mod_name: str, cls_name: str, spec: str) -> Case:
         raise InputError(f"case {spec!r}: importing {mod_name} failed: {exc}") from None
     except SyntaxError as exc:
         raise InputError(f"case {spec!r}: {exc.filename}:{exc.lineno}: {exc.msg}") from None
+    except SystemExit as exc:
+        raise InputError(f"case {spec!r}: importing {mod_name} called "
+                         f"{exit_text(exc, exc.__traceback__)}; a module must not end the process") from None
     except Exception as exc:  # noqa: BLE001
         raise InputError(f"case {spec!r}: importing {mod_name} failed: {type(exc).__name__}: "
                          f"{exc}") from None

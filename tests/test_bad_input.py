@@ -119,3 +119,29 @@ def test_bad_input_one_line_exit_2_nothing_written(tmp_path, monkeypatch, capsys
     assert len(lines) == 1 and lines[0].startswith("error: ") and "Traceback" not in err, err
     assert words in lines[0], lines[0]
     assert _tree(tmp_path) == before, "something was written"
+
+
+SYSTEM_EXIT_MODELS = {
+    "in-build-model": ("import sympy as sp\nfrom harness.case import Case\n"
+                       "class Bad(Case):\n    name = 'bad'\n    params = {}\n    t_end, h = 1.0, 0.01\n"
+                       "    def build_model(self, p):\n        raise SystemExit(0)\n", "bad.py:8"),
+    "at-import": ("import sys\nsys.exit(0)\n", "bad.py:2"),
+}
+
+
+@pytest.mark.parametrize("where", sorted(SYSTEM_EXIT_MODELS))
+def test_a_model_that_calls_sys_exit_is_a_model_error(tmp_path, monkeypatch, capsys, where):
+    """``sys.exit(0)`` in a model file ended every command silently with exit 0 (a gate whose check
+    must fail reported success): it is one line naming the file and line, exit 2, nothing written,
+    for run and for the gate."""
+    text, line = SYSTEM_EXIT_MODELS[where]
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "bad.py").write_text(text)
+    (tmp_path / "g.toml").write_text('[[check]]\ncase = "bad.py:Bad"\nsolver = "rk4"\ndelta_E_max = 1e-3\n')
+    before = _tree(tmp_path)
+    for argv in (["run", "bad.py:Bad", "--out", "o"], ["gate", "--config", "g.toml"]):
+        capsys.readouterr()
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "sys.exit(0)" in err[0] and line in err[0], err
+    assert _tree(tmp_path) == before
