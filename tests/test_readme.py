@@ -22,11 +22,12 @@ def test_readme_names_the_two_setup_commands():
 
 
 def _shown_runs(text):
-    """``(argv, shown)`` for each README line ``python -m harness run ...`` followed by ``# ...``."""
+    """``(argv, shown)`` for each README line ``python -m harness run ...`` (or ``check ...``)
+    followed by ``# ...``."""
     lines = [ln.strip() for ln in text.splitlines()]
     out = []
     for a, b in zip(lines, lines[1:]):
-        if a.startswith("python -m harness run ") and b.startswith("#"):
+        if a.startswith(("python -m harness run ", "python -m harness check ")) and b.startswith("#"):
             argv = a.split("#")[0].split()[3:]
             out.append((argv, b.lstrip("# ")))
     return out
