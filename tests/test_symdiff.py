@@ -87,7 +87,10 @@ def test_expression_text_is_equal_iff_srepr_is(a, b):
     """The key text tells expressions apart exactly as ``srepr`` does (built separately, an equal
     expression gets the same text; a different one, e.g. 1.0 for 1 or another assumption, not)."""
     assert (_text(a) == _text(b)) == (sp.srepr(a) == sp.srepr(b))
-    assert _text(a) == _text(sp.sympify(sp.srepr(a)))
+    # rebuilt from its srepr (separately built objects): sympy may evaluate the rebuilt one into
+    # another tree (-1/3**x + 0.644/3**x becomes one term), and the text follows srepr there too
+    c = sp.sympify(sp.srepr(a))
+    assert (_text(a) == _text(c)) == (sp.srepr(a) == sp.srepr(c))
 
 
 def test_expression_text_separates_what_sympy_hashes_alike():
