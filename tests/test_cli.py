@@ -119,3 +119,7 @@ def test_version_and_help_say_what_they_should(capsys):
     assert all(a.help for a in run._actions)
     text = " ".join(run.format_help().split())
     assert "default rk4" in text and "default: the case's" in text
+    sweep = p._subparsers._group_actions[0].choices["sweep"]
+    assert all(a.help for a in sweep._actions)
+    text = " ".join(sweep.format_help().split())
+    assert text.count("default: the case's") >= 3 and "the default) or dask" in text

@@ -13,14 +13,16 @@ from .reference import CHECK_SOLVER
 
 def add_arguments(p):
     """The ``sweep`` subcommand's options (argparse subparser)."""
-    p.add_argument("case")
+    p.add_argument("case", help="a case name (see `cases`), FILE.py:CLASS or module:CLASS")
     p.add_argument("--solvers", help="comma list of NAME[:KEY=VALUE]... (default: the case's)")
-    p.add_argument("--h", help="comma list of step sizes [s] for the fixed-step solvers")
-    p.add_argument("--tols", help="comma list of tolerances for the adaptive solvers")
+    p.add_argument("--h", help="comma list of step sizes [s] for the fixed-step solvers (default: the "
+                               "case's list)")
+    p.add_argument("--tols", help="comma list of tolerances for the adaptive solvers (each solver's "
+                                  "relative tolerance; default: the case's list)")
     p.add_argument("--jobs", type=int, help="parallel runs (default: the number of cores)")
     p.add_argument("--out", help="output folder (default runs/sweep-CASE)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="case parameter")
-    p.add_argument("--executor", default="local", help="local (process pool) or dask")
+    p.add_argument("--executor", default="local", help="local (process pool, the default) or dask")
     p.add_argument("--scheduler", help="dask scheduler address, e.g. tcp://10.0.0.1:8786")
     p.add_argument("--breakpoint-aware", action="store_true",
                    help="fixed step: split steps at law breakpoints")
