@@ -411,20 +411,6 @@ def _fixed_step(setup: Setup, solver, ev: Evaluator, h: float, t_end: float, bre
     return res
 
 
-def _refuse_twice(spec, slv, rtol, atol):
-    """A tolerance set both in the solver spec (``cvode-bdf:rtol=1e-12``) and by ``--rtol``/``--atol``
-    is bad input, not silently the flag's."""
-    if isinstance(spec, str):
-        given = {p.split("=", 1)[0].strip() for p in spec.split(":")[1:] if "=" in p}
-    else:
-        given = {k for k, v in slv.settings.items() if v != slv.params[k].default}
-    for role, value, flag in (("relative", rtol, "--rtol"), ("absolute", atol, "--atol")):
-        for k, r in slv.tolerance_settings().items():
-            if value is not None and r == role and k in given:
-                raise InputError(f"{k} given twice: {k}={slv.settings[k]:g} in the solver spec "
-                                 f"{slv.spec!r} and {flag} {value:g}; give it once")
-
-
 def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: float | None = None,
         params: dict | None = None, output_dt: float | None = None, rtol: float | None = None,
         atol: float | None = None, breakpoint_aware: bool = False, land_on_events: bool = False,
@@ -463,7 +449,6 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
         if rtol is not None or atol is not None:
             if not slv.adaptive:
                 raise InputError(f"--rtol/--atol apply to adaptive solvers; {slv.name} is fixed-step (use --h)")
-            _refuse_twice(solver, slv, rtol, atol)
             # the solver's own relative / absolute tolerance settings (rk4-energy: rtol is eps)
             slv = slv.with_tolerances(rtol, atol)
     except SettingsError as exc:

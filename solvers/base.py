@@ -200,6 +200,8 @@ class Solver:
             raise SettingsError(f"solver {self.name!r} has no setting {sorted(unknown)[0]!r} "
                                 f"(valid: {valid})")
         self.settings = {}
+        #: the settings given explicitly (a spec's KEY=VALUE), not taken as defaults
+        self.given = frozenset(settings)
         for key, par in self.params.items():
             val = settings.get(key, par.default)
             if val is not None and par.kind in (float, int):
@@ -239,12 +241,13 @@ class Solver:
         return None if name is None else (name, self.settings[name])
 
     def sets_own_tolerance(self) -> bool:
-        """Whether the spec sets a tolerance setting away from its default."""
-        return any(self.settings[k] != self.params[k].default for k in self.tolerance_settings())
+        """Whether the spec gives a tolerance setting itself (a sweep then runs it once)."""
+        return any(k in self.given for k in self.tolerance_settings())
 
     def with_tolerances(self, rtol: float | None = None, atol: float | None = None) -> "Solver":
         """This solver with its relative tolerance(s) set to ``rtol`` and its absolute ones to
-        ``atol`` (None: unchanged).  A role the solver does not have is a :class:`SettingsError`."""
+        ``atol`` (None: unchanged).  A role the solver does not have, or a tolerance the spec gave
+        already (``cvode-bdf:rtol=1e-12`` with ``--rtol``), is a :class:`SettingsError`."""
         over = {}
         roles = self.tolerance_settings()
         for role, value, flag in (("relative", rtol, "rtol"), ("absolute", atol, "atol")):
@@ -255,6 +258,10 @@ class Solver:
                 have = ", ".join(f"{k} ({r})" for k, r in roles.items()) or "none"
                 raise SettingsError(f"solver {self.name!r} has no {role} tolerance for {flag} "
                                     f"(its tolerance settings: {have})")
+            for k in names:
+                if k in self.given:
+                    raise SettingsError(f"{k} given twice: {k}={self.settings[k]:g} in the solver spec "
+                                        f"{self.spec!r} and {flag} {value:g}; give it once")
             over.update({k: value for k in names})
         return type(self)(**{**self.settings, **over})
 
