@@ -157,7 +157,7 @@ def refined_settings(solver, h) -> dict:
             raise InputError(f"--error-estimate: {slv.name} rtol = {slv.settings['rtol']:g} / "
                              f"{1 / TOL_FACTOR:g} = {tight['rtol']:.3g} is below the {RTOL_FLOOR:.3g} "
                              f"solve_ivp honours; use rtol >= {RTOL_FLOOR / TOL_FACTOR:.3g}")
-        fine = make_solver(slv.spec, **tight)
+        fine = slv.scaled_tolerances(TOL_FACTOR)
     except SettingsError as exc:
         raise InputError(f"--error-estimate: {exc}") from None
     what = ", ".join(f"{k} = {v:.3g}" for k, v in tight.items())

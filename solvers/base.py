@@ -266,9 +266,10 @@ class Solver:
         return type(self)(**{**self.settings, **over})
 
     def scaled_tolerances(self, factor: float) -> "Solver":
-        """This solver with every tolerance setting multiplied by ``factor``."""
+        """This solver with every (numeric) tolerance setting multiplied by ``factor``."""
         return type(self)(**{**self.settings, **{k: self.settings[k] * factor
-                                                 for k in self.tolerance_settings()}})
+                                                 for k in self.tolerance_settings()
+                                                 if isinstance(self.settings[k], (int, float))}})
 
     @property
     def spec(self) -> str:
