@@ -80,14 +80,20 @@ def model_key_text(model, form: str = "nielsen") -> str | None:
             return None
         parts.append(f"law {ls.name} {ls.kind} {S(ls.symbol)} {lt}")
     for b in model.bodies:
-        parts.append(f"body {b.name} {S(b.mass)} {S(tuple(b.position))} {S(b.inertia)} {S(b.angle)} "
-                     f"{b.mass_flow}")
+        if b.spatial:
+            parts.append(f"body {b.name} {S(b.mass)} {S(tuple(b.position))} {S(tuple(b.inertia))} "
+                         f"{S(tuple(b.rotation))} {b.mass_flow}")
+        else:
+            parts.append(f"body {b.name} {S(b.mass)} {S(tuple(b.position))} {S(b.inertia)} "
+                         f"{S(b.angle)} {b.mass_flow}")
     for s in model.springs:
         parts.append(f"spring {s.name} {S(s.deformation)} {s.stiffness!r} {s.unilateral} {s.gate}")
     for e in model.force_elements:
         parts.append(f"force {e.name} {S(e.deformation)} {e.stiffness!r} {e.damping!r} {e.gate}")
     for pf in model.point_forces:
         parts.append(f"point {pf.name} {S(tuple(pf.point))} {S(tuple(pf.force))} {pf.gate}")
+    for tq in model.torques:
+        parts.append(f"torque {tq.name} {tq.body} {S(tuple(tq.torque))} {tq.gate}")
     for gf in model.generalized_forces:
         parts.append("genforce " + S(list(gf)))
     for pot in model.potentials:

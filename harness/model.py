@@ -1,8 +1,10 @@
-"""Planar model description: bodies with time-varying mass, prescribed motions, springs, dampers.
+"""Model description: bodies with time-varying mass, prescribed motions, springs, dampers.
 
-Conventions (method.md): ground frame ``y`` horizontal (right), ``z`` vertical (up); gravity
-``g = 9.81 m/s^2`` along ``-z``; potential-energy datum ``z = datum`` (default 0, ground level);
-SI units, angles in rad, counter-clockwise positive.
+Conventions (method.md): planar models live in the ground plane ``y`` horizontal (right), ``z``
+vertical (up), angles about ``x``; spatial models (bodies with 3-component positions) in the ground
+frame ``x, y`` horizontal, ``z`` up, of which the plane is ``x = 0``.  Gravity ``g = 9.81 m/s^2``
+along ``-z``; potential-energy datum ``z = datum`` (default 0, ground level); SI units, angles in
+rad, counter-clockwise positive.
 
 A model is declarative: expressions are sympy expressions in
 
@@ -38,14 +40,21 @@ MASS_FLOW_LAWS = ("paper", "comoving")
 
 @dataclass
 class Body:
-    """A rigid body (or a particle with ``inertia = 0``).
+    """A rigid body (or a particle with ``inertia = 0``), planar or spatial.
 
-    ``mass`` [kg] and ``inertia`` [kg m^2] (central, about the out-of-plane axis) are numbers or
-    expressions in law symbols (and ``t``); ``position`` is the mass centre ``(y, z)`` [m] and
-    ``angle`` the absolute angle [rad], expressions in ``q``, law symbols and ``t``.
-    ``mass_flow``: ``paper`` (``d(m v)/dt = F``: the shed mass leaves at rest; the default) or
-    ``comoving`` (the shed mass leaves with the body's velocity: ``m dv/dt = F``), or None to use the
-    model's setting.
+    ``mass`` [kg] is a number or an expression in law symbols (and ``t``).  ``position`` is the mass
+    centre [m], an expression in ``q``, law symbols and ``t``: ``(y, z)`` for a planar body,
+    ``(x, y, z)`` for a spatial one.
+
+    * planar: ``inertia`` [kg m^2] central, about the out-of-plane axis; ``angle`` the absolute
+      angle [rad]; ``rotation`` None;
+    * spatial: ``inertia`` the symmetric 3x3 inertia tensor about the mass centre in body axes
+      (``sympy.ImmutableMatrix``; rotational energy ``1/2 w_B^T I w_B``), ``rotation`` the 3x3 matrix
+      ``R`` body axes -> ground axes, ``angle`` 0.
+
+    ``mass_flow``: ``paper`` (``d(m v)/dt = F`` and ``d(I w)/dt = M``: the shed mass leaves at rest;
+    the default) or ``comoving`` (the shed mass leaves with the body's velocity: ``m dv/dt = F``), or
+    None to use the model's setting.
     """
 
     name: str
@@ -54,6 +63,17 @@ class Body:
     inertia: object = 0
     angle: object = 0
     mass_flow: str | None = None
+    rotation: object = None
+
+    @property
+    def spatial(self) -> bool:
+        return len(self.position) == 3
+
+    @property
+    def is_particle(self) -> bool:
+        if self.spatial:
+            return all(e == 0 for e in self.inertia)
+        return self.inertia == 0
 
 
 @dataclass
@@ -104,6 +124,18 @@ class PointForce:
 
 
 @dataclass
+class Torque:
+    """An applied torque [N m] on ``body``: planar, a scalar about ``x``; spatial, ``(M_x, M_y, M_z)``
+    in ground axes.  ``f_i = (partial angular velocity of the body w.r.t. q'_i) . torque``; the
+    components may depend on ``q``, ``q'``, law symbols and ``t``."""
+
+    name: str
+    body: str
+    torque: Sequence
+    gate: str | None = None
+
+
+@dataclass
 class StopCondition:
     """A terminal event: the run stops when ``expr(q, p, t)`` reaches 0 from below; status ``status``.
 
@@ -126,7 +158,7 @@ class LawSymbol:
 
 
 class Model:
-    """A planar multibody model of the class of method.md.
+    """A multibody model of the class of method.md, planar or spatial (all bodies one or the other).
 
     Build it with :meth:`coordinates`, :meth:`law`, :meth:`add_body`, :meth:`add_spring`,
     :meth:`add_force`, ...; hand it to :func:`harness.problem.compile_model`.
@@ -146,6 +178,7 @@ class Model:
         self.springs: list[Spring] = []
         self.force_elements: list[ForceElement] = []
         self.point_forces: list[PointForce] = []
+        self.torques: list[Torque] = []
         self.generalized_forces: list[list] = []
         self.potentials: list = []
         self.stops: list[StopCondition] = []
@@ -206,20 +239,94 @@ class Model:
         return e.xreplace(subs) if subs else e
 
     # -- elements ------------------------------------------------------------------------------
-    def add_body(self, name, mass, position, inertia=0, angle=0, mass_flow=None) -> Body:
-        """Add a body; a :class:`TimeLaw` given as mass or inertia becomes a law ``m_<name>``/``j_<name>``."""
-        if isinstance(mass, TimeLaw):
-            mass = self.law(f"m_{name}", mass)
-        if isinstance(inertia, TimeLaw):
-            inertia = self.law(f"j_{name}", inertia)
+    def add_body(self, name, mass, position, inertia=0, angle=0, mass_flow=None, rotation=None) -> Body:
+        """Add a body; a :class:`TimeLaw` given as mass or inertia becomes a law ``m_<name>``/``j_<name>``.
+
+        A ``position`` with 3 components makes the body spatial: then ``rotation`` is its 3x3 matrix
+        body -> ground (default the identity) and ``inertia`` a symmetric 3x3 matrix in body axes,
+        or 3 principal moments, or 0 (a particle); entries given as a :class:`TimeLaw` become laws
+        ``j_<name>_xx``, ``j_<name>_xy``, ...
+        """
+        w = f"body {name!r}"
+        if len(position) not in (2, 3):
+            raise ModelError(f"{w}: position must be (y, z) for a planar or (x, y, z) for a spatial "
+                             f"body, got {len(position)} components")
+        spatial = len(position) == 3
+        dim = self.dimension
+        if dim is not None and dim != len(position):
+            kinds = {2: "planar", 3: "spatial"}
+            raise ModelError(f"{w} is {kinds[len(position)]} but the model's bodies are "
+                             f"{kinds[dim]}: give every body {'(x, y, z)' if dim == 3 else '(y, z)'}")
         if mass_flow is not None and mass_flow not in MASS_FLOW_LAWS:
             raise ModelError(f"mass_flow of body {name!r} must be one of "
                              f"{', '.join(MASS_FLOW_LAWS)}, got {mass_flow!r}")
-        w = f"body {name!r}"
+        if isinstance(mass, TimeLaw):
+            mass = self.law(f"m_{name}", mass)
+        if spatial:
+            if angle != 0:
+                raise ModelError(f"{w}: a spatial body turns by rotation=R (harness.spatial.rot_x, "
+                                 f"...), not by angle")
+            inertia = self._inertia_tensor(name, inertia)
+            R = sp.eye(3) if rotation is None else rotation
+            try:
+                R = sp.ImmutableMatrix(R)
+            except (TypeError, ValueError):
+                R = None
+            if R is None or R.shape != (3, 3):
+                raise ModelError(f"{w}: rotation must be a 3x3 matrix (body axes -> ground axes)")
+            rotation = R.applyfunc(lambda e: self._expr(e, w))
+            angle = 0
+        else:
+            if rotation is not None:
+                raise ModelError(f"{w}: rotation is for spatial bodies (3-component position); a "
+                                 f"planar body turns by angle")
+            if isinstance(inertia, TimeLaw):
+                inertia = self.law(f"j_{name}", inertia)
+            elif not isinstance(inertia, (sp.Basic, int, float)):
+                raise ModelError(f"{w}: a planar body's inertia is one number or expression (about "
+                                 f"the out-of-plane axis); a tensor needs a spatial body")
+            inertia = self._expr(inertia, w)
         body = Body(name, self._expr(mass, w), tuple(self._expr(c, w) for c in position),
-                    self._expr(inertia, w), self._expr(angle, w), mass_flow)
+                    inertia, self._expr(angle, w), mass_flow, rotation)
         self.bodies.append(body)
         return body
+
+    def _inertia_tensor(self, name, inertia) -> sp.ImmutableMatrix:
+        """A spatial body's inertia as a symmetric 3x3 matrix in body axes (see :meth:`add_body`)."""
+        w = f"body {name!r}"
+        axes = "xyz"
+        if isinstance(inertia, (int, float)) and inertia == 0:
+            return sp.ImmutableMatrix(sp.zeros(3, 3))
+        if isinstance(inertia, (sp.MatrixBase, list, tuple)):
+            rows = inertia.tolist() if isinstance(inertia, sp.MatrixBase) else list(inertia)
+            if len(rows) == 3 and all(not isinstance(r, (list, tuple)) for r in rows):
+                rows = [[rows[i] if i == j else 0 for j in range(3)] for i in range(3)]
+            if len(rows) == 3 and all(isinstance(r, (list, tuple)) and len(r) == 3 for r in rows):
+                laws = {}
+
+                def entry(i, j):
+                    e = rows[i][j]
+                    if isinstance(e, TimeLaw):
+                        key = tuple(sorted((i, j)))
+                        if key not in laws:
+                            laws[key] = self.law(f"j_{name}_{axes[key[0]]}{axes[key[1]]}", e)
+                        return laws[key]
+                    return self._expr(e, w)
+                I = sp.ImmutableMatrix(3, 3, lambda i, j: entry(i, j))
+                for i in range(3):
+                    for j in range(i + 1, 3):
+                        if sp.expand(I[i, j] - I[j, i]) != 0:
+                            raise ModelError(f"{w}: the inertia tensor is not symmetric (I_{axes[i]}"
+                                             f"{axes[j]} = {I[i, j]} but I_{axes[j]}{axes[i]} = "
+                                             f"{I[j, i]})")
+                return I
+        raise ModelError(f"{w}: a spatial body's inertia is a symmetric 3x3 matrix in body axes, 3 "
+                         f"principal moments (I_x, I_y, I_z) or 0, got {inertia!r}")
+
+    @property
+    def dimension(self) -> int | None:
+        """2 for a planar model, 3 for a spatial one, None before its first body."""
+        return len(self.bodies[0].position) if self.bodies else None
 
     def add_spring(self, name, deformation, stiffness, unilateral=False, gate=None) -> Spring:
         s = Spring(name, self._expr(deformation, f"spring {name!r}"), float(stiffness), unilateral,
@@ -238,11 +345,22 @@ class Model:
         return self.add_force_element(name, deformation, 0.0, damping, gate)
 
     def add_point_force(self, name, point, force, gate=None):
+        """A force ``force`` [N] applied at ``point`` [m], both in ground axes (2 components in a
+        planar model, 3 in a spatial one)."""
         w = f"point force {name!r}"
         pf = PointForce(name, tuple(self._expr(c, w) for c in point),
                         tuple(self._expr(c, w) for c in force), gate)
         self.point_forces.append(pf)
         return pf
+
+    def add_torque(self, name, body, torque, gate=None):
+        """A torque [N m] on the body named ``body``: a scalar about ``x`` in a planar model,
+        ``(M_x, M_y, M_z)`` in ground axes in a spatial one."""
+        w = f"torque {name!r}"
+        comps = torque if isinstance(torque, (list, tuple, sp.MatrixBase)) else [torque]
+        tq = Torque(name, str(body), tuple(self._expr(c, w) for c in comps), gate)
+        self.torques.append(tq)
+        return tq
 
     def add_generalized_force(self, f: Sequence):
         """An applied generalized force vector (one entry per coordinate) in ``q, q', laws, t``."""
@@ -280,15 +398,37 @@ class Model:
             raise ModelError(f"model {self.name!r} has no body")
         known = set(self.q) | {ls.symbol for ls in self.laws} | {t}
         contact_names = {c.name for c in self.contacts}
+        dim = self.dimension
         for b in self.bodies:
-            for e in (b.mass, b.inertia, b.angle, *b.position):
-                extra = e.free_symbols - known
+            exprs = [b.mass, b.angle, *b.position]
+            if b.spatial:
+                exprs += [*b.inertia, *b.rotation]
+            else:
+                exprs.append(b.inertia)
+            for e in exprs:
+                extra = sp.sympify(e).free_symbols - known
                 if extra:
                     raise ModelError(f"body {b.name!r} uses unknown symbols "
                                      f"{sorted(map(str, extra))}")
-            if len(b.position) != 2:
-                raise ModelError(f"body {b.name!r}: position must be (y, z)")
-        for el in [*self.springs, *self.force_elements, *self.point_forces]:
+            if len(b.position) != dim:
+                raise ModelError(f"body {b.name!r}: position must have {dim} components like the "
+                                 f"model's other bodies")
+            if b.spatial:
+                _check_rotation(b, known)
+        body_names = {b.name for b in self.bodies}
+        for pf in self.point_forces:
+            if len(pf.point) != dim or len(pf.force) != dim:
+                raise ModelError(f"point force {pf.name!r}: point and force need {dim} components "
+                                 f"each in a {'spatial' if dim == 3 else 'planar'} model")
+        for tq in self.torques:
+            if tq.body not in body_names:
+                raise ModelError(f"torque {tq.name!r} acts on {tq.body!r}, which is not a body "
+                                 f"(known: {sorted(body_names)})")
+            want = 3 if dim == 3 else 1
+            if len(tq.torque) != want:
+                raise ModelError(f"torque {tq.name!r}: {want} component(s) in a "
+                                 f"{'spatial' if dim == 3 else 'planar'} model, got {len(tq.torque)}")
+        for el in [*self.springs, *self.force_elements, *self.point_forces, *self.torques]:
             if el.gate is not None and el.gate not in contact_names:
                 raise ModelError(f"{el.name!r} is gated by {el.gate!r}, which is not a unilateral "
                                  f"spring (known: {sorted(contact_names) or 'none'})")
@@ -306,13 +446,40 @@ class Model:
         return merged
 
 
+def _check_rotation(b: Body, known) -> None:
+    """Refuse a rotation that is not orthonormal and right-handed at a sample point (a typo in a
+    hand-written matrix): ``|R^T R - 1| <= 1e-9`` and ``det R > 0``."""
+    import random
+
+    rng = random.Random(20261221)
+    R = b.rotation
+    syms = sorted(set().union(*(e.free_symbols for e in R)) & known, key=str)
+    if not syms:
+        if all(e.is_number for e in R) and R == sp.eye(3):
+            return
+    subs = {s: sp.Float(rng.uniform(-1.3, 1.3)) for s in syms}
+    try:
+        Rn = sp.Matrix(R.xreplace(subs)).evalf()
+        E = (Rn.T * Rn - sp.eye(3)).applyfunc(abs)
+        err, det = float(max(E)), float(Rn.det())
+    except (TypeError, ValueError):
+        return  # not evaluable as numbers: the generated code will say so
+    if err > 1e-9 or det <= 0:
+        what = (f"not orthonormal (|R^T R - 1| = {err:.2g})" if err > 1e-9
+                else "a reflection (det R < 0)")
+        raise ModelError(f"body {b.name!r}: rotation is {what} at a sample point; build it from "
+                         f"harness.spatial.rot_x/rot_y/rot_z/rot_axis")
+
+
 def coordinate_units(model) -> dict:
     """``{coordinate: "rad" | "m"}``: a coordinate is an angle when it occurs in a body's absolute
-    angle or inside a trigonometric function of a mass-centre position, else a length."""
+    angle, in a rotation matrix or inside a trigonometric function of a mass-centre position, else a
+    length."""
     angles = set()
     for b in model.bodies:
         angles |= sp.sympify(b.angle).free_symbols
-        for comp in b.position:
+        comps = list(b.position) + (list(b.rotation) if b.spatial else [])
+        for comp in comps:
             for f in sp.sympify(comp).atoms(sp.sin, sp.cos, sp.tan):
                 angles |= f.free_symbols
     return {str(q): ("rad" if q in angles else "m") for q in model.q}

@@ -131,18 +131,28 @@ def energies(model: Model, S: Symbols, gate_dampers: bool = True) -> Energies:
     g = model.g
     for b in model.bodies:
         v, w = _body_velocity(b, S)
-        T += sp.Rational(1, 2) * b.mass * (v[0] ** 2 + v[1] ** 2)
-        if b.inertia != 0:
-            T += sp.Rational(1, 2) * b.inertia * w ** 2
-        Vg += b.mass * g * (b.position[1] - model.datum)
+        T += sp.Rational(1, 2) * b.mass * sp.Add(*[c ** 2 for c in v])
         flow = b.mass_flow or model.mass_flow
+        Vg += b.mass * g * (b.position[-1] - model.datum)
+        if b.spatial:
+            rot = spatial_rotation(b, S)
+            if rot is not None:
+                T += sp.Rational(1, 2) * _dot(rot.w, rot.Iw)
+        elif b.inertia != 0:
+            T += sp.Rational(1, 2) * b.inertia * w ** 2
         if flow == "comoving":
-            # shed mass leaves with the body's velocity: m dv/dt = F, i.e. d(m v)/dt = F + m' v
+            # shed mass leaves with the body's velocity: m dv/dt = F, i.e. d(m v)/dt = F + m' v, and
+            # I w' + w x I w = M, i.e. the paper's rotation plus (dI/dt) w (body axes)
             md = total_derivative(b.mass, S)
-            jd = total_derivative(b.inertia, S)
             for i, qi in enumerate(S.q):
-                f[i] += md * (_diff(b.position[0], qi) * v[0] + _diff(b.position[1], qi) * v[1])
-                if b.inertia != 0:
+                f[i] += md * _dot([_diff(c, qi) for c in b.position], v)
+            if b.spatial:
+                if rot is not None and rot.Idw is not None:
+                    for i, ui in enumerate(S.qd):
+                        f[i] += _dot([_diff(c, ui) for c in rot.w], rot.Idw)
+            elif b.inertia != 0:
+                jd = total_derivative(b.inertia, S)
+                for i, qi in enumerate(S.q):
                     f[i] += jd * _diff(b.angle, qi) * w
     Vs = sp.S.Zero
     for s in model.springs:
@@ -158,7 +168,20 @@ def energies(model: Model, S: Symbols, gate_dampers: bool = True) -> Energies:
     for pf in model.point_forces:
         gate = _gate(model, S, pf)
         for i, qi in enumerate(S.q):
-            f[i] += gate * (_diff(pf.point[0], qi) * pf.force[0] + _diff(pf.point[1], qi) * pf.force[1])
+            f[i] += gate * _dot([_diff(c, qi) for c in pf.point], pf.force)
+    bodies = {b.name: b for b in model.bodies}
+    for tq in model.torques:
+        gate = _gate(model, S, tq)
+        b = bodies[tq.body]
+        if b.spatial:
+            w = angular_velocity(b.rotation, S)
+            R = b.rotation
+            tau_B = [sp.Add(*[R[k, c] * tq.torque[k] for k in range(3)]) for c in range(3)]
+            for i, ui in enumerate(S.qd):
+                f[i] += gate * _dot([_diff(c, ui) for c in w], tau_B)
+        else:
+            for i, qi in enumerate(S.q):
+                f[i] += gate * _diff(b.angle, qi) * tq.torque[0]
     for gf in model.generalized_forces:
         f = [a + b for a, b in zip(f, gf)]
     return Energies(T, V, Vg, Vs, f)
@@ -215,12 +238,12 @@ def _dot(a, b):
     return sp.Add(*[x * y for x, y in zip(a, b) if x != 0 and y != 0])
 
 
-def kinetic_terms(model: Model, S: Symbols) -> Kinetic:
+def kinetic_terms(model: Model, S: Symbols, gyroscopic: bool = True) -> Kinetic:
     """``dT/dq``, ``Tdot`` and ``dTdot/dq'`` of ``T = sum_k T_k``, built body by body.
 
     Nielsen's operators are linear in ``T``, so each body's share ``T_k = 1/2 m_k |v_k|^2 +
-    1/2 j_k w_k^2`` is taken alone (a rotation ``w_k`` is treated as a one-component velocity with
-    "mass" ``j_k``).  With ``r_k`` the mass centre, ``v_k = dr_k/dt = sum_i (dr_k/dq_i) q'_i +
+    1/2 j_k w_k^2`` is taken alone (a planar rotation ``w_k`` is treated as a one-component velocity
+    with "mass" ``j_k``; a spatial body's ``1/2 w_B^T I_B w_B`` is :func:`_rotation_terms`).  With ``r_k`` the mass centre, ``v_k = dr_k/dt = sum_i (dr_k/dq_i) q'_i +
     dr_k/dt|_q`` and ``a_k = dv_k/dt = a0_k + sum_j (dr_k/dq_j) q''_j`` (``a0_k``: ``q'' = 0``):
 
     * ``dT_k/dq_i = m_k v_k . dv_k/dq_i (+ 1/2 dm_k/dq_i |v_k|^2)``;
@@ -248,7 +271,9 @@ def kinetic_terms(model: Model, S: Symbols) -> Kinetic:
     for b in model.bodies:
         v, w = _body_velocity(b, S)
         parts = [(b.mass, v)]
-        if b.inertia != 0:
+        if b.spatial:
+            _rotation_terms(b, S, (P, Y, H, Hd, Mrows, coef, Tdot0), gyroscopic)
+        elif b.inertia != 0:
             parts.append((b.inertia, [w]))
         for mass, vel in parts:
             # scalar factors go onto the short factor of each product (a coefficient times a long
@@ -292,8 +317,93 @@ def kinetic_terms(model: Model, S: Symbols) -> Kinetic:
 
 
 def _body_velocity(b, S):
-    """``(v, w)``: the mass centre's velocity ``(v_y, v_z)`` [m/s] and the angular velocity [rad/s]."""
+    """``(v, w)``: the mass centre's velocity (ground axes) [m/s] and, for a planar body, the angular
+    velocity [rad/s] (a spatial body's is :func:`angular_velocity`)."""
     return [total_derivative(c, S) for c in b.position], total_derivative(b.angle, S)
+
+
+def angular_velocity(R, S) -> list:
+    """``w_B = vee(R^T R')`` [rad/s], the angular velocity in body axes of the rotation ``R``
+    (body -> ground); each component is one column of ``R`` dotted with the rate of another."""
+    Rd = [[total_derivative(R[i, j], S) for j in range(3)] for i in range(3)]
+
+    def col_dot(a, b):  # (R^T R')[a, b]
+        return _dot([R[k, a] for k in range(3)], [Rd[k][b] for k in range(3)])
+    return [col_dot(2, 1), col_dot(0, 2), col_dot(1, 0)]
+
+
+@dataclass
+class SpatialRotation:
+    """A spatial body's rotational kinematics: ``w`` = w_B, ``I`` its inertia (rows), ``Iw = I w``,
+    ``Idw = (dI/dt) w`` (None when the inertia is constant), all in body axes."""
+
+    w: list
+    I: list
+    Iw: list
+    Idw: list | None
+
+
+def spatial_rotation(b, S) -> SpatialRotation | None:
+    """The :class:`SpatialRotation` of spatial body ``b``; None for a particle."""
+    if b.is_particle:
+        return None
+    w = angular_velocity(b.rotation, S)
+    I = [[b.inertia[r, c] for c in range(3)] for r in range(3)]
+    Id = [[total_derivative(e, S) for e in row] for row in I]
+    Idw = [_dot(row, w) for row in Id] if any(e != 0 for row in Id for e in row) else None
+    return SpatialRotation(w, I, [_dot(row, w) for row in I], Idw)
+
+
+def _cross(a, b):
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def _rotation_terms(b, S, kin_lists, gyroscopic: bool = True):
+    """Add a spatial body's rotational share ``T_r = 1/2 w^T I w`` (body axes) to Nielsen's terms.
+
+    With ``om_i = dw/dq'_i``, ``G_i = dw/dq_i`` and ``a = dw/dt = a0 + sum_j om_j q''_j``:
+    ``dT_r/dq_i = (I w) . G_i (+ 1/2 w . (dI/dq_i) w)``; ``Tdot_r = w . I a + 1/2 w . I' w``;
+    ``dTdot_r/dq'_i = om_i . (I a + I' w) + w . I da/dq'_i (+ 1/2 w . (dI/dq_i) w)``, where
+    ``da/dq'_i = G_i + d(om_i)/dt`` and, for a body-axes angular velocity, ``d(om_i)/dt - G_i =
+    om_i x w``: the ``w . I (...)`` term is ``2 (I w) . G_i + om_i . (w x I w)`` (the gyroscopic
+    torque).  So ``P_i = om_i . (I a0 + w x I w + I' w)``, ``M_ij += om_i . I om_j``.
+    """
+    P, Y, H, Hd, Mrows, coef, Tdot0 = kin_lists
+    rot = spatial_rotation(b, S)
+    if rot is None:
+        return
+    D = _differentiator()
+    zero_qdd = Replacer({a: 0 for a in S.qdd}, D.free)
+    w, I, Iw = rot.w, rot.I, rot.Iw
+    acc0 = [zero_qdd(total_derivative(c, S)) for c in w]
+    load = [_dot(row, acc0) for row in I]
+    Tdot0.append(_dot(w, load))
+    if gyroscopic:
+        load = [a + g for a, g in zip(load, _cross(w, Iw))]
+    if rot.Idw is not None:
+        load = [a + g for a, g in zip(load, rot.Idw)]
+        Tdot0.append(sp.Rational(1, 2) * _dot(w, rot.Idw))
+    fv = frozenset().union(*(D.free(c) for c in w))
+    fI = frozenset().union(*(D.free(e) for row in I for e in row))
+    Jac = {}
+    for i, (qi, ui) in enumerate(zip(S.q, S.qd)):
+        if qi not in fv and ui not in fv and qi not in fI:
+            continue
+        G = [D.diff(c, qi) for c in w]
+        om = [D.diff(c, ui) for c in w]
+        Y[i].append(_dot(Iw, G))
+        P[i].append(_dot(om, load))
+        if qi in fI:
+            h = sp.Rational(1, 2) * _dot(w, [_dot([D.diff(e, qi) for e in row], w) for row in I])
+            H[i].append(h)
+            Hd[i].append(h)
+        if any(c != 0 for c in om):
+            Jac[i] = (om, [_dot(row, om) for row in I])
+            coef[i].append(_dot(Iw, om))
+    for i, (om_i, _) in Jac.items():
+        for j, (_, Iom_j) in Jac.items():
+            if j >= i:
+                Mrows[i][j].append(_dot(om_i, Iom_j))
 
 
 def _split_linear(exprs, xs):
@@ -325,13 +435,18 @@ class _Exact:
 
 def exact_numbers(model: Model) -> Model:
     """A copy of ``model`` for :func:`derive` whose numbers are exact Rationals (the same values):
-    the bodies, springs, force elements, point and generalized forces, potentials, ``g`` and the
-    datum.  The contacts' gaps, outputs and stops are printed from the model itself."""
+    the bodies, springs, force elements, point forces, torques, generalized forces, potentials,
+    ``g`` and the datum.  The contacts' gaps, outputs and stops are printed from the model itself."""
     ex = _Exact()
     m = copy.copy(model)
     m.g, m.datum = ex(model.g), ex(model.datum)
+    def matrix(A):
+        return None if A is None else A.applyfunc(ex)
+
     m.bodies = [replace(b, mass=ex(b.mass), position=type(b.position)(ex(c) for c in b.position),
-                        inertia=ex(b.inertia), angle=ex(b.angle)) for b in model.bodies]
+                        inertia=matrix(b.inertia) if b.spatial else ex(b.inertia),
+                        angle=ex(b.angle), rotation=matrix(b.rotation)) for b in model.bodies]
+    m.torques = [replace(tq, torque=tuple(ex(c) for c in tq.torque)) for tq in model.torques]
     m.springs = [replace(s, deformation=ex(s.deformation), stiffness=ex(s.stiffness)) for s in model.springs]
     m.force_elements = [replace(e, deformation=ex(e.deformation), stiffness=ex(e.stiffness),
                                 damping=ex(e.damping)) for e in model.force_elements]

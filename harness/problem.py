@@ -247,17 +247,18 @@ class Problem:
         return list(out[4 + len(self.output_names):])
 
     def first_nonpositive_mass(self, t0: float, t1: float):
-        """``(body name, time)`` of the first body mass or inertia law reaching <= 0 in [t0, t1]."""
-        fn = _mass_function(self)
+        """``(what, time)`` of the first body mass or inertia law reaching <= 0 in [t0, t1] (a
+        spatial inertia tensor: its first leading principal minor to do so)."""
+        fn, labels = _mass_function(self)
         edges = [t0] + self.breakpoints(t0, t1) + [t1]
         for a, b in zip(edges[:-1], edges[1:]):
             ts = np.linspace(a, b, 401)
             for k, s in enumerate(ts):
                 vals = fn(s, self.law_values(s, select=0.5 * (a + b)))
                 for i, val in enumerate(vals):
-                    if val <= 0.0 and not (self._is_particle_inertia(i)):
+                    if val <= 0.0:
                         if k == 0:
-                            return self._mass_label(i), float(s)
+                            return labels[i], float(s)
                         lo, hi = ts[k - 1], s
                         for _ in range(100):
                             mid = 0.5 * (lo + hi)
@@ -265,17 +266,8 @@ class Problem:
                                 hi = mid
                             else:
                                 lo = mid
-                        return self._mass_label(i), float(hi)
+                        return labels[i], float(hi)
         return None
-
-    def _is_particle_inertia(self, i):
-        nb = len(self.model.bodies)
-        return i >= nb and self.model.bodies[i - nb].inertia == 0
-
-    def _mass_label(self, i):
-        nb = len(self.model.bodies)
-        return (f"mass of body {self.model.bodies[i].name!r}" if i < nb
-                else f"inertia of body {self.model.bodies[i - nb].name!r}")
 
 
 _ARITH = (ValueError, ZeroDivisionError, OverflowError)
@@ -372,11 +364,27 @@ def _step_functions(p: Problem):
 
 
 def _mass_function(p: Problem):
-    """``masses(t, lv) -> (m_1.., j_1..)`` of every body, compiled on first use."""
+    """``(masses(t, lv), labels)``: every body mass and non-zero inertia (a spatial tensor by its
+    leading principal minors, all positive iff it is positive definite), compiled on first use."""
     if p.memo.get("masses") is None:
         S = p.eq.S
-        exprs = [b.mass for b in p.model.bodies] + [b.inertia for b in p.model.bodies]
-        p.memo["masses"] = make_function("masses", [[], S.laws_all], ["t", "lv"], exprs, "masses")
+        exprs, labels = [], []
+        for b in p.model.bodies:
+            exprs.append(b.mass)
+            labels.append(f"mass of body {b.name!r}")
+        for b in p.model.bodies:
+            if b.is_particle:
+                continue
+            if b.spatial:
+                I = sp.Matrix(b.inertia)
+                minors = [I[0, 0], I[:2, :2].det(method="berkowitz"), I.det(method="berkowitz")]
+                exprs += minors
+                labels += [f"inertia tensor of body {b.name!r} (not positive definite)"] * 3
+            else:
+                exprs.append(b.inertia)
+                labels.append(f"inertia of body {b.name!r}")
+        fn = make_function("masses", [[], S.laws_all], ["t", "lv"], exprs, "masses")
+        p.memo["masses"] = (fn, labels)
     return p.memo["masses"]
 
 
