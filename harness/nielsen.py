@@ -238,7 +238,7 @@ def _dot(a, b):
     return sp.Add(*[x * y for x, y in zip(a, b) if x != 0 and y != 0])
 
 
-def kinetic_terms(model: Model, S: Symbols, gyroscopic: bool = True) -> Kinetic:
+def kinetic_terms(model: Model, S: Symbols, spatial_error: str | None = None) -> Kinetic:
     """``dT/dq``, ``Tdot`` and ``dTdot/dq'`` of ``T = sum_k T_k``, built body by body.
 
     Nielsen's operators are linear in ``T``, so each body's share ``T_k = 1/2 m_k |v_k|^2 +
@@ -272,7 +272,7 @@ def kinetic_terms(model: Model, S: Symbols, gyroscopic: bool = True) -> Kinetic:
         v, w = _body_velocity(b, S)
         parts = [(b.mass, v)]
         if b.spatial:
-            _rotation_terms(b, S, (P, Y, H, Hd, Mrows, coef, Tdot0), gyroscopic)
+            _rotation_terms(b, S, (P, Y, H, Hd, Mrows, coef, Tdot0), spatial_error)
         elif b.inertia != 0:
             parts.append((b.inertia, [w]))
         for mass, vel in parts:
@@ -358,7 +358,13 @@ def _cross(a, b):
     return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 
 
-def _rotation_terms(b, S, kin_lists, gyroscopic: bool = True):
+#: seeded spatial coding errors of Nielsen's rotational terms (:mod:`harness.mutation`): the
+#: gyroscopic torque ``w x I w`` dropped, or the inertia rate taken in ground axes
+#: (``R^T d(R I R^T)/dt R w = I' w + w x I w``: the gyroscopic torque counted twice)
+SPATIAL_ERRORS = ("drop_gyroscopic", "rate_ground_axes")
+
+
+def _rotation_terms(b, S, kin_lists, spatial_error: str | None = None):
     """Add a spatial body's rotational share ``T_r = 1/2 w^T I w`` (body axes) to Nielsen's terms.
 
     With ``om_i = dw/dq'_i``, ``G_i = dw/dq_i`` and ``a = dw/dt = a0 + sum_j om_j q''_j``:
@@ -378,8 +384,9 @@ def _rotation_terms(b, S, kin_lists, gyroscopic: bool = True):
     acc0 = [zero_qdd(total_derivative(c, S)) for c in w]
     load = [_dot(row, acc0) for row in I]
     Tdot0.append(_dot(w, load))
-    if gyroscopic:
-        load = [a + g for a, g in zip(load, _cross(w, Iw))]
+    gyro = {None: 1, "drop_gyroscopic": 0, "rate_ground_axes": 2}[spatial_error]
+    if gyro:
+        load = [a + gyro * g for a, g in zip(load, _cross(w, Iw))]
     if rot.Idw is not None:
         load = [a + g for a, g in zip(load, rot.Idw)]
         Tdot0.append(sp.Rational(1, 2) * _dot(w, rot.Idw))
@@ -457,17 +464,21 @@ def exact_numbers(model: Model) -> Model:
     return m
 
 
-def derive(model: Model, form: str = "nielsen") -> Equations:
+def derive(model: Model, form: str = "nielsen", spatial_error: str | None = None) -> Equations:
     """Generate the equations of motion and checking-function rates of ``model``.
 
     ``form='nielsen'`` (paper eq. 1) or ``'lagrange'``.  Seeded coding errors for the oracle's
-    tests are transforms of the result (:func:`harness.mutation.mutate_equations`).
+    tests are transforms of the result (:func:`harness.mutation.mutate_equations`); the spatial
+    ones of :data:`SPATIAL_ERRORS` are made here (``spatial_error``, Nielsen's form only), and the
+    whole result (``M``, ``r`` and the rates) then follows the wrong terms.
     """
+    if spatial_error is not None and (spatial_error not in SPATIAL_ERRORS or form != "nielsen"):
+        raise ValueError(f"spatial_error must be one of {SPATIAL_ERRORS} with form='nielsen'")
     model.validate()
     model = exact_numbers(model)
     S = make_symbols(model)
     en = energies(model, S)
-    kin = kinetic_terms(model, S)
+    kin = kinetic_terms(model, S, spatial_error)
     dT_dq = kin.dT_dq
 
     dV_dq = gradient(en.V, S.q)
