@@ -36,6 +36,7 @@ from solvers.errors import ConvergenceError, SingularMassMatrix
 
 from . import checking
 from . import budget
+from . import singularity
 from .blind_spots import stepping_warnings
 from .case import Case, Setup, get_case
 from .errors import InputError
@@ -482,6 +483,7 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
                          f"contact switches; --breakpoint-aware/--land-on-events are for fixed-step solvers")
     t_span_end = t_end if slv.adaptive else round(t_end / h) * h
     budget.check_masses(case_obj.name, problem, max(t_end, t_span_end))
+    singularity.check_initial(case_obj.name, problem, setup.q0, setup.qd0)
 
     from .fast import dispatch
 
@@ -529,6 +531,8 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
     dK = checking.delta_K(sc["C"], sc["T_rel"])
     finite = np.isfinite(sc["C"])
     max_C = float(np.max(np.abs(sc["C"]))) if finite.all() else float("inf")
+    if status == "diverged":
+        message = singularity.diverged_message(problem, ts, ys, message)
     if status in ("diverged", "failed"):
         # a run that blew up or stopped integrating is never "correct", however small C was
         # on the part computed before (a singular mass matrix at t = 0 leaves C = 0 on one sample)

@@ -154,9 +154,7 @@ def runs() -> list[dict]:
     # Newton failure
     add("pendulum", "genalpha:tol=1e-300:max_iter=2", h=0.01, t_end=1.0)
     add("ball", "newmark-avg:max_iter=1", h=1e-3, t_end=1.0)
-    # singular mass matrix at t = 0
-    add("singular", "rk4")
-    add("singular", "newmark-avg")
+    # (a singular mass matrix at t = 0 is refused before the run: tests/test_spatial_model.py)
     # excavator B and its lift-off variants (RK4 only: their generalized-alpha module is large)
     add("excavator", "rk4", h=0.005, t_end=2.0, params=EXC_B, slow_numba=True)
     add("excavator", "rk4", h=0.005, t_end=2.0, params=EXC_B, breakpoint_aware=True, slow_numba=True)

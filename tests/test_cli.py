@@ -93,15 +93,17 @@ def test_blow_up_is_a_status_not_a_traceback(tmp_path):
     assert s["status"] == "diverged"
 
 
-def test_singular_mass_matrix_is_a_status_for_every_solver_kind():
-    """A coordinate that moves no mass (M singular): status diverged, never an exception."""
+def test_singular_mass_matrix_at_t0_is_refused_for_every_solver_kind():
+    """A coordinate that moves no mass (M singular at t = 0): a model error naming it, for every
+    solver kind, never an exception from inside the run."""
+    from harness.errors import ModelError
     from harness.simulate import run
     from testmodels import SingularMass as Singular
 
     for solver in ("rk4", "DOP853", "Radau", "newmark-avg"):
-        r = run(Singular(), solver, backend="python") if solver in ("rk4", "newmark-avg") else run(Singular(), solver)
-        assert r.status == "diverged" and "t = 0" in r.message, (solver, r.status, r.message)
-        assert r.delta_E == float("inf") and r.delta_K == float("inf")  # never "correct"
+        with pytest.raises(ModelError, match=r"singular at t = 0 s: it does not determine the "
+                                             r"coordinate y \("):
+            run(Singular(), solver, backend="python") if solver in ("rk4", "newmark-avg") else run(Singular(), solver)
 
 
 def test_version_and_help_say_what_they_should(capsys):

@@ -258,7 +258,7 @@ def test_initial_state_of_the_wrong_shape_names_the_coordinates():
 
 
 @pytest.mark.parametrize("backend", ["auto", "python", "numba"])
-def test_singular_mass_matrix_at_t0_is_diverged_on_every_backend(backend):
+def test_singular_mass_matrix_at_t0_is_refused_on_every_backend(backend):
     class Singular(_Base):
         def build_model(self, p):
             m = Model("singular")
@@ -269,8 +269,8 @@ def test_singular_mass_matrix_at_t0_is_diverged_on_every_backend(backend):
         def initial_state(self, problem, p):
             return [0.0, 0.0], [0.0, 0.0]
 
-    r = run(Singular(), "rk4", backend=backend)
-    assert r.status == "diverged" and r.delta_E == float("inf")
+    with pytest.raises(ModelError, match="does not determine the coordinate y "):
+        run(Singular(), "rk4", backend=backend)
 
 
 def test_the_same_relative_spec_in_two_folders_is_two_files(tmp_path, monkeypatch):
