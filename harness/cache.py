@@ -23,6 +23,7 @@ from pathlib import Path
 import sympy as sp
 
 from .io import atomic_write_text
+from .mass_flow import flow_text
 from .settings import CACHE_OFF, cache_root
 
 _GEN_HASH = None
@@ -40,7 +41,7 @@ def cache_dir() -> Path | None:
 #: the modules whose text shapes the generated code (``tests/test_codegen.py`` checks that every
 #: harness module they import is listed)
 GENERATOR_FILES = ("nielsen.py", "symdiff.py", "cse.py", "codegen.py", "model.py", "laws.py", "problem.py",
-                   "protocol.py", "fast/source.py")
+                   "protocol.py", "fast/source.py", "mass_flow.py", "spatial.py", "errors.py")
 
 
 def generator_fingerprint() -> str:
@@ -71,8 +72,11 @@ def model_key_text(model, form: str = "nielsen") -> str | None:
     from .symdiff import ExpressionText
 
     S = ExpressionText()  # expressions by reference, each distinct sub-expression defined once
+    flows = [flow_text(model.mass_flow, S)] + [flow_text(b.mass_flow, S) for b in model.bodies]
+    if None in flows:
+        return None  # a mass-flow law without a canonical text
     parts = [f"gen={generator_fingerprint()}", f"form={form}",
-             f"g={model.g!r} datum={model.datum!r} flow={model.mass_flow}",
+             f"g={model.g!r} datum={model.datum!r} flow={flows[0]}",
              "q=" + S(list(model.q)), "qd=" + S(list(model.qd))]
     for ls in model.laws:
         lt = _law_text(ls.law)
@@ -82,10 +86,10 @@ def model_key_text(model, form: str = "nielsen") -> str | None:
     for b in model.bodies:
         if b.spatial:
             parts.append(f"body {b.name} {S(b.mass)} {S(tuple(b.position))} {S(tuple(b.inertia))} "
-                         f"{S(tuple(b.rotation))} {b.mass_flow}")
+                         f"{S(tuple(b.rotation))} {flow_text(b.mass_flow, S)}")
         else:
             parts.append(f"body {b.name} {S(b.mass)} {S(tuple(b.position))} {S(b.inertia)} "
-                         f"{S(b.angle)} {b.mass_flow}")
+                         f"{S(b.angle)} {flow_text(b.mass_flow, S)}")
     for s in model.springs:
         parts.append(f"spring {s.name} {S(s.deformation)} {s.stiffness!r} {s.unilateral} {s.gate}")
     for e in model.force_elements:

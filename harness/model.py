@@ -27,13 +27,12 @@ from sympy.core.function import AppliedUndef
 
 from .errors import ModelError  # noqa: F401 (harness.model.ModelError)
 from .laws import TimeLaw, as_law
+from .mass_flow import MASS_FLOW_LAWS, Ejection, MassFlow, as_mass_flow  # noqa: F401 (harness.model.Ejection)
 
 #: the time symbol usable in every expression [s]
 t = sp.Symbol("t", real=True)
 #: gravitational acceleration along -z [m/s^2]
 G_ACC = 9.81
-
-MASS_FLOW_LAWS = ("paper", "comoving")
 
 
 
@@ -53,7 +52,8 @@ class Body:
       ``R`` body axes -> ground axes, ``angle`` 0.
 
     ``mass_flow``: ``paper`` (``d(m v)/dt = F`` and ``d(I w)/dt = M``: the shed mass leaves at rest;
-    the default) or ``comoving`` (the shed mass leaves with the body's velocity: ``m dv/dt = F``), or
+    the default), ``comoving`` (the shed mass leaves with the body's velocity: ``m dv/dt = F``), an
+    :class:`Ejection` (it leaves with a velocity relative to the body: :mod:`harness.mass_flow`), or
     None to use the model's setting.
     """
 
@@ -62,7 +62,7 @@ class Body:
     position: Sequence
     inertia: object = 0
     angle: object = 0
-    mass_flow: str | None = None
+    mass_flow: str | MassFlow | None = None
     rotation: object = None
 
     @property
@@ -164,9 +164,9 @@ class Model:
     :meth:`add_force`, ...; hand it to :func:`harness.problem.compile_model`.
     """
 
-    def __init__(self, name: str, g: float = G_ACC, datum: float = 0.0, mass_flow: str = "paper"):
-        if mass_flow not in MASS_FLOW_LAWS:
-            raise ModelError(f"mass_flow must be one of {', '.join(MASS_FLOW_LAWS)}, got {mass_flow!r}")
+    def __init__(self, name: str, g: float = G_ACC, datum: float = 0.0,
+                 mass_flow: str | MassFlow = "paper"):
+        as_mass_flow(mass_flow)  # refuses anything else
         self.name = name
         self.g = float(g)
         self.datum = float(datum)
@@ -257,9 +257,13 @@ class Model:
             kinds = {2: "planar", 3: "spatial"}
             raise ModelError(f"{w} is {kinds[len(position)]} but the model's bodies are "
                              f"{kinds[dim]}: give every body {'(x, y, z)' if dim == 3 else '(y, z)'}")
-        if mass_flow is not None and mass_flow not in MASS_FLOW_LAWS:
-            raise ModelError(f"mass_flow of body {name!r} must be one of "
-                             f"{', '.join(MASS_FLOW_LAWS)}, got {mass_flow!r}")
+        if mass_flow is not None:
+            try:
+                as_mass_flow(mass_flow)
+            except ModelError as exc:
+                raise ModelError(f"{w}: {exc}") from None
+            if isinstance(mass_flow, Ejection):
+                mass_flow = self._ejection(mass_flow, len(position), w)
         if isinstance(mass, TimeLaw):
             mass = self.law(f"m_{name}", mass)
         if spatial:
@@ -322,6 +326,22 @@ class Model:
                 return I
         raise ModelError(f"{w}: a spatial body's inertia is a symmetric 3x3 matrix in body axes, 3 "
                          f"principal moments (I_x, I_y, I_z) or 0, got {inertia!r}")
+
+    def _ejection(self, law: Ejection, dim: int, where: str) -> Ejection:
+        """``law`` with its components in the model's symbols, checked against the body's
+        dimension."""
+        if len(law.velocity) != dim:
+            raise ModelError(f"{where}: Ejection velocity and point need {dim} components "
+                             f"({'(x, y, z)' if dim == 3 else '(y, z)'}, body axes), got "
+                             f"{len(law.velocity)}")
+        return law.with_expressions(lambda e: self._expr(e, where))
+
+    def body_mass_flow(self, body: Body) -> MassFlow:
+        """The :class:`MassFlow` that applies to ``body`` (its own, else the model's)."""
+        law = body.mass_flow if body.mass_flow is not None else self.mass_flow
+        if isinstance(law, Ejection) and body.mass_flow is None:
+            law = self._ejection(law, len(body.position), f"model {self.name!r}: mass_flow")
+        return as_mass_flow(law)
 
     @property
     def dimension(self) -> int | None:
@@ -415,6 +435,13 @@ class Model:
                                  f"model's other bodies")
             if b.spatial:
                 _check_rotation(b, known)
+            flow = self.body_mass_flow(b)
+            if isinstance(flow, Ejection):
+                extra = set().union(*(sp.sympify(c).free_symbols
+                                      for c in flow.velocity + flow.offset)) - known
+                if extra:
+                    raise ModelError(f"body {b.name!r}: Ejection uses unknown symbols "
+                                     f"{sorted(map(str, extra))}")
         body_names = {b.name for b in self.bodies}
         for pf in self.point_forces:
             if len(pf.point) != dim or len(pf.force) != dim:

@@ -28,6 +28,8 @@ from dataclasses import dataclass, replace
 
 import sympy as sp
 
+from .errors import ModelError
+from .mass_flow import Comoving, Ejection, Paper
 from .model import Model, t
 from .symdiff import Differentiator, Replacer
 
@@ -132,7 +134,7 @@ def energies(model: Model, S: Symbols, gate_dampers: bool = True) -> Energies:
     for b in model.bodies:
         v, w = _body_velocity(b, S)
         T += sp.Rational(1, 2) * b.mass * sp.Add(*[c ** 2 for c in v])
-        flow = b.mass_flow or model.mass_flow
+        flow = model.body_mass_flow(b)
         Vg += b.mass * g * (b.position[-1] - model.datum)
         if b.spatial:
             rot = spatial_rotation(b, S)
@@ -140,7 +142,9 @@ def energies(model: Model, S: Symbols, gate_dampers: bool = True) -> Energies:
                 T += sp.Rational(1, 2) * _dot(rot.w, rot.Iw)
         elif b.inertia != 0:
             T += sp.Rational(1, 2) * b.inertia * w ** 2
-        if flow == "comoving":
+        if isinstance(flow, Ejection):
+            _ejection_force(b, flow, S, v, f)
+        elif isinstance(flow, Comoving):
             # shed mass leaves with the body's velocity: m dv/dt = F, i.e. d(m v)/dt = F + m' v, and
             # I w' + w x I w = M, i.e. the paper's rotation plus (dI/dt) w (body axes)
             md = total_derivative(b.mass, S)
@@ -154,6 +158,9 @@ def energies(model: Model, S: Symbols, gate_dampers: bool = True) -> Energies:
                 jd = total_derivative(b.inertia, S)
                 for i, qi in enumerate(S.q):
                     f[i] += jd * _diff(b.angle, qi) * w
+        elif not isinstance(flow, Paper):
+            raise ModelError(f"body {b.name!r}: mass flow {flow!r} is not one the generator knows "
+                             f"(paper, comoving, harness.model.Ejection)")
     Vs = sp.S.Zero
     for s in model.springs:
         Vs += sp.Rational(1, 2) * s.stiffness * _gate(model, S, s) * s.deformation ** 2
@@ -316,6 +323,41 @@ def kinetic_terms(model: Model, S: Symbols, spatial_error: str | None = None) ->
     return Kinetic(P, Y, H, Hd, sp.Add(*Tdot0), [sp.Add(*t) for t in coef], M)
 
 
+def _ejection_force(b, law, S, v, f) -> None:
+    """Add the thrust of :class:`harness.mass_flow.Ejection` to the generalized force ``f``.
+
+    Beyond the paper's law (``d(m v_c)/dt = F``, ``d(I w)/dt = M``): ``m' w`` at the mass centre,
+    with ``w = v_c + R (u + w_B x p)`` the absolute velocity of the crossing mass, and the moment
+    ``m' p x (u + w_B x p)`` about the mass centre (body axes); ``f_i += m' (dr_c/dq_i) . w +
+    (dw_B/dq'_i) . (m' p x (u + w_B x p))``.  Planar: body axes turned by the body's angle about
+    ``x``, ``w_B x p = theta' (-p_z, p_y)``.
+    """
+    md = total_derivative(b.mass, S)
+    if md == 0:
+        return
+    u, p = law.velocity, law.offset
+    if b.spatial:
+        R = b.rotation
+        wB = angular_velocity(R, S)
+        rel = [a + c for a, c in zip(u, _cross(wB, p))]
+        rel_g = [sp.Add(*[R[i, k] * rel[k] for k in range(3)]) for i in range(3)]
+        moment = [md * c for c in _cross(p, rel)]
+    else:
+        th = b.angle
+        wB = total_derivative(th, S)
+        rel = [u[0] - wB * p[1], u[1] + wB * p[0]]
+        c, s_ = sp.cos(th), sp.sin(th)
+        rel_g = [c * rel[0] - s_ * rel[1], s_ * rel[0] + c * rel[1]]
+        moment = md * (p[0] * rel[1] - p[1] * rel[0])
+    w_abs = [a + c for a, c in zip(v, rel_g)]
+    for i, (qi, ui) in enumerate(zip(S.q, S.qd)):
+        f[i] += md * _dot([_diff(c, qi) for c in b.position], w_abs)
+        if b.spatial:
+            f[i] += _dot([_diff(c, ui) for c in wB], moment)
+        elif moment != 0:
+            f[i] += _diff(b.angle, qi) * moment
+
+
 def _body_velocity(b, S):
     """``(v, w)``: the mass centre's velocity (ground axes) [m/s] and, for a planar body, the angular
     velocity [rad/s] (a spatial body's is :func:`angular_velocity`)."""
@@ -454,6 +496,11 @@ def exact_numbers(model: Model) -> Model:
                         inertia=matrix(b.inertia) if b.spatial else ex(b.inertia),
                         angle=ex(b.angle), rotation=matrix(b.rotation)) for b in model.bodies]
     m.torques = [replace(tq, torque=tuple(ex(c) for c in tq.torque)) for tq in model.torques]
+    for b in m.bodies:
+        if isinstance(b.mass_flow, Ejection):
+            b.mass_flow = b.mass_flow.with_expressions(ex)
+    if isinstance(model.mass_flow, Ejection):
+        m.mass_flow = model.mass_flow.with_expressions(ex)
     m.springs = [replace(s, deformation=ex(s.deformation), stiffness=ex(s.stiffness)) for s in model.springs]
     m.force_elements = [replace(e, deformation=ex(e.deformation), stiffness=ex(e.stiffness),
                                 damping=ex(e.damping)) for e in model.force_elements]
