@@ -33,7 +33,7 @@ import sympy as sp
 from harness.case import Case, InputError, SweepDefaults, register_case
 from harness.damping import DampingSpec
 from harness.laws import Constant, Linear, PiecewiseLinear, Trapezoidal
-from harness.model import Model
+from harness.model import Ejection, Model
 
 #: geometry [m] (spec table "Bodies and coordinates")
 H1 = 0.50
@@ -80,8 +80,9 @@ class Excavator(Case):
     description = ("20 t excavator on two elastic track pads, boom/arm/bucket prescribed, loaded bucket "
                    "(example=A ramp, example=B trapezoid + discharge)")
     params = {"example": "A", "t_end": 6.0, "mL": 1400.0, "c_z": 1.0e7, "c_y": 3.0e7, "d_z": 1.0e4,
-              "boom_scale": 1.0, "datum": 0.0, "shear": "V"}
-    choices = {"example": ("A", "B"), "shear": ("V", "f")}
+              "boom_scale": 1.0, "datum": 0.0, "shear": "V", "discharge": "paper",
+              "exit_velocity": 0.0, "exit_angle": -90.0}
+    choices = {"example": ("A", "B"), "shear": ("V", "f"), "discharge": ("paper", "comoving", "ejection")}
     param_info = {
         "example": ("", "A | B: the excitation (A: boom rate 0.2 rad/s, constant load; B: trapezoidal "
                         "boom-rate profile, load discharged in [3.5, 4.5) s)"),
@@ -96,6 +97,13 @@ class Excavator(Case):
                        "delta_E does)"),
         "shear": ("", "V | f: the pads' shear springs in V (the spec's form) or as gated forces in f "
                       "(C continuous when a pad opens)"),
+        "discharge": ("", "paper | comoving | ejection: the emptied load ends at rest (the spec), "
+                          "leaves with the bucket's velocity, or is thrown out at exit_velocity"),
+        "exit_velocity": ("m/s", "discharge=ejection: speed of the load leaving the bucket, relative "
+                                 "to it, at its mass centre"),
+        "exit_angle": ("deg", "discharge=ejection: direction of the leaving load in the bucket's "
+                              "axes, counter-clockwise from the bucket's axis (C towards its mass "
+                              "centre); -90: square to it, away from the arm's side"),
     }
     state_params = ("t_end",)
     order = 40
@@ -129,8 +137,26 @@ class Excavator(Case):
             raise InputError(f"excavator: d_z={p['d_z']:g} N s/m must be >= 0")
         if p["mL"] < 0:
             raise InputError(f"excavator: mL={p['mL']:g} kg must be >= 0")
+        if p["exit_velocity"] < 0:
+            raise InputError(f"excavator: exit_velocity={p['exit_velocity']:g} m/s must be >= 0 "
+                             f"(its direction is exit_angle)")
+        if p["exit_velocity"] != 0 and p["discharge"] != "ejection":
+            raise InputError(f"excavator: exit_velocity={p['exit_velocity']:g} m/s applies to "
+                             f"discharge=ejection, not discharge={p['discharge']}")
 
     # -- model ---------------------------------------------------------------------------------
+    @staticmethod
+    def discharge_law(p):
+        """The bucket's mass-flow law: None (the model's, the spec's ``paper``), ``comoving``, or the
+        load thrown out at ``exit_velocity`` in direction ``exit_angle`` (bucket axes)."""
+        if p["discharge"] == "paper":
+            return None
+        if p["discharge"] == "comoving":
+            return "comoving"
+        a = math.radians(p["exit_angle"])
+        v = p["exit_velocity"]
+        return Ejection((v * math.cos(a), v * math.sin(a)))
+
     def build_model(self, p):
         m = Model(f"excavator-{p['example']}", datum=p["datum"])
         y, z, phi = m.coordinates("y z phi")
@@ -154,7 +180,7 @@ class Excavator(Case):
         m.add_body("superstructure", M2, r[2], J2, phi)
         m.add_body("boom", M3, r[3], J3, th3)
         m.add_body("arm", M4, r[4], J4, th4)
-        m.add_body("bucket", m5, r[5], j5, th5)
+        m.add_body("bucket", m5, r[5], j5, th5, mass_flow=self.discharge_law(p))
 
         for i, (pad, sgn) in enumerate((("rear", -1), ("front", +1)), start=1):
             P = _add(O1, rot(phi, (sgn * PAD_A, -H1)))

@@ -42,9 +42,17 @@ def stepping_warnings(events, stats: dict, t_stop: float,
     split = stats.get("breakpoint_aware") or stats.get("land_on_events")
     if fixed and not split:
         t1 = t_stop + SAME_TIME * max(1.0, abs(t_stop))
-        n_bp = len(breakpoints(0.0, t1))
+        bps = breakpoints(0.0, t1)
+        h = stats["h"]
+        on_grid = [b for b in bps if abs(b / h - round(b / h)) <= SAME_TIME * max(1.0, b / h)]
+        n_bp = len(bps) - len(on_grid)
+        remedy = "use --breakpoint-aware, --land-on-events or an adaptive solver"
         if n_bp:
             out.append(f"{n_bp} law breakpoint(s) (jumps of m', p'') stepped across without splitting "
-                       f"the step: the method loses its order there ({DOC}); use --breakpoint-aware, "
-                       f"--land-on-events or an adaptive solver")
+                       f"the step: the method loses its order there ({DOC}); {remedy}")
+        if on_grid:
+            at = ", ".join(f"{b:g}" for b in on_grid[:3]) + (", ..." if len(on_grid) > 3 else "")
+            out.append(f"{len(on_grid)} law breakpoint(s) on the step grid (t = {at} s): the step "
+                       f"that ends there takes its last stage from the law's next piece (jumps of "
+                       f"m', p''), an O(h) error in that step ({DOC}); {remedy}")
     return out
