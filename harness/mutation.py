@@ -17,9 +17,19 @@ integration error: only the second formulation sees it.
 Model-level mutations (``offset_wrong_frame``, ``transposed_rotation``) derive the EOM from a wrong
 model, built by the case with the parameter ``offset_frame`` (the ``random-tree`` case has it), and
 the rates from the correct one.  :func:`detection_matrix` runs the whole catalogue on random trees.
+
+:data:`SPATIAL_CATALOGUE` holds the coding errors of spatial rotation (``drop_gyroscopic``,
+``inertia_ground_axes``, ``rate_ground_axes``, ``transposed_rotation_3d``): transforms of any
+spatial model (the wrong model, or ``nielsen.derive(model, spatial_error=...)``), no case parameter
+needed; a planar model has nothing for them to act on (:class:`NotApplicable`, a row marked so).
+The gyroscopic errors ``+-om_i . (w x I w)`` do the power ``-+w_drive . (w x I w)``, where
+``w_drive`` is the part of a body's angular velocity that no ``q'`` carries: zero on a model whose
+rotations depend on ``q`` only (:func:`driven_rotation`), so ``C`` sees them only where a rotation is
+prescribed.  :func:`case_trial` and :func:`case_matrix` run both catalogues on any cases.
 """
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import time
@@ -48,13 +58,25 @@ EXERCISED_TOL = 1e-6
 
 @dataclass(frozen=True)
 class Mutation:
-    """A seeded coding error: ``level`` 'eom' (a change of ``r``) or 'model' (EOM of a wrong model)."""
+    """A seeded coding error: ``level`` 'eom' (a change of ``r``) or 'model' (EOM of a wrong model).
+
+    ``offset_frame``: the wrong model is the case's own, built with that parameter; ``spatial``: the
+    wrong equations are a transform of any spatial model (:func:`spatial_wrong_equations`);
+    ``power_free_if_scleronomic``: the error does no power on a model without a prescribed rotation
+    (:func:`driven_rotation`), and does on one with it."""
 
     name: str
     description: str
     power_free: bool = False
     level: str = "eom"
     offset_frame: str | None = None
+    spatial: bool = False
+    power_free_if_scleronomic: bool = False
+
+
+class NotApplicable(ValueError):
+    """The mutation has nothing to act on in this model or case (a spatial error in a planar model,
+    a wrong offset frame in a case that cannot build one)."""
 
 
 CATALOGUE = {m.name: m for m in [
@@ -75,6 +97,108 @@ CATALOGUE = {m.name: m for m in [
     Mutation("skew", "a power-free skew-symmetric term G q' (G^T = -G) added to the equations "
              "(trees with >= 2 coordinates)", power_free=True),
 ]}
+
+#: coding errors of spatial rotation, applicable to any spatial model (planar ones skip them)
+SPATIAL_CATALOGUE = {m.name: m for m in [
+    Mutation("drop_gyroscopic", "the gyroscopic torque w x (I w) dropped from the rotational terms "
+             "(nielsen.derive(spatial_error='drop_gyroscopic'))", level="model", spatial=True,
+             power_free_if_scleronomic=True),
+    Mutation("inertia_ground_axes", "the body-axes inertia used as if in ground axes: "
+             "T_rot = 1/2 w_G^T I w_G with w_G = R w_B, the model with inertia R^T I R",
+             level="model", spatial=True),
+    Mutation("rate_ground_axes", "the inertia rate taken in ground axes: R^T d(R I R^T)/dt R w = "
+             "I' w + w x (I w) for I' w, the gyroscopic torque counted twice "
+             "(nielsen.derive(spatial_error='rate_ground_axes'))", level="model", spatial=True,
+             power_free_if_scleronomic=True),
+    Mutation("transposed_rotation_3d", "each body's rotation used transposed (R^T for R; positions "
+             "unchanged): w_B becomes -R w_B, torques are taken to body axes by R",
+             level="model", spatial=True),
+]}
+#: both catalogues, by name
+ALL_MUTATIONS = {**CATALOGUE, **SPATIAL_CATALOGUE}
+
+
+def _lookup(name: str) -> Mutation:
+    if name not in ALL_MUTATIONS:
+        raise ValueError(f"unknown mutation {name!r} (valid: {', '.join(ALL_MUTATIONS)})")
+    return ALL_MUTATIONS[name]
+
+
+# ---------------------------------------------------------------------------------------------
+def inertia_in_ground_axes(model: Model) -> Model:
+    """The wrong model of ``inertia_ground_axes``: each spatial body's inertia ``I`` (body axes)
+    replaced by ``R^T I R``, so that ``T_rot = 1/2 w_B^T R^T I R w_B = 1/2 w_G^T I w_G``, the body-axes
+    tensor applied to the ground-axes angular velocity ``w_G = R w_B`` (a tensor that depends on
+    ``q``).  Everything else is shared with ``model``."""
+    m = copy.copy(model)
+    m.bodies = [dataclasses.replace(b, inertia=sp.ImmutableMatrix(b.rotation.T * b.inertia * b.rotation))
+                if b.spatial and not b.is_particle else b for b in model.bodies]
+    return m
+
+
+def transposed_rotations(model: Model) -> Model:
+    """The wrong model of ``transposed_rotation_3d``: each spatial body's rotation ``R`` replaced by
+    ``R^T`` (the mass-centre positions, built from the correct frames, unchanged).  Then
+    ``vee(R R'^T) = -w_G``: the rotational energy is ``1/2 w_G^T I w_G`` as in
+    :func:`inertia_in_ground_axes` (the two give the same equations where no torque acts on a
+    body and the mass flow is ``paper``), and an applied torque (ground axes) is taken to body axes
+    by ``R`` instead of ``R^T``."""
+    m = copy.copy(model)
+    m.bodies = [dataclasses.replace(b, rotation=sp.ImmutableMatrix(b.rotation.T)) if b.spatial else b
+                for b in model.bodies]
+    return m
+
+
+#: the wrong-model transforms of the spatial catalogue (the others are nielsen's spatial_error)
+WRONG_MODELS = {"inertia_ground_axes": inertia_in_ground_axes,
+                "transposed_rotation_3d": transposed_rotations}
+
+
+def not_applicable(name: str, model: Model, case=None) -> str | None:
+    """Why mutation ``name`` cannot act on ``model`` (built by ``case``), or None when it can."""
+    mut = _lookup(name)
+    if mut.spatial and model.dimension != 3:
+        return "not applicable: planar model (a spatial rotation error)"
+    if mut.spatial and all(b.is_particle for b in model.bodies):
+        return "not applicable: no rigid body (particles only)"
+    if mut.offset_frame is not None and case is not None and "offset_frame" not in case.params:
+        return (f"not applicable: case {case.name!r} has no parameter offset_frame to build the "
+                f"wrong model")
+    return None
+
+
+def driven_rotation(model: Model) -> bool:
+    """True when a rigid spatial body's rotation depends on a law or on ``t`` (a prescribed
+    rotation): its angular velocity then has a part ``w_drive`` that no ``q'`` carries, and the
+    gyroscopic errors do the power ``-+w_drive . (w x I w)`` (scleronomic rotations: none)."""
+    from .model import t as t_sym
+
+    drive = {ls.symbol for ls in model.laws} | {t_sym}
+    return any(b.spatial and not b.is_particle
+               and any(sp.sympify(e).free_symbols & drive for e in b.rotation)
+               for b in model.bodies)
+
+
+def power_free_on(name: str, model: Model) -> bool:
+    """The theory's prediction: mutation ``name`` does no power along ``q'`` on ``model``
+    (``q'^T e = 0`` at every state), so ``C`` cannot see it there."""
+    mut = _lookup(name)
+    return bool(mut.power_free or (mut.power_free_if_scleronomic and not driven_rotation(model)))
+
+
+def spatial_wrong_equations(model: Model, name: str) -> nielsen.Equations:
+    """The equations (``M``, ``r``) of spatial mutation ``name`` on ``model``: Nielsen's seeded
+    rotational error (``drop_gyroscopic``, ``rate_ground_axes``) or the correct derivation of the
+    wrong model (:data:`WRONG_MODELS`).  :class:`NotApplicable` on a planar model."""
+    mut = _lookup(name)
+    if not mut.spatial:
+        raise ValueError(f"{name!r} is not a spatial mutation (valid: {', '.join(SPATIAL_CATALOGUE)})")
+    why = not_applicable(name, model)
+    if why is not None:
+        raise NotApplicable(f"mutation {name!r} on model {model.name!r}: {why}")
+    if name in WRONG_MODELS:
+        return nielsen.derive(WRONG_MODELS[name](model))
+    return nielsen.derive(model, spatial_error=name)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -98,7 +222,8 @@ def mutate_equations(eq: nielsen.Equations, model: Model, name: str, *, skew=Non
     """``eq`` with mutation ``name`` applied to ``M`` and ``r`` (rates untouched).
 
     ``skew``: the matrix ``G`` of the ``skew`` mutation; ``eom_eq``: the equations of the wrong model
-    for a model-level mutation.
+    for a model-level mutation (a spatial one derives them from ``model`` when not given:
+    :func:`spatial_wrong_equations`).
     """
     S = eq.S
     n = len(S.q)
@@ -130,12 +255,16 @@ def mutate_equations(eq: nielsen.Equations, model: Model, name: str, *, skew=Non
     elif name == "skew":
         G = skew if skew is not None else [[0] * n for _ in range(n)]
         r = [ri - sum((G[i][j] * S.qd[j] for j in range(n)), sp.S.Zero) for i, ri in enumerate(r)]
+    elif name in SPATIAL_CATALOGUE:
+        if eom_eq is None:
+            eom_eq = spatial_wrong_equations(model, name)
+        M, r = eom_eq.M, list(eom_eq.r)
     elif CATALOGUE.get(name) is not None and CATALOGUE[name].level == "model":
         if eom_eq is None:
             raise ValueError(f"mutation {name!r} needs the equations of the wrong model (eom_eq)")
         M, r = eom_eq.M, list(eom_eq.r)
     else:
-        raise ValueError(f"unknown mutation {name!r} (valid: {', '.join(CATALOGUE)})")
+        raise ValueError(f"unknown mutation {name!r} (valid: {', '.join(ALL_MUTATIONS)})")
     # a plain Equations (``eq`` may be the lazy equations of a cached problem)
     fields = {f.name: getattr(eq, f.name) for f in dataclasses.fields(nielsen.Equations)}
     return nielsen.Equations(**{**fields, "M": M, "r": r})
@@ -149,13 +278,17 @@ def compile_equations(model: Model, eq: nielsen.Equations, share: Problem | None
 
 def mutated_problem(case, params: dict, clean: Problem, name: str, skew=None) -> Problem:
     """``clean`` (the problem of ``case`` at ``params``) with mutation ``name`` of :data:`CATALOGUE`
-    in its equations of motion; a model-level mutation derives them from the wrong model that the
-    case builds with ``offset_frame``."""
-    if name not in CATALOGUE:
-        raise ValueError(f"unknown mutation {name!r} (valid: {', '.join(CATALOGUE)})")
-    mut = CATALOGUE[name]
+    or :data:`SPATIAL_CATALOGUE` in its equations of motion; a model-level mutation derives them
+    from the wrong model that the case builds with ``offset_frame``, a spatial one from a transform
+    of ``clean.model``.  :class:`NotApplicable` when the mutation has nothing to act on."""
+    mut = _lookup(name)
+    why = not_applicable(name, clean.model, case)
+    if why is not None:
+        raise NotApplicable(f"mutation {name!r} on case {case.name!r}: {why}")
     eom_eq = None
-    if mut.level == "model":
+    if mut.spatial:
+        eom_eq = spatial_wrong_equations(clean.model, name)
+    elif mut.level == "model":
         wrong = case.build_model(case.resolve({**params, "offset_frame": mut.offset_frame}))
         eom_eq = nielsen.derive(wrong)
     eq = mutate_equations(clean.eq, clean.model, name, skew=skew, eom_eq=eom_eq)
@@ -166,7 +299,8 @@ def seeded_setup(case, name: str, params: dict | None = None, *, skew=None):
     """The setup of ``case`` (any form :func:`harness.case.get_case` takes) at ``params`` with
     mutation ``name`` seeded into its equations of motion, the oracle's rates left correct: pass it
     to :func:`harness.simulate.run` as ``setup=`` to see whether ``C`` catches the error.  ``skew``
-    is the matrix ``G`` of the ``skew`` mutation (nested lists, ``G^T = -G``)."""
+    is the matrix ``G`` of the ``skew`` mutation (nested lists, ``G^T = -G``).  A spatial mutation
+    on a planar case raises :class:`NotApplicable`."""
     cs = get_case(case)
     p = dict(params or {})
     setup = cs.setup(p)
@@ -199,21 +333,31 @@ def accel_difference(pa: Problem, pb: Problem, states) -> float:
 
 
 # ---------------------------------------------------------------------------------------------
-def tree_trial(seed: int, case: str = "random-tree", mutations=None, n_states: int = 8,
-               solver: str = SOLVER, params: dict | None = None) -> list[dict]:
-    """Clean and mutated runs of one random tree: one row per mutation (plus ``clean``).
+def error_power(clean: Problem, mutated: Problem, states) -> float:
+    """The largest ``|q'^T e| / (|q'| |e|)`` over ``states``, ``e = M (q''_mutated - q''_clean)``
+    (``M`` of the correct model): the residual the mutated accelerations leave in the correct
+    equations, whose power ``q'^T e`` is ``C'`` along the mutated motion (method.md).  0 (round-off)
+    for a power-free error, however large ``e``; 0 where ``e = 0``."""
+    worst = 0.0
+    n = clean.n
+    for t, y, lv, J in states:
+        a0 = np.asarray(clean.accel(t, y, lv, J)[0])
+        a1 = np.asarray(mutated.accel(t, y, lv, J)[0])
+        M, _ = clean.mass_matrix_and_rhs(t, y[:n], y[n:], lv, J)
+        e = np.asarray(M) @ (a1 - a0)
+        v = np.asarray(y[n:])
+        size = float(np.linalg.norm(e) * np.linalg.norm(v))
+        if size > 0.0:
+            worst = max(worst, abs(float(v @ e)) / size)
+    return worst
 
-    Row fields: ``seed, mutation, n_q, n_bodies, inert`` (the mutation does not change this tree's
-    equations), ``delta_E`` (of the run with the mutated EOM), ``status``, ``traj_diff`` (largest
-    difference of the final ``q, q'`` to the clean run) and ``exercised`` (it exceeds
-    ``EXERCISED_TOL``: the changed equations acted on this trajectory), ``second_form_diff``
-    (relative ``q''`` difference to Lagrange's form of the correct model), ``eq_change`` (to the
-    clean Nielsen equations), ``gen_s``, ``run_s``.
-    """
+
+def _trial_rows(cs, p: dict, seed: int, mutations, n_states: int, solver: str, with_power: bool = False):
+    """The rows of :func:`tree_trial` / :func:`case_trial` for case ``cs`` at ``p`` (states and the
+    skew matrices drawn from ``default_rng([seed, 2024])``), with the field ``power``
+    (:func:`error_power`) if ``with_power``; returns ``(rows, clean problem)``."""
     from .simulate import run
 
-    cs = get_case(case)
-    p = {"seed": seed, **(params or {})}
     setup = cs.setup(p)
     clean = setup.problem
     model = clean.model
@@ -221,7 +365,6 @@ def tree_trial(seed: int, case: str = "random-tree", mutations=None, n_states: i
     lagrange = compile_equations(ml, nielsen.derive(ml, form="lagrange"))  # not via the disk cache
     rng = np.random.default_rng([seed, 2024])
     states = random_states(clean, setup.q0, setup.t_end, n_states, rng)
-    mutations = list(CATALOGUE) if mutations is None else list(mutations)
     t_run = time.perf_counter()
     r0 = run(cs, solver, setup=setup)
     rows = [dict(seed=seed, mutation="clean", n_q=clean.n, n_bodies=len(model.bodies), inert=False,
@@ -232,6 +375,12 @@ def tree_trial(seed: int, case: str = "random-tree", mutations=None, n_states: i
     M0, _ = clean.mass_matrix_and_rhs(0.0, setup.q0, setup.qd0)
     scale = float(np.mean(np.diag(M0)))
     for name in mutations:
+        why = not_applicable(name, model, cs)
+        if why is not None:  # said so in the row; counted as neither applicable nor flagged
+            rows.append(dict(seed=seed, mutation=name, n_q=clean.n, n_bodies=len(model.bodies),
+                             inert=True, eq_change=math.nan, second_form_diff=math.nan, gen_s=0.0,
+                             delta_E=math.nan, status=why, traj_diff=0.0, exercised=False, run_s=0.0))
+            continue
         t_gen = time.perf_counter()
         G = skew_matrix(clean.n, scale, rng) if name == "skew" else None
         pm = mutated_problem(cs, p, clean, name, G)
@@ -256,8 +405,115 @@ def tree_trial(seed: int, case: str = "random-tree", mutations=None, n_states: i
                 row.update(delta_E=math.inf, status=f"error: {type(exc).__name__}", traj_diff=math.inf,
                            exercised=True)
         row["run_s"] = time.perf_counter() - t_run
+        if with_power:
+            try:
+                row["power"] = error_power(clean, pm, states) if not row["inert"] else 0.0
+            except ArithmeticError:  # a singular mutated mass matrix
+                row["power"] = math.nan
         rows.append(row)
+    return rows, clean
+
+
+def tree_trial(seed: int, case: str = "random-tree", mutations=None, n_states: int = 8,
+               solver: str = SOLVER, params: dict | None = None) -> list[dict]:
+    """Clean and mutated runs of one random tree: one row per mutation (plus ``clean``).
+
+    Row fields: ``seed, mutation, n_q, n_bodies, inert`` (the mutation does not change this tree's
+    equations), ``delta_E`` (of the run with the mutated EOM), ``status``, ``traj_diff`` (largest
+    difference of the final ``q, q'`` to the clean run) and ``exercised`` (it exceeds
+    ``EXERCISED_TOL``: the changed equations acted on this trajectory), ``second_form_diff``
+    (relative ``q''`` difference to Lagrange's form of the correct model), ``eq_change`` (to the
+    clean Nielsen equations), ``gen_s``, ``run_s``.  ``mutations``: default :data:`CATALOGUE`; a
+    mutation that cannot act on the tree (a spatial one on a planar tree) gets a row with
+    ``inert=True`` and ``status`` saying why.
+    """
+    cs = get_case(case)
+    p = {"seed": seed, **(params or {})}
+    mutations = list(CATALOGUE) if mutations is None else list(mutations)
+    rows, _ = _trial_rows(cs, p, seed, mutations, n_states, solver)
     return rows
+
+
+def case_label(case, params: dict | None = None) -> str:
+    """``name`` or ``name:key=value:...`` (the form :func:`parse_case_spec` reads back)."""
+    cs = get_case(case)
+    return ":".join([cs.name, *(f"{k}={v}" for k, v in sorted((params or {}).items()))])
+
+
+def case_trial(case, params: dict | None = None, mutations=None, n_states: int = 8,
+               solver: str = SOLVER, seed: int = 0) -> list[dict]:
+    """:func:`tree_trial` on any case (``case`` in any form :func:`harness.case.get_case` takes) at
+    ``params``; ``mutations`` default both catalogues (:data:`ALL_MUTATIONS`).
+
+    Extra row fields: ``model`` (:func:`case_label`), ``power_free`` (the theory's prediction,
+    :func:`power_free_on`), ``power`` (:func:`error_power` at the random states: round-off for a
+    power-free error).  Rows of mutations that cannot act on the model say why in ``status``
+    (``not applicable: ...``)."""
+    cs = get_case(case)
+    mutations = list(ALL_MUTATIONS) if mutations is None else list(mutations)
+    rows, clean = _trial_rows(cs, dict(params or {}), seed, mutations, n_states, solver, with_power=True)
+    label = case_label(cs, params)
+    for row in rows:
+        row["model"] = label
+        row["power_free"] = (False if row["mutation"] == "clean"
+                             else power_free_on(row["mutation"], clean.model))
+        row.setdefault("power", math.nan if row["mutation"] != "clean" else 0.0)
+    return rows
+
+
+def case_matrix(df) -> "pandas.DataFrame":
+    """The spatial detection matrix from :func:`case_trial` rows: one row per model and mutation.
+
+    The threshold rules of :func:`summarize`: ``C_flag`` when ``delta_E`` exceeds
+    ``THRESHOLD_FACTOR`` x the largest clean ``delta_E`` of the sample (``threshold``), ``second_flag``
+    when the second formulation's ``q''`` differs by more than ``SECOND_FORM_TOL``; ``ratio`` is the
+    mutated over the same model's clean ``delta_E``; ``applicable`` False for inert and
+    not-applicable rows (no flags then)."""
+    import pandas as pd
+
+    clean = df[df.mutation == "clean"].set_index("model")
+    thr = THRESHOLD_FACTOR * float(clean.delta_E.max())
+    out = []
+    for _, r in df.iterrows():
+        applicable = not bool(r.inert) or r.mutation == "clean"
+        c0 = float(clean.loc[r.model, "delta_E"])
+        out.append(dict(model=r.model, mutation=r.mutation, n_q=int(r.n_q), applicable=applicable,
+                        status=r.status, power_free=bool(r.power_free), power=float(r.power),
+                        delta_E=float(r.delta_E), clean_delta_E=c0,
+                        ratio=float(r.delta_E) / c0 if applicable and c0 > 0 else math.nan,
+                        threshold=thr,
+                        C_flag=bool(applicable and r.delta_E > thr),
+                        second_form_diff=float(r.second_form_diff),
+                        second_flag=bool(applicable and r.second_form_diff > SECOND_FORM_TOL),
+                        eq_change=float(r.eq_change), traj_diff=float(r.traj_diff),
+                        run_s=float(r.run_s)))
+    return pd.DataFrame(out)
+
+
+def parse_case_spec(spec: str) -> tuple[str, dict]:
+    """``'CASE[:key=value...]'`` -> ``(CASE, params)``; CASE is any :func:`harness.case.get_case`
+    spec (``name``, ``file.py:Class``, ``module:Class``): the trailing ``:``-parts with ``=`` are the
+    parameters (strings, converted by the case)."""
+    parts = spec.split(":")
+    k = len(parts)
+    while k > 1 and "=" in parts[k - 1]:
+        k -= 1
+    params = dict(part.split("=", 1) for part in parts[k:])
+    return ":".join(parts[:k]), params
+
+
+def write_case_matrix(path, specs, mutations=None) -> "pandas.DataFrame":
+    """:func:`case_matrix` of :func:`case_trial` on each ``'CASE[:key=value...]'`` of ``specs``,
+    written as CSV to ``path``; returns it."""
+    import pandas as pd
+
+    rows = []
+    for spec in specs:
+        case, params = parse_case_spec(spec)
+        rows += case_trial(get_case(case), params, mutations=mutations)
+    mat = case_matrix(pd.DataFrame(rows))
+    mat.to_csv(path, index=False)
+    return mat
 
 
 def trials(n_trees: int, seed: int = 0, mutations=None, progress=None, rows_path=None) -> "pandas.DataFrame":
@@ -341,10 +597,20 @@ def write_detection_matrix(path, n_trees: int, seed: int = 0, trials_path=None) 
     return mat
 
 
-if __name__ == "__main__":  # python -m harness.mutation N SEED OUT.csv
+if __name__ == "__main__":
+    # python -m harness.mutation N SEED OUT.csv                (the matrix on random trees)
+    # python -m harness.mutation cases OUT.csv CASE[:k=v...]...  (both catalogues on given cases)
     import sys
 
-    n, s = int(sys.argv[1]) if len(sys.argv) > 1 else 20, int(sys.argv[2]) if len(sys.argv) > 2 else 0
-    out = sys.argv[3] if len(sys.argv) > 3 else "detection_matrix.csv"
-    mat = write_detection_matrix(out, n, s, trials_path=out.replace(".csv", "_trials.csv"),)
-    print(mat.to_string(index=False))
+    if len(sys.argv) > 1 and sys.argv[1] == "cases":
+        if len(sys.argv) < 4:
+            sys.exit("usage: python -m harness.mutation cases OUT.csv CASE[:key=value...] ...")
+        mat = write_case_matrix(sys.argv[2], sys.argv[3:])
+        cols = ["model", "mutation", "status", "power_free", "power", "delta_E", "ratio", "C_flag",
+                "second_form_diff", "second_flag"]
+        print(mat[cols].to_string(index=False))
+    else:
+        n, s = int(sys.argv[1]) if len(sys.argv) > 1 else 20, int(sys.argv[2]) if len(sys.argv) > 2 else 0
+        out = sys.argv[3] if len(sys.argv) > 3 else "detection_matrix.csv"
+        mat = write_detection_matrix(out, n, s, trials_path=out.replace(".csv", "_trials.csv"),)
+        print(mat.to_string(index=False))

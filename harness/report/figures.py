@@ -72,6 +72,79 @@ def schematic(bodies, points, chain, title=""):
     return fig
 
 
+#: the three orthogonal views of a spatial schematic: (title, horizontal axis, vertical axis), axes
+#: indexed 0, 1, 2 = x, y, z.  Each view is right-handed with its third axis towards the viewer
+#: (front: +x, the planar models' plane and view; side: -y; plan: +z, from above).
+SPATIAL_VIEWS = (("front view y-z (from +x)", 1, 2), ("side view x-z (from -y)", 0, 2),
+                 ("plan view x-y (from above)", 0, 1))
+
+
+def schematic_spatial(bodies, points, chains, pads=(), title=""):
+    """A spatial model at ``t = 0`` in three orthogonal views (:data:`SPATIAL_VIEWS`, one scale):
+    body mass centres (filled, size ~ mass), the chains joining them (the first bold), named points
+    (hollow) and pads (triangles), the ground ``z = 0`` in the two elevations.
+
+    ``bodies``: list of ``(name, x, y, z, mass)``; ``points``: dict name -> (x, y, z) [m];
+    ``chains``: lists of body and point names joined in that order by lines; ``pads``: names of
+    points drawn as contact pads.
+    """
+    fig, axs = axes_grid(1, 3, height=3.8)
+    allpts = {b[0]: tuple(b[1:4]) for b in bodies} | {k: tuple(v) for k, v in points.items()}
+    xyz = np.array(list(allpts.values()), float).reshape(-1, 3)
+    # one scale for the three views: each spans the largest extent of the model (and the ground)
+    lo = np.minimum(xyz.min(axis=0), [np.inf, np.inf, 0.0])
+    hi = np.maximum(xyz.max(axis=0), [-np.inf, -np.inf, 0.0])
+    half = 0.5 * max(float(np.max(hi - lo)), 1e-9) * 1.15
+    mid = 0.5 * (lo + hi)
+    ms = np.array([max(b[4], 1e-12) for b in bodies])
+    size = 30 + 170 * (ms / ms.max())
+    for ax, (vtitle, a, b) in zip(axs[0], SPATIAL_VIEWS):
+        for k, ch in enumerate(chains):
+            pts = np.array([allpts[c] for c in ch if c in allpts]).reshape(-1, 3)
+            if len(pts) > 1:
+                ax.plot(pts[:, a], pts[:, b], "-", color="0.4" if k == 0 else "0.55",
+                        lw=2.0 if k == 0 else 1.2, zorder=1)
+        for body, s in zip(bodies, size):
+            ax.scatter([body[1 + a]], [body[1 + b]], s=s, color="tab:blue", zorder=3)
+        for c, label in _labels([(bd[1:4], f"{bd[0]} {bd[4]:.4g} kg") for bd in bodies], a, b,
+                                half):
+            ax.annotate(label, (c[a], c[b]), textcoords="offset points", xytext=(6, 6), fontsize=7)
+        for name, c in points.items():
+            pad = name in pads
+            ax.scatter([c[a]], [c[b]], marker="^" if pad else "o", s=60 if pad else 25,
+                       facecolor="tab:orange" if pad else "white", edgecolor="tab:orange", zorder=2)
+        for c, label in _labels([(c, n) for n, c in points.items()], a, b, half):
+            ax.annotate(label, (c[a], c[b]), textcoords="offset points", xytext=(4, -11),
+                        fontsize=7, color="tab:orange")
+        if b == 2:
+            ax.axhline(0.0, color="k", lw=1.5)
+        ax.set_xlim(mid[a] - half, mid[a] + half)
+        ax.set_ylim(mid[b] - half, mid[b] + half)
+        ax.set_aspect("equal", adjustable="box")
+        ax.set_xlabel(f"{'xyz'[a]} [m]")
+        ax.set_ylabel(f"{'xyz'[b]} [m]" + (" (up; ground z = 0)" if b == 2 else ""))
+        ax.set_title(vtitle)
+    if title:
+        fig.suptitle(title, fontsize=9)
+    return fig
+
+
+def _labels(items, a, b, half):
+    """``[(position, text)]`` with the items whose labels would overlap in the view ``(a, b)``
+    (within about a label's width, ``0.35 half``, across and a line's height, ``0.08 half``, up of
+    each other; ``half`` the half-span of the view) merged into one label, one line each, at the
+    first one's position."""
+    groups = []
+    for c, text in items:
+        for g in groups:
+            if abs(g[0][a] - c[a]) <= 0.35 * half and abs(g[0][b] - c[b]) <= 0.08 * half:
+                g[1].append(text)
+                break
+        else:
+            groups.append((c, [text]))
+    return [(c, "\n".join(texts)) for c, texts in groups]
+
+
 def checking_panels(runs):
     """The paper's Fig. 3: ``E, Z_T, Z`` (top) and ``C`` (bottom) [J] for each ``(label, run)``."""
     fig, axs = axes_grid(2, len(runs), height=4.6, sharex="col")

@@ -96,6 +96,8 @@ def model_blocks(cc: CaseContext) -> list:
     def num(e):
         return float(sp.sympify(e).subs(subs))
 
+    if model.dimension == 3:
+        return blocks + spatial_model_blocks(cc, model, num)
     bodies = [(b.name, num(b.position[0]), num(b.position[1]), num(b.mass), num(b.inertia),
                b.mass_flow or model.mass_flow) for b in model.bodies]
     btab = pd.DataFrame(bodies, columns=["body", "y(0) [m]", "z(0) [m]", "m(0) [kg]",
@@ -127,6 +129,60 @@ def model_blocks(cc: CaseContext) -> list:
                           " (the case exposes no pad points)")
                        + "; black line: the ground z = 0, also the potential-energy datum "
                          f"(datum z = {model.datum:g} m). Lengths in m, aspect 1:1.", data))
+    return blocks
+
+
+def spatial_model_blocks(cc: CaseContext, model, num) -> list:
+    """The bodies table and the schematic of a spatial model (``num``: an expression's value at
+    ``t = 0`` and the initial state): mass centres ``x, y, z``, masses, the principal moments of the
+    inertia tensors, and three orthogonal views (:func:`harness.report.figures.schematic_spatial`).
+    A point of the plan needs the outputs ``NAME_x``, ``NAME_y``, ``NAME_z``."""
+    p = cc.plan["params"]
+    rows, bodies = [], []
+    for b in model.bodies:
+        x, y, z = (num(c) for c in b.position)
+        mass = num(b.mass)
+        tensor = np.array([[num(b.inertia[i, j]) for j in range(3)] for i in range(3)])
+        moments = np.linalg.eigvalsh(0.5 * (tensor + tensor.T))      # ascending
+        bodies.append((b.name, x, y, z, mass))
+        rows.append({"body": b.name, "x(0) [m]": x, "y(0) [m]": y, "z(0) [m]": z, "m(0) [kg]": mass,
+                     "I_1(0) [kg m^2]": moments[0], "I_2(0) [kg m^2]": moments[1],
+                     "I_3(0) [kg m^2]": moments[2],
+                     "diagonal in body axes": bool(np.all(tensor == np.diag(np.diag(tensor)))),
+                     "mass flow": b.mass_flow or model.mass_flow})
+    btab = pd.DataFrame(rows)
+    blocks = [table(cc, "bodies", "Bodies at t = 0", btab,
+                    caption="Mass centres in ground axes (x, y horizontal, z up) evaluated from the "
+                            "model's expressions at the initial state q(0); I_1 <= I_2 <= I_3 are "
+                            "the principal moments of each inertia tensor about its mass centre "
+                            "(the eigenvalues of the body-axes tensor; 0 for a particle), and the "
+                            "next column says whether that tensor is diagonal in the body's own "
+                            "axes.", shown=shown_frame(btab))]
+    points = {}
+    for base in cc.plan.get("points", ()):
+        names = [f"{base}_{a}" for a in "xyz"]
+        absent = [n for n in names if n not in model.outputs]
+        if absent:
+            raise InputError(f"{cc.case}: report plan point {base!r} of a spatial model needs the "
+                             f"outputs {', '.join(names)} (missing: {', '.join(absent)})")
+        points[base] = tuple(num(model.outputs[n]) for n in names)
+    chains = cc.plan.get("chains") or [[b[0] for b in bodies]]
+    pads = list(cc.plan.get("pads", ()))
+    fig = F.schematic_spatial(bodies, points, chains, pads,
+                              title=f"{cc.case} at t = 0 ({params_text(p) or 'defaults'})")
+    data = pd.DataFrame([{"name": b[0], "kind": "body", "x": b[1], "y": b[2], "z": b[3]}
+                         for b in bodies]
+                        + [{"name": k, "kind": "point", "x": v[0], "y": v[1], "z": v[2]}
+                           for k, v in points.items()])
+    views = "; ".join(v[0] for v in F.SPATIAL_VIEWS)
+    blocks.append(figure(cc, "schematic", "Schematic at t = 0 (three views)", fig,
+                         f"The spatial model in three orthogonal views at one scale ({views}; each "
+                         "view right-handed, its third axis towards the reader). Filled dots: body "
+                         "mass centres (size ~ mass), joined in the kinematic chains (the first "
+                         "bold); hollow dots: the points the case's report plan names"
+                         + (f"; triangles: pads {', '.join(pads)}" if pads else "")
+                         + "; black line in the elevations: the ground z = 0 (the potential-energy "
+                           f"datum is z = {model.datum:g} m). Lengths in m, aspect 1:1.", data))
     return blocks
 
 
