@@ -44,6 +44,30 @@ def _with_unit(case, key) -> str:
     return f"{key}={v}" + (f" {unit}" if unit and not isinstance(v, str) else "")
 
 
+def _model_lines(case) -> list:
+    """The model at the default parameters: its coordinates with units (the names a trajectory
+    for ``check`` uses), its bodies, laws and contacts."""
+    from .mass_flow import as_mass_flow
+    from .model import coordinate_units
+
+    m = case.build_model(case.resolve({}))
+    units = coordinate_units(m)
+    kind = {2: "planar", 3: "spatial"}.get(m.dimension, "")
+    flows = sorted({str(as_mass_flow(b.mass_flow if b.mass_flow is not None else m.mass_flow))
+                    for b in m.bodies})
+    out = [f"model at the defaults ({kind}, g = {m.g:g} m/s^2, datum z = {m.datum:g} m):",
+           "  coordinates: " + ", ".join(f"{q} [{units[str(q)]}]" for q in m.q)
+           + " (velocities <name>_dot)",
+           f"  bodies: {', '.join(b.name for b in m.bodies)} (mass flow: {', '.join(flows)})"]
+    if m.laws:
+        out.append("  laws: " + "; ".join(f"{ls.name} ({ls.kind}) {ls.law.describe()}"
+                                          for ls in m.laws))
+    if m.contacts:
+        out.append("  contacts: " + ", ".join(c.name for c in m.contacts)
+                   + " (states J_<name> in outputs)")
+    return out
+
+
 def cmd_cases(args):
     if args.name:
         c = get_case(args.name)
@@ -55,6 +79,8 @@ def cmd_cases(args):
         wk, wv, wu = (max(len(r[i]) for r in rows) for i in range(3))
         for k, v, u, m in rows:
             print(f"  {k:{wk}s}  {v:{wv}s}  {u:{wu}s}  {m}".rstrip())
+        for line in _model_lines(c):
+            print(line)
         return 0
     for name in case_names():
         c = get_case(name)

@@ -102,7 +102,7 @@ class Ejection(MassFlow):
 
     def __str__(self):
         def fmt(v):
-            return "(" + ", ".join(str(c) for c in v) + ")"
+            return "(" + ", ".join(f"{float(c):g}" if c.is_number else str(c) for c in v) + ")"
         return (f"ejection at {fmt(self.velocity)} m/s"
                 + ("" if self.point is None else f" from {fmt(self.point)} m"))
 

@@ -125,3 +125,17 @@ def test_version_and_help_say_what_they_should(capsys):
     assert all(a.help for a in sweep._actions)
     text = " ".join(sweep.format_help().split())
     assert text.count("default: the case's") >= 3 and "the default) or dask" in text
+
+
+def test_cases_name_lists_the_coordinates_with_units_laws_and_contacts(capsys):
+    """Issue 32 item 4: ``cases NAME`` names what a trajectory for ``check`` must contain."""
+    from harness.cli import main
+
+    assert main(["cases", "crane"]) == 0
+    out = capsys.readouterr().out
+    assert "coordinates: y [m], z [m], phi [rad], gamma [rad] (velocities <name>_dot)" in out
+    assert "laws: beta (prescribed)" in out and "m_load (parameter)" in out
+    assert "contacts: L, R" in out and "(planar," in out
+    assert main(["cases", "rocket"]) == 0
+    out = capsys.readouterr().out
+    assert "mass flow: ejection at (0, -800) m/s" in out and "contacts" not in out
