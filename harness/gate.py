@@ -65,6 +65,9 @@ class Check:
     status: str | None = None
     name: str = ""
     bounds: dict = field(default_factory=dict)
+    #: the case as the configuration wrote it (``case`` is resolved: a relative file path is
+    #: relative to the configuration file's folder)
+    case_text: str = ""
 
     @property
     def label(self) -> str:
@@ -73,7 +76,7 @@ class Check:
         ps = " ".join(f"{k}={v}" for k, v in self.params.items())
         opts = " aware" if self.breakpoint_aware else ""
         opts += " land" if self.land_on_events else ""
-        return f"{self.case} {ps} {self.solver}{opts}".replace("  ", " ").strip()
+        return f"{self.case_text or self.case} {ps} {self.solver}{opts}".replace("  ", " ").strip()
 
     def run_spec(self, h) -> RunSpec:
         """The run of this check at step ``h`` (None: an adaptive solver)."""
@@ -170,14 +173,24 @@ def load_config(path: str | Path | None = None) -> list[Check]:
     entries = table.get("check")
     if not isinstance(entries, list) or not entries:
         raise InputError(f"{path}: need at least one [[{_key(prefix, 'check')}]] table")
-    return [_parse_check(f"{path}: {_key(prefix, f'check[{i}]')}", e) for i, e in enumerate(entries)]
+    return [_parse_check(f"{path}: {_key(prefix, f'check[{i}]')}", e, path.parent)
+            for i, e in enumerate(entries)]
+
+
+def config_relative_case(spec: str, base: Path) -> str:
+    """``spec`` with a relative ``FILE.py:Class`` path made relative to ``base`` (the folder of the
+    configuration file that names it); names and ``module:Class`` specs unchanged."""
+    target, sep, cls = spec.rpartition(":")
+    if sep and target.endswith(".py") and not Path(target).expanduser().is_absolute():
+        return f"{(base / target).resolve()}:{cls}"
+    return spec
 
 
 def _key(prefix, k):
     return f"{prefix}.{k}" if prefix else k
 
 
-def _parse_check(key: str, e) -> Check:
+def _parse_check(key: str, e, base: Path) -> Check:
     from solvers import make_solver
     from solvers.base import SettingsError
 
@@ -190,8 +203,10 @@ def _parse_check(key: str, e) -> Check:
     for req in ("case", "solver"):
         if not isinstance(e.get(req), str):
             raise InputError(f"{key}.{req}: required, a string")
+    case_text = e["case"]
+    spec = config_relative_case(case_text, base)
     try:
-        case = get_case(e["case"])
+        case = get_case(spec)
     except InputError as exc:
         raise InputError(f"{key}.case: {exc}") from None
     try:
@@ -241,10 +256,10 @@ def _parse_check(key: str, e) -> Check:
         raise InputError(f"{key}: no bound (give one of {', '.join(BOUNDS)})")
     if "order" in bounds and len(hs) < 2:
         raise InputError(f"{key}.order_min: an observed order needs a list of at least two h")
-    chk = Check(key=key, case=e["case"], solver=e["solver"], hs=hs, params=dict(params),
+    chk = Check(key=key, case=spec, solver=e["solver"], hs=hs, params=dict(params),
                 t_end=t_end, breakpoint_aware=e.get("breakpoint_aware", False),
                 land_on_events=e.get("land_on_events", False), status=status,
-                name=str(e.get("name", "")), bounds=bounds)
+                name=str(e.get("name", "")), bounds=bounds, case_text=case_text)
     if chk.needs_sweep:
         if _sweep_module() is None:
             raise InputError(f"{key}: err_ref_max/order_min need harness.sweep, which is not in this build")

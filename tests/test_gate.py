@@ -103,3 +103,25 @@ order_min = {order}
     assert len(orders) == 1 and 3.5 < orders[0].measured < 4.5 and all(r.passed for r in res)
     assert cli_main(["gate", "--config", _write(tmp_path, base.format(order=4.8), "g2.toml")]) == 1
     assert "order" in capsys.readouterr().out.split("gate FAILED")[1]
+
+
+def test_a_case_file_is_found_beside_the_configuration_not_in_the_working_directory(
+        tmp_path, monkeypatch, capsys):
+    """Issue 32 item 6: ``case = "model.py:Class"`` in ``conf/gate.toml`` is ``conf/model.py``,
+    whatever the working directory; a missing file names where it was looked for."""
+    from pathlib import Path
+
+    conf = tmp_path / "conf"
+    conf.mkdir()
+    (conf / "swing.py").write_text((Path(__file__).parent / "user_models" / "swing.py").read_text())
+    (conf / "gate.toml").write_text('[[check]]\ncase = "swing.py:Swing"\nsolver = "rk4"\n'
+                                    'h = 0.01\ndelta_E_max = 1.0\n')
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    assert cli_main(["gate", "--config", str(conf / "gate.toml")]) == 0
+    assert "swing.py:Swing" in capsys.readouterr().out
+    (conf / "gate.toml").write_text('[[check]]\ncase = "nofile.py:Swing"\nsolver = "rk4"\n'
+                                    'h = 0.01\ndelta_E_max = 1.0\n')
+    assert cli_main(["gate", "--config", str(conf / "gate.toml")]) == 2
+    assert str(conf / "nofile.py") in capsys.readouterr().err
