@@ -265,8 +265,6 @@ def _parse_check(key: str, e, base: Path) -> Check:
             raise InputError(f"{key}: err_ref_max/order_min need harness.sweep, which is not in this build")
         if t_end is not None and "t_end" not in case.params:
             raise InputError(f"{key}.t_end: case {case.name!r} has no t_end parameter for the sweep")
-        if chk.land_on_events:
-            raise InputError(f"{key}.land_on_events: not available with err_ref_max/order_min (sweep)")
         if "err_est" in bounds:
             raise InputError(f"{key}.err_est_max: give it in a check of its own, not with "
                              f"err_ref_max/order_min (sweep)")
@@ -313,7 +311,8 @@ def evaluate(checks: list[Check], progress=None, on_run=None) -> list[Result]:
                 params["t_end"] = c.t_end
             sw = _sweep_module().sweep(c.case, [c.solver], [h for h in c.hs if h is not None] or None,
                                        params=params or None, jobs=1, progress=False,
-                                       breakpoint_aware=c.breakpoint_aware)
+                                       breakpoint_aware=c.breakpoint_aware,
+                                       land_on_events=c.land_on_events)
             for _, r in sw.table.iterrows():
                 rows.append((float(r["h"]) if r["h"] == r["h"] else None, str(r["status"]),
                              {q: float(r[q]) for q in ("delta_E", "delta_K", "err_ref", "order")

@@ -125,3 +125,19 @@ def test_a_case_file_is_found_beside_the_configuration_not_in_the_working_direct
                                     'h = 0.01\ndelta_E_max = 1.0\n')
     assert cli_main(["gate", "--config", str(conf / "gate.toml")]) == 2
     assert str(conf / "nofile.py") in capsys.readouterr().err
+
+
+def test_the_order_of_a_contact_model_can_be_gated_with_landed_steps(tmp_path, capsys):
+    """Issue 32 item 2: ``land_on_events`` with ``order_min`` gates the order that landing restores
+    (RK4 on the bouncing ball: about 5 landed, 2.1 and 1.2 plain), and the plain twin fails."""
+    from pathlib import Path
+
+    models = Path(__file__).parent / "testmodels.py"
+    check = (f'[[check]]\ncase = "{models}:BouncingBall"\nsolver = "rk4"\n'
+             f'h = [0.004, 0.002, 0.001]\norder_min = 3.5\n')
+    (tmp_path / "land.toml").write_text(check + "land_on_events = true\n")
+    (tmp_path / "plain.toml").write_text(check)
+    assert cli_main(["gate", "--config", str(tmp_path / "land.toml")]) == 0
+    assert cli_main(["gate", "--config", str(tmp_path / "plain.toml")]) == 1
+    out = capsys.readouterr().out
+    assert "rk4 land" in out and "gate FAILED" in out
