@@ -142,12 +142,29 @@ def _read_toml(path: Path) -> dict:
         raise InputError(f"{path}: not valid TOML ({exc})") from None
 
 
+class NoConfig(InputError):
+    """No gate configuration where one is looked for (the report then leaves the gate out)."""
+
+
+#: the smallest configuration, shown when none is found
+MINIMAL_TABLE = ('[[tool.harness.gate.check]] with case = "...", solver = "..." and a bound such as '
+                 'delta_E_max = 1e-8')
+
+
 def _default_config_path() -> Path:
+    """The nearest ``pyproject.toml`` with a ``[tool.harness.gate]`` table, from the working
+    directory upwards (as pytest finds its rootdir); else the project's own (a source checkout,
+    the harness's pyproject beside the package).  :class:`NoConfig` when there is none."""
     f = find_pyproject()
-    if f is None or "gate" not in _read_toml(f).get("tool", {}).get("harness", {}):
-        # run from elsewhere: the project's own pyproject (beside the package)
-        f = Path(__file__).resolve().parent.parent / "pyproject.toml"
-    return f
+    if f is not None and "gate" in _read_toml(f).get("tool", {}).get("harness", {}):
+        return f
+    own = Path(__file__).resolve().parent.parent / "pyproject.toml"
+    if own.is_file() and "gate" in _read_toml(own).get("tool", {}).get("harness", {}):
+        return own
+    where = (f"{f} has no [tool.harness.gate] table" if f is not None
+             else f"no pyproject.toml in {Path.cwd()} or its parents")
+    raise NoConfig(f"no gate configuration: {where}; write {MINIMAL_TABLE} (docs/usage.md), or "
+                   f"give --config FILE")
 
 
 def _is_number(v) -> bool:

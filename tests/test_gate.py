@@ -141,3 +141,29 @@ def test_the_order_of_a_contact_model_can_be_gated_with_landed_steps(tmp_path, c
     assert cli_main(["gate", "--config", str(tmp_path / "plain.toml")]) == 1
     out = capsys.readouterr().out
     assert "rk4 land" in out and "gate FAILED" in out
+
+
+def test_without_a_configuration_the_gate_says_where_it_looked(tmp_path, monkeypatch, capsys):
+    """Issue 32 item 11, as installed from a wheel (no pyproject beside the package): the gate looks
+    from the working directory upwards, says where, shows the minimal table, exit 2; the report
+    leaves the gate out with one line."""
+    from harness.report import NO_GATE_CONFIG, _gate_checks
+
+    monkeypatch.setattr(gate, "__file__", str(tmp_path / "site-packages" / "harness" / "gate.py"))
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    assert cli_main(["gate"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"no pyproject.toml in {work} or its parents" in err
+    assert "[[tool.harness.gate.check]]" in err and "--config FILE" in err
+    (work / "pyproject.toml").write_text('[project]\nname = "mine"\n')
+    assert cli_main(["gate"]) == 2
+    assert f"{work / 'pyproject.toml'} has no [tool.harness.gate] table" in capsys.readouterr().err
+    assert _gate_checks(None) is NO_GATE_CONFIG
+    assert "the report leaves the gate out" in capsys.readouterr().err
+    (work / "pyproject.toml").write_text('[project]\nname = "mine"\n' + GATE_CHECK.format(bound=1.0))
+    sub = work / "sub"
+    sub.mkdir()
+    monkeypatch.chdir(sub)
+    assert len(gate.load_config(None)) >= 1   # found in a parent folder

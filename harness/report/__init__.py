@@ -22,6 +22,7 @@ from __future__ import annotations
 import datetime as _dt
 import os
 import platform
+import sys
 import time
 from pathlib import Path
 
@@ -147,6 +148,10 @@ def _collect(secs) -> dict:
     return out
 
 
+#: the gate's checks when no configuration was found (the header says so, the rest runs)
+NO_GATE_CONFIG = object()
+
+
 def _gate_checks(config=None):
     """The gate's checks, loaded before the work: a configuration that cannot be used is bad input
     (``None``: this build has no ``harness.gate``)."""
@@ -156,6 +161,11 @@ def _gate_checks(config=None):
         return None
     try:
         return gate.load_config(config)
+    except gate.NoConfig as exc:
+        if config is not None:
+            raise
+        print(f"report: {exc}; the report leaves the gate out", file=sys.stderr)
+        return NO_GATE_CONFIG
     except InputError as exc:
         raise InputError(f"{exc} (the report's header runs the gate; --no-gate leaves it out)") from None
 
@@ -166,6 +176,9 @@ def _gate(ctx, enabled, checks):
         return "<p>Gate: not run (<code>--no-gate</code>).</p>", None
     if checks is None:
         return '<p class="note missing">Source module <code>harness.gate</code> is not in this build.</p>', None
+    if checks is NO_GATE_CONFIG:
+        return ("<p>Gate: not run (no <code>[tool.harness.gate]</code> configuration found from the "
+                "working directory upwards).</p>"), None
     from .. import gate
     from .html import esc
 
