@@ -436,6 +436,9 @@ class Model:
             if b.spatial:
                 _check_rotation(b, known)
             flow = self.body_mass_flow(b)
+            if isinstance(flow, Ejection) and len(flow.velocity) != dim:
+                raise ModelError(f"body {b.name!r}: Ejection velocity and point need {dim} "
+                                 f"components like the body's position, got {len(flow.velocity)}")
             if isinstance(flow, Ejection):
                 extra = set().union(*(sp.sympify(c).free_symbols
                                       for c in flow.velocity + flow.offset)) - known

@@ -105,17 +105,28 @@ GROUND = Frame()
 def as_spatial(model):
     """A spatial copy of the planar ``model``: each body at ``(0, y, z)`` turned by ``rot_x(angle)``
     with the isotropic inertia ``diag(j, j, j)`` (only ``w_x = angle'`` is non-zero, so ``T`` is the
-    planar one), point forces ``(0, F_y, F_z)`` at ``(0, y, z)``, torques about ``x``; laws, springs,
+    planar one), point forces ``(0, F_y, F_z)`` at ``(0, y, z)``, torques about ``x``, ejection
+    velocities and points ``(0, y, z)``; laws, springs,
     force elements, contacts, stops and outputs are shared.  Its equations equal the planar ones."""
     import copy
     from dataclasses import replace
+
+    from .mass_flow import Ejection
 
     if model.dimension != 2:
         raise ValueError(f"model {model.name!r} is not planar")
     m = copy.copy(model)
     zero = sp.S.Zero
+
+    def flow(law):  # an Ejection's (y, z) components become (0, y, z)
+        if not isinstance(law, Ejection):
+            return law
+        return Ejection((zero, *law.velocity), None if law.point is None else (zero, *law.point))
+
+    m.mass_flow = flow(model.mass_flow)
     m.bodies = [replace(b, position=(zero, *b.position), angle=zero,
-                        inertia=sp.ImmutableMatrix(sp.eye(3) * b.inertia), rotation=rot_x(b.angle))
+                        inertia=sp.ImmutableMatrix(sp.eye(3) * b.inertia), rotation=rot_x(b.angle),
+                        mass_flow=flow(b.mass_flow))
                 for b in model.bodies]
     m.point_forces = [replace(p, point=(zero, *p.point), force=(zero, *p.force))
                       for p in model.point_forces]
