@@ -1,6 +1,6 @@
 """SUNDIALS' CVODE (variable-order BDF and Adams) and IDA behind the solver interface.
 
-Through ``scikit-sundae`` (module ``sksundae``), an optional dependency: ``pip install -e .[sundials]``.
+Through ``scikit-sundae`` (module ``sksundae``), an optional dependency: ``pip install 'harness[sundials]'``.
 Without it the solvers are still listed (``python -m harness solvers``) and naming one is bad input
 whose message gives the install command.
 
@@ -41,8 +41,9 @@ import numpy as np
 
 from .base import AdaptiveSolver, Param, SegmentResult, SettingsError, in_range, positive, register
 
-#: the command that installs the optional family
-INSTALL = "pip install -e .[sundials]"
+#: the command that installs the optional family (the installed package's extra; in a source
+#: checkout ``pip install -e .[sundials]`` does the same)
+INSTALL = "pip install 'harness[sundials]' (it brings scikit-sundae)"
 #: degree of the per-step polynomial of the dense output (nodes: DENSE_DEGREE + 1 per step)
 DENSE_DEGREE = 5
 #: test hook: False passes no events to SUNDIALS (contacts and stops are then not located by it)

@@ -16,6 +16,7 @@ import sympy as sp
 
 from ..case import get_case
 from ..errors import InputError
+from ..mass_flow import as_mass_flow
 from ..model import coordinate_units
 from ..runspec import RunSpec
 from . import figures as F
@@ -149,7 +150,8 @@ def spatial_model_blocks(cc: CaseContext, model, num) -> list:
                      "I_1(0) [kg m^2]": moments[0], "I_2(0) [kg m^2]": moments[1],
                      "I_3(0) [kg m^2]": moments[2],
                      "diagonal in body axes": bool(np.all(tensor == np.diag(np.diag(tensor)))),
-                     "mass flow": b.mass_flow or model.mass_flow})
+                     "mass flow": str(as_mass_flow(b.mass_flow if b.mass_flow is not None
+                                                   else model.mass_flow))})
     btab = pd.DataFrame(rows)
     blocks = [table(cc, "bodies", "Bodies at t = 0", btab,
                     caption="Mass centres in ground axes (x, y horizontal, z up) evaluated from the "
