@@ -365,3 +365,23 @@ def test_solver_tolerance_roles():
     with pytest.raises(SettingsError, match="no absolute tolerance for atol") as exc:
         make_solver("rk4-energy").with_tolerances(atol=1e-9)
     assert "\n" not in str(exc.value) and "eps (relative)" in str(exc.value)
+
+
+def test_a_sweep_says_when_its_orders_are_degraded_by_unlanded_switches(capsys):
+    """Issue 32 item 1: the runs' stepping warnings reach the sweep's table, convergence.csv, the
+    fitted orders and the printed table; landed steps carry none."""
+    from harness.sweep.cli import format_table
+    from testmodels import BouncingBall
+
+    plain = S.sweep(BouncingBall(), solvers="rk4", hs=[0.004, 0.002, 0.001], jobs=1, cache=False,
+                  check=False, progress=False)
+    assert all("contact switch(es) fall inside fixed steps" in w for w in plain.table["warnings"])
+    o = plain.orders.set_index("quantity").loc["err_ref"]
+    assert o["n_warned"] == 3 and "not the method's order" in o["note"] and o["order"] < 2.5
+    text = format_table(plain)
+    assert "WARNING: 3 of 3 runs step across" in text
+    assert "WARNING (rk4 0.004, rk4 0.002, rk4 0.001): 3 contact switch(es)" in text
+    landed = S.sweep(BouncingBall(), solvers="rk4", hs=[0.004, 0.002, 0.001], jobs=1, cache=False,
+                   check=False, progress=False, land_on_events=True)
+    assert not any(landed.table["warnings"]) and "WARNING" not in format_table(landed)
+    assert landed.orders.set_index("quantity").loc["err_ref", "order"] > 3.5

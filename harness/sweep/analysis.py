@@ -127,6 +127,9 @@ def table_row(case, p, task, res, ref, damp, omega, setup, dflt) -> dict:
         rel, abs_ = slv.tolerance("relative"), slv.tolerance("absolute")
         row["rtol"], row["atol"] = (rel[1] if rel else nan), (abs_[1] if abs_ else nan)
     row["message"] = res.get("message", "")
+    # the run's stepping warnings (fixed steps across unlanded contact switches or law breakpoints:
+    # its order is then not the method's)
+    row["warnings"] = " | ".join(res.get("warnings", []))
     t, q = res.get("t"), res.get("q")
     finished = setup.problem.finished_statuses
     ok_ref = ref.status in finished
@@ -189,11 +192,16 @@ def fitted_orders(table, objs, refs, setup):
             if qty == "err_ref":
                 table.loc[table.index[sel], "order_note"] = notes
             fit = fit_order(x, e, fl[sel])
+            warned = [bool(w) for w in table["warnings"].values[sel]] if "warnings" in table else []
             recs.append({"solver": o.spec, "quantity": qty, "versus": var, "order": fit.order,
                          "declared_order": float(o.order) if not o.adaptive else 1.0,
                          "n_points": fit.n, "x_min": fit.x_min, "x_max": fit.x_max,
                          "constant": fit.constant,
-                         "n_round_off": int(sum(1 for nt in notes if nt == "round-off"))})
+                         "n_round_off": int(sum(1 for nt in notes if nt == "round-off")),
+                         "n_warned": int(sum(warned)),
+                         "note": (f"{sum(warned)} of {len(warned)} runs step across unlanded contact "
+                                  f"switches or law breakpoints: not the method's order (sweep "
+                                  f"--land-on-events / --breakpoint-aware)") if any(warned) else ""})
     return pd.DataFrame(recs)
 
 

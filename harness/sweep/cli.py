@@ -53,9 +53,18 @@ def format_table(sw: Sweep) -> str:
                      f"{int(r['n_rhs']):8d} {_fmt(r['wall_s'], '.3f'):>7s}")
     lines.append("fitted orders (least squares over the asymptotic range):")
     for _, o in sw.orders.iterrows():
+        note = o.get("note", "") or ""
         lines.append(f"  {o['solver']:16s} {o['quantity']:8s} vs {o['versus']:3s}: "
                      f"{_fmt(o['order'], '.2f')} (declared {o['declared_order']:g}; {o['n_points']} points "
-                     f"{_fmt(o['x_min'], '.3g')}..{_fmt(o['x_max'], '.3g')})")
+                     f"{_fmt(o['x_min'], '.3g')}..{_fmt(o['x_max'], '.3g')})"
+                     + (f" WARNING: {note}" if note else ""))
+    warned = {}
+    for _, r in sw.table.iterrows():
+        for w in filter(None, str(r.get("warnings", "") or "").split(" | ")):
+            x = r["h"] if r["h"] == r["h"] else r["tol"]
+            warned.setdefault(w, []).append(f"{r['solver']} {x:g}")
+    for w, where in warned.items():
+        lines.append(f"WARNING ({', '.join(where)}): {w}")
     r = sw.reference
     if r.get("kind") == "exact":
         lines.append(f"reference: exact solution; tight-solver agreement {_fmt(r.get('agreement'))}")

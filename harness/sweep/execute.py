@@ -65,7 +65,7 @@ def task_result(task: Task, r) -> dict:
                n_rejected=int(st.get("n_rejected", 0)), wall_s=float(st.get("wall_s", math.nan)),
                t_stop=float(r.t_stop), h_min=float(sizes.min()) if sizes.size else math.nan,
                h_max=float(sizes.max()) if sizes.size else math.nan, n_events=len(r.events),
-               names=list(r.names), t=t, q=q)
+               warnings=list(r.warnings), names=list(r.names), t=t, q=q)
     return out
 
 
