@@ -341,3 +341,33 @@ def test_the_report_names_no_case():
         src = f.read_text()
         for word in ("crane", "R_L", "S_g", "m4", "r4_y", "q[:, 2]", "q[:, 3]"):
             assert word not in src, (f.name, word)
+
+
+BALL_SECTION = '''
+import sys
+sys.path.insert(0, {tests!r})
+from harness.case import SweepDefaults
+from testmodels import BouncingBall
+
+
+class ReportBall(BouncingBall):
+    name = "report-ball"
+    sweep = SweepDefaults(solvers=("rk4",), hs=(0.004, 0.002, 0.001), tols=())
+    report = dict(title="ball", sweeps=[dict(params={{}}, show=("convergence",)),
+                                        dict(params={{}}, land_on_events=True, show=("convergence",))])
+'''
+
+
+def test_the_report_warns_on_unlanded_sweeps_and_runs_a_landed_one(tmp_path):
+    """Issue 32 item 1: a sweep whose fixed steps cross contact switches gets a warning note beside
+    its convergence table; a plan's ``land_on_events`` sweep lands (no note, the command says so)."""
+    from pathlib import Path
+
+    f = tmp_path / "report_ball.py"
+    f.write_text(BALL_SECTION.format(tests=str(Path(__file__).parent)))
+    path = build_report(tmp_path / "out", cases=[f"{f}:ReportBall"], jobs=1, gate=False,
+                        progress=False)
+    html = Path(path).read_text()
+    assert html.count('class="note warning"') == 1
+    assert "contact switch(es) fall inside fixed steps" in html and "rk4 h=0.004" in html
+    assert "--land-on-events" in html

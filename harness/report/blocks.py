@@ -48,7 +48,8 @@ class Table:
 
 @dataclass
 class Note:
-    """A paragraph; ``kind`` is "info" or "missing" (a source module not in this build)."""
+    """A paragraph; ``kind`` is "info", "missing" (a source module not in this build) or
+    "warning" (the numbers beside it are not what they seem: e.g. unlanded fixed steps)."""
 
     text: str
     kind: str = "info"

@@ -29,6 +29,7 @@ td.pass, span.pass { background: #dff3e1; color: #14561b; }
 td.fail, span.fail { background: #fbe0de; color: #8a1410; font-weight: 600; }
 .note { background: #f6f6fa; border-left: 4px solid #99a; padding: 6px 10px; font-size: 0.9em; }
 .missing { background: #fff6e0; border-left: 4px solid #d9a400; }
+.warning { background: #fdeeee; border-left: 4px solid #c44; }
 nav ol { columns: 2; font-size: 0.9em; }
 .meta td { text-align: left; }
 .verdict { font-size: 1.1em; font-weight: 600; padding: 4px 8px; display: inline-block; }
@@ -88,7 +89,7 @@ def figure_html(f: Figure, csv_href: str | None, number: int) -> str:
 
 
 def note_html(n: Note) -> str:
-    cls = "note missing" if n.kind == "missing" else "note"
+    cls = {"missing": "note missing", "warning": "note warning"}.get(n.kind, "note")
     return f'<p class="{cls}">{n.text}</p>'
 
 

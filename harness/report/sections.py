@@ -415,8 +415,24 @@ def sweep_inputs(ctx, case: str, plan: dict) -> dict:
     kw = {}
     if ctx.quick and "check" in inspect.signature(mod.sweep).parameters:
         kw["check"] = False            # quick: the reference is not cross-checked by a 2nd solver
+    for opt in ("breakpoint_aware", "land_on_events"):   # a plan's landed / split sweep
+        if plan.get(opt):
+            kw[opt] = True
     return dict(case=case, solvers=solvers, hs=hs, params=params or None, tols=tols,
                 jobs=ctx.jobs, kw=kw, absent=absent)
+
+
+def _stepping_notes(tab) -> list:
+    """Each distinct stepping warning of a sweep's runs with the runs (solver h) it concerns."""
+    from .html import esc
+
+    if "warnings" not in tab.columns:
+        return []
+    where = {}
+    for _, r in tab.iterrows():
+        for w in filter(None, str(r.get("warnings", "") or "").split(" | ")):
+            where.setdefault(w, []).append(f"{r['solver']} h={r['h']:g}")
+    return [f"{esc(w)} ({', '.join(runs)})" for w, runs in where.items()]
 
 
 def planned_sweeps(ctx, case: str) -> list:
@@ -439,7 +455,9 @@ def _one_sweep(cc, mod, plan, suffix):
     hstr = ",".join(f"{h:g}" for h in sorted(set(tab["h"].dropna())))
     cmd = (f"python -m harness sweep {cc.case} --solvers {solvers}" + (f" --h {hstr}" if hstr else "")
            + (f" --tols {','.join(f'{t:g}' for t in tols)}" if tols else "")
-           + "".join(f" --set {k}={v}" for k, v in params.items()))
+           + "".join(f" --set {k}={v}" for k, v in params.items())
+           + "".join(f" --{opt.replace('_', '-')}" for opt in ("breakpoint_aware", "land_on_events")
+                     if plan.get(opt)))
     show = plan.get("show", ("convergence", "damping", "work-precision"))
     tag = f" ({params_text(params)})" if params else ""
     quick = (" Quick report: fewer step sizes and tolerances, the reference not cross-checked by "
@@ -460,6 +478,14 @@ def _one_sweep(cc, mod, plan, suffix):
                     "period_err = algorithmic damping and period error measured on the response; "
                     "n_rhs = right-hand-side evaluations; wall_s [s]. The CSV has every column."
                     + quick, commands=[cmd], shown=shown_frame(conv), classes=classes))
+        warned = _stepping_notes(tab)
+        if warned:
+            blocks.append(Note("Runs of this sweep stepped across what a fixed step must land on, so "
+                               "their observed orders are not the methods' (the fitted orders say "
+                               "so in their note): " + "; ".join(warned) + ". A landed sweep: "
+                               "<code>--land-on-events</code> / <code>--breakpoint-aware</code> (plan "
+                               "keys <code>land_on_events</code>, <code>breakpoint_aware</code>).",
+                               kind="warning"))
         orders = getattr(sw, "orders", None)
         if orders is not None and len(orders):
             blocks.append(table(cc, "orders" + suffix, "Fitted orders" + tag, orders,
