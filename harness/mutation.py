@@ -485,8 +485,7 @@ def case_matrix(df) -> "pandas.DataFrame":
                         C_flag=bool(applicable and r.delta_E > thr),
                         second_form_diff=float(r.second_form_diff),
                         second_flag=bool(applicable and r.second_form_diff > SECOND_FORM_TOL),
-                        eq_change=float(r.eq_change), traj_diff=float(r.traj_diff),
-                        run_s=float(r.run_s)))
+                        eq_change=float(r.eq_change), traj_diff=float(r.traj_diff)))
     return pd.DataFrame(out)
 
 
