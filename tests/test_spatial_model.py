@@ -181,3 +181,15 @@ def test_a_run_that_diverges_near_gimbal_lock_names_the_coordinates():
 
     r = run(Oscillator(), "rk4", h=0.5, t_end=400.0, params={"mu": 0.0})
     assert r.status == "diverged" and "mass matrix is" not in r.message
+
+
+def test_error_estimate_on_a_spatial_body_sees_rk4s_order():
+    """``--error-estimate`` on a spatial model: halving h divides RK4's delta_E by about 2^4, and
+    the estimate bounds the error against a tight run."""
+    from harness.error_estimate import estimate
+
+    est = estimate(_Rotor(), "rk4", h=0.004)
+    assert 10.0 < est.delta_E_ratio < 24.0 and est.events_agree
+    tight = run(_Rotor(), "DOP853:rtol=1e-12:atol=1e-12", output_dt=0.004)
+    err = float(np.max(np.abs(est.run.q - tight.q)))
+    assert 0.5 * err <= est.err_est <= 2.0 * err, (err, est.err_est)
