@@ -50,7 +50,12 @@ def _model_lines(case) -> list:
     from .mass_flow import as_mass_flow
     from .model import coordinate_units
 
-    m = case.build_model(case.resolve({}))
+    try:
+        m = case.build_model(case.resolve({}))
+    except NotImplementedError:
+        return []                   # a case that builds no model (a listing-only stub)
+    except InputError as exc:
+        return [f"model at the defaults: not built ({exc})"]
     units = coordinate_units(m)
     kind = {2: "planar", 3: "spatial"}.get(m.dimension, "")
     flows = sorted({str(as_mass_flow(b.mass_flow if b.mass_flow is not None else m.mass_flow))

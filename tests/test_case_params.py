@@ -122,7 +122,8 @@ def test_cases_name_one_line_per_parameter(capsys):
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].startswith("crane: ")
     assert lines[1].split() == ["parameter", "default", "unit", "meaning"]
-    body = lines[2:]
+    body = lines[2:2 + len(c.params)]
+    assert lines[2 + len(c.params)].startswith("model at the defaults (planar")
     assert [ln.split()[0] for ln in body] == list(c.params)
     for ln, (k, v) in zip(body, c.params.items()):
         unit, meaning = c.param_info[k]
