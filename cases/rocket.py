@@ -48,6 +48,10 @@ class Rocket(Case):
                           tols=(1e-6, 1e-8, 1e-10))
     report = dict(title="Rocket: mass that leaves with a velocity (Tsiolkovsky with gravity)",
                   params={}, h_good=0.01, h_bad=0.2, units={"y": "m", "z": "m"}, exact=True,
+                  # the plain sweep shows the burn-out on the step grid (first order); the split
+                  # one the methods' orders
+                  sweeps=[dict(params={}), dict(params={}, breakpoint_aware=True,
+                                                show=("convergence",))],
                   zoom=dict(params={}, h=0.2, window=(1.0, 3.0),
                             what="burn-out at t_burn = 2 s (m' jumps from -0.25 kg/s to 0)"))
 

@@ -371,3 +371,23 @@ def test_the_report_warns_on_unlanded_sweeps_and_runs_a_landed_one(tmp_path):
     assert html.count('class="note warning"') == 1
     assert "contact switch(es) fall inside fixed steps" in html and "rk4 h=0.004" in html
     assert "--land-on-events" in html
+
+
+def test_an_exact_solution_of_several_coordinates_is_plotted(tmp_path):
+    """The rocket (Case.exact of shape (len(t), 2)) in the report: its exact curve is in the response
+    data for both coordinates and agrees with the good run; its landed sweep is shown beside the
+    plain one, which carries the on-grid breakpoint warning."""
+    from pathlib import Path
+
+    import numpy as np
+    import pandas as pd
+
+    path = build_report(tmp_path / "out", quick=True, cases=["rocket"], jobs=1, gate=False,
+                        progress=False)
+    d = pd.read_csv(Path(path).parent / "data" / "rocket-response.csv")
+    ex = d[d["run"] == "exact"]
+    assert len(ex) > 1000 and ex[["y", "z"]].notna().all().all()
+    good = d[d["run"].str.startswith("RK4 h = 0.01")]
+    assert abs(float(np.interp(5.0, ex["t"], ex["z"])) - float(np.interp(5.0, good["t"], good["z"]))) < 1.0
+    html = Path(path).read_text()
+    assert html.count('class="note warning"') == 1 and "--breakpoint-aware" in html

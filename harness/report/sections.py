@@ -219,9 +219,11 @@ def checking_blocks(cc: CaseContext) -> list:
         sol = cc.obj.exact(cc.obj.resolve(p))
         tt = np.linspace(0, good.t[-1], 2001)
         qx, _ = sol(tt)
-        curves.append(("exact", tt, np.atleast_2d(qx).T, dict(color=F.COLORS["ref"], lw=2.2, alpha=0.5)))
+        qx = np.asarray(qx, float)
+        Q = qx[:, None] if qx.ndim == 1 else qx      # Case.exact: (len(t),) or (len(t), n)
+        curves.append(("exact", tt, Q, dict(color=F.COLORS["ref"], lw=2.2, alpha=0.5)))
         ref_label = "the exact solution"
-        data.append(pd.DataFrame({"run": "exact", "t": tt, names[0]: qx}))
+        data.append(pd.DataFrame({"run": "exact", "t": tt, **{nm: Q[:, i] for i, nm in enumerate(names)}}))
     else:
         ref = cc.run(REFERENCE, None, p, output_dt=pl["h_good"])
         curves.append((f"tight ({REFERENCE.split(':')[0]})", ref.t, ref.q,
