@@ -26,12 +26,12 @@ the unit body direction ``d`` by a law ``c_<body>`` [m] on some bodies: a telesc
 mass [kg] and a full inertia tensor about ``G`` in body axes [kg m^2] (products of inertia
 included), each entry constant or a smooth law (constant, linear or ``x0 + amp (sin(w t + ph) -
 sin(ph))``), designed to stay positive (the tensor diagonally dominant, hence positive definite) on
-``[0, 2 T_DESIGN]``; some bodies on revolute and prismatic joints are particles.  Loads: gravity (``-z``, 9.81 m/s^2), a
-spring (and sometimes a damper) on a joint coordinate, sometimes a force ``A cos(w t)`` [N] at ``G``
-and a torque ``A sin(w t)`` [N m] on the body (ground axes), and on some bodies one or two contact
-**pads**: a point fixed in the body, a unilateral spring on ``u = floor - z_pad`` (acting while
-``u > 0``, contact state ``J_pad_<body>_<i>``) with a damper gated by that contact; the floor is set
-a little below (sometimes above) the pad's start height.
+``[0, 2 T_DESIGN]``; some bodies on revolute and prismatic joints are particles.  Loads: gravity
+(``-z``, 9.81 m/s^2), a spring (and sometimes a damper) on a joint coordinate, sometimes a force
+``A cos(w t)`` [N] at ``G`` and a torque ``A sin(w t)`` [N m] on the body (ground axes), and on some
+bodies one or two contact **pads**: a point fixed in the body, a unilateral spring on
+``u = floor - z_pad`` (acting while ``u > 0``, contact state ``J_pad_<body>_<i>``) with a damper
+gated by that contact; the floor is set a little below (sometimes above) the pad's start height.
 
 Mass flow (``mass_flow``): ``paper`` (``d(m v)/dt = F``, ``d(I w)/dt + w x I w = M`` in body
 axes), ``comoving`` (``m a = F``, ``I w' + w x I w = M``) or ``mixed`` (each body's drawn from a

@@ -12,7 +12,9 @@ Each property is checked against something independent of the generator under te
   the wrong way at the start pose (``inertia_frame=ground|transposed``), and the other mass-flow
   law;
 * (c) a tight run (``harness.settings.REFERENCE_SOLVER``) of a correct tree keeps ``delta_E <=
-  DELTA_E_BOUND``; its twin, a power-doing seeded error (EOM wrong, rates right), does not;
+  DELTA_E_BOUND``; its twin, a power-doing seeded error (EOM wrong, rates right), does not: the
+  gyroscopic torque dropped on a tree with a prescribed rotation (``C' = q'^T e`` and ``q'^T e =
+  w . (w x I w) = 0`` wherever the free coordinates carry all of ``w``: there ``C`` cannot see it);
 * (d) the tight harness trajectory of a tree without contacts equals Kane's equations integrated by
   scipy's DOP853 (rtol 1e-12) to ``TRAJ_TOL``; its twin, the other mass-flow law, does not.
 
@@ -66,14 +68,16 @@ FAST_EXAMPLES = 2
 
 CASE = get_case("random-spatial-tree")
 
-#: (a)'s explicit trees: seed 6 (3 bodies: z-x-z Euler angles and two revolutes) under the paper
-#: and the comoving law (the same numbers: the mass-flow twins compare them crosswise), seed 39
-#: (3 bodies: a free slide, a revolute carrying a universal joint) with mixed flows, and seed 23;
-#: test_fast_trees_cover_the_class says what they span together
-FAST_TREES = [random_spec(6, 3, "paper"), random_spec(6, 3, "comoving"), random_spec(39, 3, "mixed"),
-              random_spec(23, 2, "paper")]  # seed 23, 2 bodies: a prescribed slide carrying x-y-z Euler angles
-#: (c)'s tight runs: the 3-body trees of FAST_TREES (their pads switch contact within the run)
-RUN_TREES = FAST_TREES[:3]
+#: (a)'s explicit trees: seed 6 (3 bodies: a free Euler z-x-z joint carrying a prescribed revolute
+#: one, a free revolute joint, a pad) under the paper and the comoving law (the same numbers: the
+#: mass-flow twins compare them crosswise) and seed 204 (4 bodies: a prescribed slide carrying an
+#: Euler x-y-z joint, a universal joint, a free slide, two particles, two pads) with mixed flows
+FAST_TREES = [random_spec(6, 3, "paper"), random_spec(6, 3, "comoving"), random_spec(204, 4, "mixed")]
+#: (c)'s tight runs, and whether the run must switch contacts: FAST_TREES (seed 6's pad touches
+#: down; seed 204's pads stay clear) and seed 39 (a universal joint on a prescribed revolute one,
+#: four pads that switch 37 times)
+RUN_TREES = [(FAST_TREES[0], True), (FAST_TREES[1], True), (FAST_TREES[2], False),
+             (random_spec(39, 3, "mixed"), True)]
 #: (d)'s trajectories: the pad-free copies of these (Kane's with every pad open)
 TRAJ_TREES = FAST_TREES[:2]
 
@@ -176,22 +180,31 @@ def check_agreement(spec, n_states=N_STATES) -> dict:
 
 def check_delta_E(spec):
     r = run(CASE, REFERENCE_SOLVER, params=spec.params())
-    assert r.status == "ok", f"{spec}: {r.summary_line()}"
+    assert r.finished, f"{spec}: {r.summary_line()}"    # ok, or stopped near an Euler singularity
     assert r.delta_E <= DELTA_E_BOUND, f"{spec}: delta_E = {r.delta_E:.3e} > {DELTA_E_BOUND:g}"
     return r
 
 
 # ---------------------------------------------------------------------------------------------
 # the generator
+def law_value(ls, t):
+    """A law's value at the times ``t`` from its documented formula (cases/random_tree.LawSpec):
+    ``x0``, ``x0 + rate t`` or ``x0 + amp (sin(omega t + phase) - sin(phase))``."""
+    t = np.asarray(t, float)
+    if ls.kind == "constant":
+        return np.full_like(t, ls.x0)
+    if ls.kind == "linear":
+        return ls.x0 + ls.rate * t
+    assert ls.kind == "smooth", ls.kind
+    return ls.x0 + ls.amp * (np.sin(ls.omega * t + ls.phase) - math.sin(ls.phase))
+
+
 def tensor_min_eigenvalue(b, ts) -> float:
     """The smallest eigenvalue [kg m^2] of body ``b``'s inertia tensor over the times ``ts``."""
-    laws = [ls.law() for ls in b.inertia]
-    worst = math.inf
-    for t in ts:
-        e = dict(zip(INERTIA_ENTRIES, (law.value(t) for law in laws)))
-        I = np.array([[e["xx"], e["xy"], e["xz"]], [e["xy"], e["yy"], e["yz"]], [e["xz"], e["yz"], e["zz"]]])
-        worst = min(worst, float(np.linalg.eigvalsh(I)[0]))
-    return worst
+    e = dict(zip(INERTIA_ENTRIES, (law_value(ls, ts) for ls in b.inertia)))
+    I = np.stack([np.stack([e["xx"], e["xy"], e["xz"]], -1), np.stack([e["xy"], e["yy"], e["yz"]], -1),
+                  np.stack([e["xz"], e["yz"], e["zz"]], -1)], -2)
+    return float(np.min(np.linalg.eigvalsh(I)[:, 0]))
 
 
 def test_reproducible_from_seed():
@@ -213,8 +226,8 @@ def test_masses_positive_and_tensors_positive_definite():
         spec = random_spec(seed, 1 + seed % MAX_BODIES)
         for b in spec.bodies:
             kinds.add((b.joint, b.free))
-            law = b.mass.law()
-            assert min(law.value(t) for t in ts) > 0.4 * b.mass.x0, (spec, b.name)
+            assert np.min(law_value(b.mass, ts)) > 0.4 * b.mass.x0, (spec, b.name)
+            assert b.motion is None or b.motion.kind == "smooth"
             if b.inertia is not None:
                 n_tensors += 1
                 lam0 = tensor_min_eigenvalue(b, [0.0])
@@ -317,10 +330,10 @@ def test_twin_the_other_mass_flow_law_differs_from_kane():
 
 # ---------------------------------------------------------------------------------------------
 # (c) tight runs keep delta_E small; a power-doing seeded error does not
-@pytest.mark.parametrize("spec", RUN_TREES, ids=_id)
-def test_tight_run_delta_E(spec):
+@pytest.mark.parametrize("spec, switches", RUN_TREES, ids=[_id(s) for s, _ in RUN_TREES])
+def test_tight_run_delta_E(spec, switches):
     r = check_delta_E(spec)
-    assert r.events, f"{spec}: no contact switch (the run should exercise the pads)"
+    assert bool(r.events) == switches, f"{spec}: {len(r.events)} contact switches"
 
 
 def _seeded_setup(spec, error):
@@ -337,9 +350,11 @@ def _seeded_setup(spec, error):
 def test_twin_tight_run_with_dropped_gyroscopic_torque():
     """Dropping ``w x I w`` does no power through the free coordinates (``q'^T e = w . (w x I w) =
     0`` when ``w`` is spanned by ``q'``); it does through a prescribed rotation (``w`` has a part
-    ``p'`` that no ``q'`` carries): seed 39's universal joint hangs on a prescribed revolute joint."""
-    spec = FAST_TREES[2]
-    assert any(not b.free and b.joint == "revolute" for b in spec.bodies)
+    ``p'`` that no ``q'`` carries): seed 6's body b2, a rigid body, turns on a prescribed revolute
+    joint."""
+    spec = FAST_TREES[0]
+    b2 = spec.bodies[2]
+    assert not b2.free and b2.joint == "revolute" and b2.inertia is not None
     r = run(CASE, REFERENCE_SOLVER, setup=_seeded_setup(spec, "drop_gyroscopic"))
     assert not r.delta_E <= TWIN_FACTOR * DELTA_E_BOUND, f"{spec}: drop_gyroscopic: delta_E = {r.delta_E:.3e}"
 
