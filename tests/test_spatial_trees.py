@@ -21,9 +21,10 @@ Each property is checked against something independent of the generator under te
 Profiles: the default runs (a) on the three explicit trees of :data:`FAST_TREES` and
 ``FAST_EXAMPLES`` hypothesis-drawn trees of 1-2 bodies (derandomized), (b) on trees of that set,
 (c) on :data:`RUN_TREES` and (d) on the pad-free copies of :data:`TRAJ_TREES`; the Kane derivations
-are shared (about 5-8 s of CPU each for 3 bodies).  ``pytest -m slow tests/test_spatial_trees.py``
-draws ``SPATIAL_TREE_SLOW_EXAMPLES`` (default 30) trees of 1-6 bodies for (a) plus a 10-body tree
-(its Kane derivation takes minutes), and as many trees of 1-10 bodies for (c).
+are shared (1.5-8 s of CPU each).  Measured 45 s of CPU (48 s wall) for the file with an empty
+code cache on 2 shared cores.  ``pytest -m slow tests/test_spatial_trees.py`` draws
+``SPATIAL_TREE_SLOW_EXAMPLES`` (default 20) trees of 1-``SLOW_KANE_BODIES`` bodies for (a) plus a 10-body tree (its Kane
+derivation alone takes about 5 minutes), and as many trees of 1-10 bodies for (c).
 A failing tree prints ``SpatialTreeSpec(seed=..., ...; rebuild: python -m harness run
 random-spatial-tree --set seed=...)``.
 """
@@ -81,7 +82,10 @@ RUN_TREES = [(FAST_TREES[0], True), (FAST_TREES[1], True), (FAST_TREES[2], False
 #: (d)'s trajectories: the pad-free copies of these (Kane's with every pad open)
 TRAJ_TREES = FAST_TREES[:2]
 
-SLOW_N = int(os.environ.get("SPATIAL_TREE_SLOW_EXAMPLES", "30"))
+SLOW_N = int(os.environ.get("SPATIAL_TREE_SLOW_EXAMPLES", "20"))
+#: the largest drawn tree of the slow Kane comparison: Kane's derivation grows fast with the depth
+#: of the tree (measured 0.2 s-2 min of CPU for 1-4 bodies, 20 s-11 min for 5-6 bodies)
+SLOW_KANE_BODIES = 4
 settings.register_profile("spatial-tree-slow", max_examples=SLOW_N, deadline=None, database=None,
                           print_blob=True,
                           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
@@ -299,7 +303,7 @@ def test_nielsen_lagrange_kane_agree_drawn(spec):
 @pytest.mark.slow
 @settings(settings.get_profile("spatial-tree-slow"))
 @example(spec=random_spec(4, MAX_BODIES, "mixed"))
-@given(spec=spatial_tree_specs(max_bodies=6))
+@given(spec=spatial_tree_specs(max_bodies=SLOW_KANE_BODIES))
 def test_nielsen_lagrange_kane_agree_slow(spec):
     check_agreement(spec)
 
