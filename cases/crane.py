@@ -264,60 +264,78 @@ class Crane(Case):
         return float(p["t_end"])
 
 
-def _static_functions(problem):
-    """Compiled ``(residual, jacobian)`` of the static problem of spec section 5, cached on problem.
+def cord_static_functions(problem, free, held, load="load"):
+    """Compiled ``(residual, jacobian)`` of the chassis' static balance under a held cord, cached.
 
-    ``residual(q3, gamma0, S0, lv)`` for ``k in (y, z, phi)``:
-    ``-d(V_g,123 + V_s)/dq_k + f_k(q, 0) + S0 e_r(gamma0) . d rB/dq_k`` with both pads closed.
+    ``residual(q_free, q_held, F, laws, t)`` for each free coordinate ``k`` (indices ``free``):
+    ``-d(V_g + V_s)/dq_k + f_k(q, 0) + F . d r_load/dq_k`` with every pad closed, ``V_g`` without
+    the load and ``F`` [N] the held cord's force on the machine at the jib tip (ground axes).  The
+    coordinates ``held`` (the cord angles, indices) are fixed; ``d r_load/dq_k = d r_B/dq_k`` for the
+    chassis coordinates because the cord's direction depends on its own angles only.  Planar
+    (``crane``) and spatial (``crane3d``) cranes share it.
     """
-    cached = problem.memo.get("crane_static")
+    key = ("crane_static", tuple(free), tuple(held))
+    cached = problem.memo.get(key)
     if cached is not None:
         return cached
     model, eq = problem.model, problem.eq
     S = eq.S
-    q3 = S.q[:3]
-    g0, S0 = sp.symbols("gamma0 S0", real=True)
-    Vg123 = sum((b.mass * model.g * (b.position[1] - model.datum)
-                 for b in model.bodies if b.name != "load"), sp.S.Zero)
-    V = Vg123 + eq.en.V_s
+    qf = [S.q[k] for k in free]
+    qh = [S.q[k] for k in held]
+    F = sp.symbols(f"F0:{model.dimension}", real=True)
+    vert = model.dimension - 1
+    Vg = sum((b.mass * model.g * (b.position[vert] - model.datum)
+              for b in model.bodies if b.name != load), sp.S.Zero)
+    V = Vg + eq.en.V_s
     rest = {v: 0 for v in S.qd}
     rest.update({J: 1 for J in S.J})
-    # d rB/dq_k = d r4/dq_k for k in (y, z, phi): the cord term h e_r(gamma) depends on gamma only
-    load = next(b for b in model.bodies if b.name == "load")
+    body = next(b for b in model.bodies if b.name == load)
     res = []
-    for k, qk in enumerate(q3):
-        cord = S0 * (sp.sin(g0) * sp.diff(load.position[0], qk)
-                     - sp.cos(g0) * sp.diff(load.position[1], qk))
+    for k, qk in zip(free, qf):
+        cord = sum((Fj * sp.diff(rj, qk) for Fj, rj in zip(F, body.position)), sp.S.Zero)
         res.append(sp.sympify(-sp.diff(V, qk) + eq.en.f[k] + cord).xreplace(rest))
-    jac = [[sp.diff(r, x) for x in q3] for r in res]
-    args = (q3, S.q[3], g0, S0, S.laws_all, S.t)
+    jac = [[sp.diff(r, x) for x in qf] for r in res]
+    args = (qf, qh, F, S.laws_all, S.t)
     fr = sp.lambdify(args, res, "math")
     fj = sp.lambdify(args, jac, "math")
-    problem.memo["crane_static"] = (fr, fj)
+    problem.memo[key] = (fr, fj)
     return fr, fj
+
+
+def held_static_equilibrium(problem, free, held, q_held, F, tol=STATIC_TOL, max_iter=50,
+                            who="crane"):
+    """The free coordinates ``free`` of the static balance under the held cord force ``F`` [N], by
+    Newton from 0 to a residual below ``tol`` [N]; refused (InputError) if it does not converge or
+    a pad is open.  Returns the full ``q`` with ``q_held`` at ``held``."""
+    fr, fj = cord_static_functions(problem, free, held)
+    lv = problem.law_values(0.0)
+    x = np.zeros(len(free))
+    for _ in range(max_iter):
+        r = np.array(fr(x, q_held, F, lv, 0.0), float)
+        if np.max(np.abs(r)) < tol:
+            break
+        x = x - np.linalg.solve(np.array(fj(x, q_held, F, lv, 0.0), float), r)
+    else:
+        raise InputError(f"{who}: static equilibrium not found (residual {np.max(np.abs(r)):.3g} N "
+                         f"after {max_iter} Newton steps); check the pad stiffnesses and the load")
+    q = np.zeros(problem.n)
+    q[list(free)] = x
+    q[list(held)] = q_held
+    u = problem.gaps(0.0, list(q) + [0.0] * (problem.n + 2))
+    if min(u) <= 0:
+        pads = ", ".join(f"{c} {v:.3g} m" for c, v in zip(problem.contact_names, u))
+        raise InputError(f"{who}: the static state lifts a pad (compressions {pads}): the load "
+                         f"moment is too large for the pads' spacing")
+    return q
 
 
 def static_equilibrium(problem, p, tol=STATIC_TOL, max_iter=50):
     """``(y0, z0, phi0, gamma0)`` of spec section 5 by Newton from ``q = 0``; residual < ``tol`` N."""
-    fr, fj = _static_functions(problem)
     gamma0 = math.radians(p["gamma0_deg"])
-    lv = problem.law_values(0.0)
     m4_0 = next(ls for ls in problem.model.laws if ls.name == "m_load").law.value(0.0)
     S0 = m4_0 * problem.model.g * math.cos(gamma0)
-    x = np.zeros(3)
-    for _ in range(max_iter):
-        r = np.array(fr(x, gamma0, gamma0, S0, lv, 0.0), float)
-        if np.max(np.abs(r)) < tol:
-            break
-        x = x - np.linalg.solve(np.array(fj(x, gamma0, gamma0, S0, lv, 0.0), float), r)
-    else:
-        raise InputError(f"crane: static equilibrium not found (residual {np.max(np.abs(r)):.3g} N "
-                         f"after {max_iter} Newton steps); check the pad stiffnesses and the load")
-    u = problem.gaps(0.0, list(x) + [gamma0] + [0.0] * 6)
-    if min(u) <= 0:
-        raise InputError(f"crane: the static state lifts a pad (compressions {u[0]:.3g}, {u[1]:.3g} m): "
-                         f"the load moment is too large for b_L={p['b_L']:g} m")
-    return np.array([x[0], x[1], x[2], gamma0])
+    F = (S0 * math.sin(gamma0), -S0 * math.cos(gamma0))
+    return held_static_equilibrium(problem, (0, 1, 2), (3,), [gamma0], F, tol, max_iter)
 
 
 def linearised_frequencies(problem, q0, t0=0.0, with_dM=False):

@@ -32,6 +32,12 @@ MUTATION_SOLVER = "DOP853:rtol=1e-10:atol=1e-10"
 #: (1e-16 relative) and far below any step (``h`` is at least 1e-6 s relative to the interval)
 SAME_TIME = 1e-9
 
+#: two contact switches located within this of each other (relative to ``max(1, |t|)``) are one
+#: event, both contacts flipped together: zeros that coincide in exact arithmetic (a symmetric pair
+#: of pads) are located up to ``round-off / |u'|`` apart (seen: 7e-13 s on crane3d), and two real
+#: switches this close are not resolved by any tolerance the solvers take (a tight run's rtol 1e-12
+#: of a step of 1e-2 s is 1e-14 s of timing, but its contact forces are integrated to 1e-12 only)
+SIMULTANEOUS_SWITCH = 1e-10
 
 #: values of ``$HARNESS_CACHE`` / ``$HARNESS_CODE_CACHE`` that switch caching off
 CACHE_OFF = ("", "0", "off", "none", "false")

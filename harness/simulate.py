@@ -40,7 +40,7 @@ from . import singularity
 from .blind_spots import stepping_warnings
 from .case import Case, Setup, get_case
 from .errors import InputError
-from .settings import SAME_TIME
+from .settings import SAME_TIME, SIMULTANEOUS_SWITCH
 from .evaluator import Evaluator  # noqa: F401 (harness.simulate.Evaluator)
 from .fast import skeleton
 from .fast.skeleton import LoopResult, switch_event
@@ -158,18 +158,46 @@ def _deflated_gap(ev, i, t0, y0, n):
     ``u(t) / (t - t0)`` removes the known root: it starts at ``u'(t0)`` (the side the gap moves
     to) and changes sign at the next zero of ``u`` only.
     """
-    y0 = np.asarray(y0, float)
-    u0 = ev.gaps(t0, y0)[i]
-    eps = 1e-7 * max(1.0, abs(t0))
-    y_ahead = y0.copy()
-    y_ahead[:n] += eps * y0[n:2 * n]
-    rate0 = (ev.gaps(t0 + eps, y_ahead)[i] - u0) / eps
+    u0 = ev.gaps(t0, np.asarray(y0, float))[i]
+    rate0 = _gap_rates(ev, t0, y0, n)[i]
 
     def fn(s, yy):
         if s - t0 <= 0.0:
             return rate0
         return (ev.gaps(s, yy)[i] - u0) / (s - t0)
     return fn
+
+
+def _gap_rates(ev, t0, y0, n) -> np.ndarray:
+    """``du/dt`` of every gap at ``(t0, y0)`` by a forward difference along ``q'`` (the gaps depend
+    on ``q`` and ``t``)."""
+    y0 = np.asarray(y0, float)
+    eps = 1e-7 * max(1.0, abs(t0))
+    y_ahead = y0.copy()
+    y_ahead[:n] += eps * y0[n:2 * n]
+    return (np.asarray(ev.gaps(t0 + eps, y_ahead), float)
+            - np.asarray(ev.gaps(t0, y0), float)) / eps
+
+
+def _simultaneous(ev, J, te, ye, k, n) -> list:
+    """The contacts other than ``k`` that switch with it at ``te``: those whose gap, continued
+    linearly, has its zero within ``SIMULTANEOUS_SWITCH`` of ``te`` and moves to the side that
+    contradicts its state ``J`` (opening while in contact, closing while open).  A gap far from
+    zero is left alone, even if it contradicts its state (a missed switch is
+    :func:`_missed_switch`'s to find, at its own time).
+
+    Two zeros that are one in exact arithmetic (the pads of a symmetric pair) are located apart by
+    round-off over ``|u'|``; taken one after the other, the state between them is asymmetric and
+    the run leaves the symmetric solution (crane3d with ``psi_law=0``: out-of-plane coordinates
+    from 1e-16 to 1e-7 over 14 such switches).
+    """
+    tau = SIMULTANEOUS_SWITCH * max(1.0, abs(te))
+    u = np.asarray(ev.gaps(te, ye), float)
+    rate = _gap_rates(ev, te, ye, n)
+    closed = np.asarray(J, float) > 0
+    towards = np.where(closed, rate < 0.0, rate > 0.0)
+    near = np.abs(u) <= tau * np.abs(rate)
+    return [j for j in np.flatnonzero(towards & near) if j != k]
 
 
 _CHATTER = f"more than {MAX_EVENTS} contact switches (chattering)"
@@ -204,7 +232,8 @@ def _missed_switch(ev, J, res, t0, switched):
         return None
     u_base = np.zeros(len(J))
     if switched is not None and switched[1] == t0:
-        u_base[switched[0]] = ev.gaps(t0, res.y[0])[switched[0]]
+        idx = list(switched[0])
+        u_base[idx] = np.asarray(ev.gaps(t0, res.y[0]), float)[idx]
     skip = res.event_index if res.status == "event" else None
     closed = np.asarray(J, float) > 0
 
@@ -251,7 +280,7 @@ def _adaptive_loop(setup: Setup, solver, ev: Evaluator, t_end: float, progress):
     status, message = "ok", ""
     n_steps = n_rej = 0
     nc = len(problem.contact_names)
-    switched = None  # (contact index, time) of the switch the current segment starts at
+    switched = None  # (contact indices, time) of the switch the current segment starts at
     carry, run_stats = None, {}  # what the solver carries between segments, its statistics
     while t < t_end - 1e-14:
         seg_end = next(b for b in edges if b > t + 1e-14)
@@ -259,7 +288,7 @@ def _adaptive_loop(setup: Setup, solver, ev: Evaluator, t_end: float, progress):
         ev.J = list(J)
         evs = []
         for i in range(nc):
-            if switched is not None and switched[0] == i and switched[1] == t:
+            if switched is not None and i in switched[0] and switched[1] == t:
                 fn = _deflated_gap(ev, i, t, y, problem.n)
             else:
                 fn = (lambda s, yy, i=i: ev.gaps(s, yy)[i])
@@ -294,10 +323,11 @@ def _adaptive_loop(setup: Setup, solver, ev: Evaluator, t_end: float, progress):
             ts.append(tm)
             ys.append(ym.copy())
             dense.append((t, tm, res.sol))
-            if _flip(events, J, problem.contact_names, k, tm):
+            ks = [k] + _simultaneous(ev, J, tm, ym, k, problem.n)
+            if any([_flip(events, J, problem.contact_names, j, tm) for j in ks]):
                 status, message = "diverged", _CHATTER
                 break
-            t, y, switched = tm, ym, (k, tm)
+            t, y, switched = tm, ym, (tuple(ks), tm)
             continue
         ts.extend(res.t[1:].tolist())
         ys.extend(list(res.y[1:]))
@@ -315,10 +345,11 @@ def _adaptive_loop(setup: Setup, solver, ev: Evaluator, t_end: float, progress):
                 ts.append(te)
                 ys.append(ye.copy())
             if k < nc:
-                if _flip(events, J, problem.contact_names, k, te):
+                ks = [k] + _simultaneous(ev, J, te, ye, k, problem.n)
+                if any([_flip(events, J, problem.contact_names, j, te) for j in ks]):
                     status, message = "diverged", _CHATTER
                     break
-                t, y, switched = te, ye, (k, te)
+                t, y, switched = te, ye, (tuple(ks), te)
                 continue
             s = k - nc
             status = problem.stop_status[s]
