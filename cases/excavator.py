@@ -268,10 +268,11 @@ def static_equilibrium(problem, q_start=(0.0, -0.01, 0.0), t0: float = 0.0, tol:
     else:
         raise InputError("excavator: Newton for the static equilibrium did not converge; "
                          "check c_z, c_y and mL")
-    u = problem.gaps(t0, list(q) + [0.0] * 3, lv)
+    u = problem.gaps(t0, list(q) + [0.0] * problem.n, lv)
     if min(u) <= 0:
-        raise InputError(f"excavator: a pad is open in the static equilibrium (u_z = "
-                         f"{u[0]:.3g}, {u[1]:.3g} m); reduce mL or the reach")
+        pads = ", ".join(f"{v:.3g}" for v in u)
+        raise InputError(f"{problem.model.name.split('-')[0]}: a pad is open in the static "
+                         f"equilibrium (u_z = {pads} m); reduce mL or the reach")
     return q
 
 
