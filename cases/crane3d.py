@@ -142,6 +142,27 @@ class Crane3D(Case):
         hs=(0.02, 0.01, 0.005, 0.0025),
         tols=(1e-6, 1e-8, 1e-10),
         damping=DampingSpec("y", window=(0.0, 0.5), detrend=2, method="peak"))
+    report = dict(
+        title="Mobile crane in space: slewing a draining load on four outrigger pads",
+        params={"load": "variable"}, h_good=0.005, h_bad=0.02,
+        units={"x": "m", "y": "m", "z": "m", "phi": "rad", "theta": "rad", "chi": "rad",
+               "gamma": "rad", "delta": "rad"},
+        points=("rB", "P_L1", "P_L2", "P_R1", "P_R2"), pads=("P_L1", "P_L2", "P_R1", "P_R2"),
+        response_window=(0.6, 1.6),
+        response_what="the base vibration and the swing as the slew starts (0.5 s) and pads L1, "
+                      "L2 lift off (1.09 s, 1.30 s)",
+        chains=[["P_L1", "chassis", "P_R1"], ["P_L2", "chassis", "P_R2"],
+                ["chassis", "superstructure", "jib", "rB", "load"]],
+        zoom=dict(params={"load": "variable"}, h=0.005, window=(0.9, 1.5), events=True,
+                  what="the slew's first ramp and the lift-offs of pads L1 (1.089 s) and L2 "
+                       "(1.296 s)"),
+        sections=[("Crane3d: plan view, swing, pad forces, tip-over",
+                   "cases.crane3d_report:crane3d_blocks")],
+        variants=[("variable m4, paper", {"load": "variable"}, "tab:blue"),
+                  ("variable m4, comoving", {"load": "variable", "mass_flow": "comoving"},
+                   "tab:purple"),
+                  ("constant m4 = 3500 kg", {"load": "constant"}, "tab:red")],
+    )
     t_end = 8.0
     h = 0.005
 

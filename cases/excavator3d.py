@@ -112,6 +112,22 @@ class Excavator3D(Case):
         tols=(1e-6, 1e-8, 1e-10),
         damping=lambda p: DampingSpec("y", window=(0.5, 1.5) if p["example"] == "A" else (5.0, 6.0),
                                       detrend=2, method="peak"))
+    report = dict(
+        title="Hydraulic excavator in space: swinging the loaded bucket on four track pads",
+        params={"example": "B"}, h_good=0.005, h_bad=0.02,
+        units={"x": "m", "y": "m", "z": "m", "phi": "rad", "theta": "rad", "chi": "rad"},
+        points=("A", "B", "C", "P_rear_left", "P_rear_right", "P_front_left", "P_front_right"),
+        pads=("P_rear_left", "P_rear_right", "P_front_left", "P_front_right"),
+        response_window=(0.5, 1.5),
+        response_what="the base's response to the swing's first ramp (0.5-1.5 s)",
+        chains=[["undercarriage", "superstructure"], ["undercarriage", "A", "boom", "B", "arm",
+                                                      "C", "bucket"],
+                ["P_rear_left", "undercarriage", "P_front_right"],
+                ["P_rear_right", "undercarriage", "P_front_left"]],
+        zoom=dict(params={"example": "B"}, h=0.005, window=(0.3, 5.7), aware=True,
+                  what="excavator3d B: the swing's corners 0.5, 1.5, 4.5, 5.5 s among the boom's "
+                       "and the discharge's breakpoints"),
+    )
     t_end = 6.0
     h = 0.005
 
