@@ -158,6 +158,11 @@ class Crane3D(Case):
                        "(1.296 s)"),
         sections=[("Crane3d: plan view, swing, pad forces, tip-over",
                    "cases.crane3d_report:crane3d_blocks")],
+        # orders where the run is smooth (the slew's start, split at its breakpoint 0.5 s, before
+        # the first lift-off at 1.09 s), then across the lift-offs (the blind spot's warnings)
+        sweeps=[dict(params={"load": "variable", "t_end": 1.0}, breakpoint_aware=True),
+                dict(params={"load": "variable", "t_end": 2.5}, solvers=("rk4", "DOP853"),
+                     hs=(0.01, 0.005, 0.0025), tols=(1e-8, 1e-10), show=("convergence",))],
         variants=[("variable m4, paper", {"load": "variable"}, "tab:blue"),
                   ("variable m4, comoving", {"load": "variable", "mass_flow": "comoving"},
                    "tab:purple"),

@@ -38,7 +38,7 @@ def crane3d_blocks(cc) -> list:
     blocks = []
     plan = [("plan view [m]: jib tip B and load", [("rB (jib tip)", c["rB_x"], c["rB_y"], _st("tab:green")),
                                                   ("r4 (load)", c["r4_x"], c["r4_y"], _st("tab:red"))])]
-    fig = F.trajectories(plan)
+    fig = F.trajectories(plan, axes=("x", "y"), equal=True, height=5.0)
     blocks.append(figure(cc, "plan", "The load's path in plan view", fig,
                          "Ground x-y paths [m] of the jib tip B and of the load during the slew "
                          "(dot: t = 0). What to see: the jib tip turns on its circle, the load lags "

@@ -35,7 +35,7 @@ from harness.case import Case, InputError, SweepDefaults, register_case
 from harness.damping import DampingSpec
 from harness.laws import Constant, Smooth, Trapezoidal
 from harness.model import Ejection, Model, t
-from harness.spatial import GROUND, rot_x, rot_y, rot_z
+from harness.spatial import GROUND, Frame, rot_x, rot_y, rot_z
 
 from . import excavator as planar
 from .excavator import (A_HINGE, BETA0, ETA0, GAMMA0, H1, J5_EMPTY, L_AB, L_BC, M5_EMPTY, PAD_A,
@@ -70,8 +70,10 @@ def frames(q, psi, beta, gamma, eta):
     under = GROUND.frame(rot_z(chi) * rot_y(theta) * rot_x(phi), (x, y, H1 + z))
     upper = under.frame(rot_z(psi))
     boom = upper.frame(rot_x(beta), (0, *A_HINGE))
-    arm = boom.frame(rot_x(gamma), (0, L_AB, 0))
-    bucket = arm.frame(rot_x(eta), (0, L_BC, 0))
+    # rot_x(beta) rot_x(gamma) = rot_x(beta + gamma): one rotation per body keeps the expressions
+    # (and the generated code, its Jacobians) short
+    arm = Frame(upper.R * rot_x(beta + gamma), boom.point((0, L_AB, 0)))
+    bucket = Frame(upper.R * rot_x(beta + gamma + eta), arm.point((0, L_BC, 0)))
     return dict(under=under, upper=upper, boom=boom, arm=arm, bucket=bucket)
 
 
@@ -124,6 +126,14 @@ class Excavator3D(Case):
                                                       "C", "bucket"],
                 ["P_rear_left", "undercarriage", "P_front_right"],
                 ["P_rear_right", "undercarriage", "P_front_left"]],
+        # orders and damping through the swing's first ramp and coast (split at its corners),
+        # then the whole of B plain: its on-grid breakpoints and the lift-offs
+        # (explicit solvers only: the implicit ones' Jacobians of this model take minutes to
+        # generate cold; `sweep excavator3d` runs them)
+        sweeps=[dict(params={"example": "A", "t_end": 2.5}, breakpoint_aware=True,
+                     solvers=("rk4", "DOP853")),
+                dict(params={"example": "B"}, solvers=("rk4", "DOP853"), hs=(0.01, 0.005, 0.0025),
+                     tols=(1e-8, 1e-10), show=("convergence",))],
         zoom=dict(params={"example": "B"}, h=0.005, window=(0.3, 5.7), aware=True,
                   what="excavator3d B: the swing's corners 0.5, 1.5, 4.5, 5.5 s among the boom's "
                        "and the discharge's breakpoints"),

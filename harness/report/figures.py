@@ -221,17 +221,21 @@ def series(panels, shade=None, height_per=2.4):
     return fig
 
 
-def trajectories(panels):
-    """Paths in the vertical plane; ``panels``: list of ``(title, [(label, y, z, style), ...])``."""
-    fig, axs = axes_grid(1, len(panels), height=3.4)
+def trajectories(panels, axes=("y", "z"), equal=False, height=3.4):
+    """Paths in a plane (default the vertical plane ``y-z``; ``axes`` names the two ground axes
+    plotted, ``equal`` keeps their scales equal, as a plan view needs); ``panels``: list of
+    ``(title, [(label, a, b, style), ...])``."""
+    fig, axs = axes_grid(1, len(panels), height=height)
     for k, (title, lines) in enumerate(panels):
         ax = axs[0, k]
         for label, y, z, style in lines:
             ax.plot(y, z, label=label, **style)
             ax.plot(y[:1], z[:1], "o", color=style.get("color", "k"), ms=4)
         ax.set_title(title)
-        ax.set_xlabel("y [m]")
-        ax.set_ylabel("z [m]")
+        ax.set_xlabel(f"{axes[0]} [m]")
+        ax.set_ylabel(f"{axes[1]} [m]")
+        if equal:
+            ax.set_aspect("equal", adjustable="datalim")
         ax.ticklabel_format(style="sci", scilimits=(-3, 4), useOffset=False)
         ax.legend(loc="best")
     return fig

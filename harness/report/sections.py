@@ -406,7 +406,8 @@ def sweep_inputs(ctx, case: str, plan: dict) -> dict:
     load_all()
     dflt = mod.defaults_for(get_case(case))
     params = plan.get("params") or {}
-    solvers, hs, tols = list(dflt.solvers), list(dflt.hs), list(dflt.tols)
+    # a plan may name its own solvers, steps and tolerances (a short look beside the full sweep)
+    solvers, hs, tols = (list(plan.get(k) or getattr(dflt, k)) for k in ("solvers", "hs", "tols"))
     absent = [sv for sv in solvers if sv.split(":")[0] not in registry or unavailable(sv)]
     solvers = [sv for sv in solvers if sv not in absent]
     if ctx.quick:
