@@ -50,6 +50,24 @@ def _rot(a, Y, Z):
     return (sp.cos(a) * Y - sp.sin(a) * Z, sp.sin(a) * Y + sp.cos(a) * Z)
 
 
+def angle_law(p, key, who, what, example):
+    """The parameter ``p[key]``, an angle in degrees as a sympy expression in ``t`` [s], as a
+    :class:`Smooth` law in rad; None if it is empty.  Anything else than an expression in ``t``
+    is refused (InputError naming ``who``, the angle ``what`` and an ``example``)."""
+    text = p[key]
+    if not text:
+        return None
+    try:
+        expr = sp.sympify(text, locals={"t": t})
+    except (sp.SympifyError, SyntaxError, TypeError):
+        raise InputError(f"{who}: {key}={text!r} is not a sympy expression in t ({what} in deg, "
+                         f"e.g. {example!r})") from None
+    if expr.free_symbols - {t}:
+        raise InputError(f"{who}: {key}={text!r} may only use the time t, not "
+                         f"{sorted(map(str, expr.free_symbols - {t}))}")
+    return Smooth(expr * sp.pi / 180, t, label=f"{key.split('_')[0]} = {text} deg")
+
+
 def kinematics(q, beta, p):
     """Ground-frame points of spec section 3 as sympy pairs, for ``q = (y, z, phi, gamma)``.
 
@@ -170,23 +188,13 @@ class Crane(Case):
         if not p["b_L"] < 0 < p["b_R"]:
             raise InputError(f"crane: pads need b_L < 0 < b_R, got b_L={p['b_L']:g}, "
                              f"b_R={p['b_R']:g} m")
-        if p["beta_law"]:
-            try:
-                expr = sp.sympify(p["beta_law"], locals={"t": t})
-            except (sp.SympifyError, SyntaxError, TypeError):
-                raise InputError(f"crane: beta_law={p['beta_law']!r} is not a sympy expression in t "
-                                 f"(jib angle in deg, e.g. '40+5*sin(2*t)')") from None
-            if expr.free_symbols - {t}:
-                raise InputError(f"crane: beta_law={p['beta_law']!r} may only use the time t, "
-                                 f"not {sorted(map(str, expr.free_symbols - {t}))}")
+        angle_law(p, "beta_law", "crane", "jib angle", "40+5*sin(2*t)")
 
     # -- model ---------------------------------------------------------------------------------
     def beta_law(self, p):
         """The prescribed jib angle ``beta(t)`` [rad] as a time law."""
-        if p["beta_law"]:
-            expr = sp.sympify(p["beta_law"], locals={"t": t}) * sp.pi / 180
-            return Smooth(expr, t, label=f"beta = {p['beta_law']} deg")
-        return Constant(math.radians(p["beta_deg"]))
+        return (angle_law(p, "beta_law", "crane", "jib angle", "40+5*sin(2*t)")
+                or Constant(math.radians(p["beta_deg"])))
 
     def mass_law(self, p):
         """The load mass ``m4(t)`` [kg]."""

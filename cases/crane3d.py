@@ -37,12 +37,12 @@ import sympy as sp
 
 from harness.case import Case, InputError, SweepDefaults, register_case
 from harness.damping import DampingSpec
-from harness.laws import Constant, Smooth, Trapezoidal
-from harness.model import Model, t
+from harness.laws import Turn
+from harness.model import Model
 from harness.nielsen import make_symbols, total_derivative
 from harness.spatial import GROUND, rot_x, rot_y, rot_z
 
-from .crane import PHI_TIP, Crane, held_static_equilibrium
+from .crane import PHI_TIP, Crane, angle_law, held_static_equilibrium
 
 #: the pads: name, chassis x sign, the planar pad they halve
 PADS = (("L1", -1, "L"), ("L2", +1, "L"), ("R1", -1, "R"), ("R2", +1, "R"))
@@ -83,14 +83,10 @@ def frames(q, psi, beta, p):
 
 def slew_law(p):
     """The prescribed slewing angle ``psi(t)`` [rad]: ``psi_law`` (deg, an expression in t), else the
-    trapezoidal manoeuvre of ``psi_deg`` starting at ``slew_start``, ramps of ``slew_ramp``, lasting
+    trapezoidal turn of ``psi_deg`` starting at ``slew_start``, ramps of ``slew_ramp``, lasting
     ``slew_time`` [s] (the slewing rate's corners are law breakpoints)."""
-    if p["psi_law"]:
-        expr = sp.sympify(p["psi_law"], locals={"t": t}) * sp.pi / 180
-        return Smooth(expr, t, label=f"psi = {p['psi_law']} deg")
-    t0, r, T = p["slew_start"], p["slew_ramp"], p["slew_time"]
-    a = math.radians(p["psi_deg"]) / (r * (T - r))
-    return Trapezoidal(0.0, [t0, t0 + r, t0 + T - r, t0 + T], [a, 0.0, -a, 0.0])
+    return (angle_law(p, "psi_law", "crane3d", "slewing angle", "30*t")
+            or Turn(math.radians(p["psi_deg"]), p["slew_start"], p["slew_ramp"], p["slew_time"]))
 
 
 _SPATIAL_INFO = {
@@ -179,15 +175,7 @@ class Crane3D(Case):
         if p["slew_time"] < 2 * p["slew_ramp"]:
             raise InputError(f"crane3d: slew_time={p['slew_time']:g} s must be at least twice "
                              f"slew_ramp={p['slew_ramp']:g} s")
-        if p["psi_law"]:
-            try:
-                expr = sp.sympify(p["psi_law"], locals={"t": t})
-            except (sp.SympifyError, SyntaxError, TypeError):
-                raise InputError(f"crane3d: psi_law={p['psi_law']!r} is not a sympy expression in t "
-                                 f"(slewing angle in deg, e.g. '0' or '30*t')") from None
-            if expr.free_symbols - {t}:
-                raise InputError(f"crane3d: psi_law={p['psi_law']!r} may only use the time t, "
-                                 f"not {sorted(map(str, expr.free_symbols - {t}))}")
+        angle_law(p, "psi_law", "crane3d", "slewing angle", "30*t")
         if abs(p["delta0_deg"]) >= 80:
             raise InputError(f"crane3d: delta0_deg={p['delta0_deg']:g} deg: the cord angles are "
                              f"singular at delta = +-90 deg; start with |delta0| < 80 deg")

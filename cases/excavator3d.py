@@ -33,12 +33,13 @@ import sympy as sp
 
 from harness.case import Case, InputError, SweepDefaults, register_case
 from harness.damping import DampingSpec
-from harness.laws import Constant, Smooth, Trapezoidal
-from harness.model import Ejection, Model, t
+from harness.laws import Constant, Turn
+from harness.model import Ejection, Model
 from harness.spatial import GROUND, Frame, rot_x, rot_y, rot_z
 
 from . import excavator as planar
-from .excavator import (A_HINGE, BETA0, ETA0, GAMMA0, H1, J5_EMPTY, L_AB, L_BC, M5_EMPTY, PAD_A,
+from .crane import angle_law
+from .excavator import (A_HINGE, ETA0, GAMMA0, H1, J5_EMPTY, L_AB, L_BC, M5_EMPTY, PAD_A,
                         R2, R_GYR_LOAD, S3, S4, S5, Excavator, boom_law, load_law)
 
 #: central moments [kg m^2] of bodies 1-4 about their (x, y, z) axes; x: the planar case's J
@@ -54,14 +55,11 @@ PADS = (("rear_left", -1, -1), ("rear_right", +1, -1), ("front_left", -1, +1),
 
 def swing_law(p):
     """The prescribed swing angle ``psi(t)`` [rad]: ``swing_law`` (deg, an expression in t), else
-    the trapezoidal swing of ``swing_deg`` starting at ``swing_start``, ramps of ``swing_ramp``,
+    the trapezoidal turn of ``swing_deg`` starting at ``swing_start``, ramps of ``swing_ramp``,
     lasting ``swing_time`` [s] (the rate's corners are law breakpoints)."""
-    if p["swing_law"]:
-        expr = sp.sympify(p["swing_law"], locals={"t": t}) * sp.pi / 180
-        return Smooth(expr, t, label=f"psi = {p['swing_law']} deg")
-    t0, r, T = p["swing_start"], p["swing_ramp"], p["swing_time"]
-    a = math.radians(p["swing_deg"]) / (r * (T - r))
-    return Trapezoidal(0.0, [t0, t0 + r, t0 + T - r, t0 + T], [a, 0.0, -a, 0.0])
+    return (angle_law(p, "swing_law", "excavator3d", "swing angle", "20*t")
+            or Turn(math.radians(p["swing_deg"]), p["swing_start"], p["swing_ramp"],
+                    p["swing_time"]))
 
 
 def frames(q, psi, beta, gamma, eta):
@@ -149,15 +147,7 @@ class Excavator3D(Case):
         if p["swing_time"] < 2 * p["swing_ramp"]:
             raise InputError(f"excavator3d: swing_time={p['swing_time']:g} s must be at least "
                              f"twice swing_ramp={p['swing_ramp']:g} s")
-        if p["swing_law"]:
-            try:
-                expr = sp.sympify(p["swing_law"], locals={"t": t})
-            except (sp.SympifyError, SyntaxError, TypeError):
-                raise InputError(f"excavator3d: swing_law={p['swing_law']!r} is not a sympy "
-                                 f"expression in t (swing angle in deg, e.g. '0' or '20*t')") from None
-            if expr.free_symbols - {t}:
-                raise InputError(f"excavator3d: swing_law={p['swing_law']!r} may only use the time "
-                                 f"t, not {sorted(map(str, expr.free_symbols - {t}))}")
+        angle_law(p, "swing_law", "excavator3d", "swing angle", "20*t")
 
     @staticmethod
     def discharge_law(p):

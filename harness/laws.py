@@ -233,6 +233,19 @@ def Trapezoidal(x0: float, times: Sequence[float], accels: Sequence[float], v0: 
                                ", ".join(f"{s:g}" for s in times))
 
 
+def Turn(angle: float, start: float, ramp: float, duration: float) -> PiecewisePolynomial:
+    """A turn by ``angle`` from 0 with a trapezoidal rate: ``x'' = a`` on ``[start, start + ramp)``,
+    0 until ``start + duration - ramp``, ``-a`` until ``start + duration``, then at rest at
+    ``angle``; ``a = angle / (ramp (duration - ramp))`` (units of ``angle`` per s^2).  The four
+    corners are breakpoints.  Needs ``0 < ramp <= duration / 2``."""
+    if not 0 < ramp <= duration / 2:
+        raise ValueError(f"a turn needs 0 < ramp <= duration / 2, got ramp={ramp:g}, "
+                         f"duration={duration:g}")
+    a = angle / (ramp * (duration - ramp))
+    return Trapezoidal(0.0, [start, start + ramp, start + duration - ramp, start + duration],
+                       [a, 0.0, -a, 0.0])
+
+
 class Smooth(TimeLaw):
     """A smooth law from a sympy expression in ``t`` (no breakpoints), e.g. ``a*sin(Omega*t)``."""
 
