@@ -126,12 +126,13 @@ class Excavator3D(Case):
                 ["P_rear_right", "undercarriage", "P_front_left"]],
         # orders and damping through the swing's first ramp and coast (split at its corners),
         # then the whole of B plain: its on-grid breakpoints and the lift-offs
-        # (explicit solvers only: the implicit ones' Jacobians of this model take minutes to
-        # generate cold; `sweep excavator3d` runs them)
+        # (explicit solvers only, the reference not cross-checked by LSODA: the Jacobians that
+        # the implicit solvers need take 4 minutes per example to generate cold on this model;
+        # `sweep excavator3d` runs them all)
         sweeps=[dict(params={"example": "A", "t_end": 2.5}, breakpoint_aware=True,
-                     solvers=("rk4", "DOP853")),
+                     solvers=("rk4", "DOP853"), check=False),
                 dict(params={"example": "B"}, solvers=("rk4", "DOP853"), hs=(0.01, 0.005, 0.0025),
-                     tols=(1e-8, 1e-10), show=("convergence",))],
+                     tols=(1e-8, 1e-10), show=("convergence",), check=False)],
         zoom=dict(params={"example": "B"}, h=0.005, window=(0.3, 5.7), aware=True,
                   what="excavator3d B: the swing's corners 0.5, 1.5, 4.5, 5.5 s among the boom's "
                        "and the discharge's breakpoints"),

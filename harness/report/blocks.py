@@ -197,7 +197,7 @@ def _pool_run(spec: RunSpec):
     """A run in a worker of the report's pool (Jacobians generated before the clock starts)."""
     from ..sweep import warm_case
 
-    warm_case(spec.case, spec.param_dict or None)
+    warm_case(spec.case, spec.param_dict or None, spec.solver)
     return spec.run()
 
 

@@ -416,7 +416,7 @@ def sweep_inputs(ctx, case: str, plan: dict) -> dict:
         tols = _thin(tols, 2)
     hs, tols = sorted(hs, reverse=True), sorted(tols, reverse=True)
     kw = {}
-    if ctx.quick and "check" in inspect.signature(mod.sweep).parameters:
+    if (ctx.quick or plan.get("check") is False) and "check" in inspect.signature(mod.sweep).parameters:
         kw["check"] = False            # quick: the reference is not cross-checked by a 2nd solver
     for opt in ("breakpoint_aware", "land_on_events"):   # a plan's landed / split sweep
         if plan.get(opt):
@@ -460,11 +460,14 @@ def _one_sweep(cc, mod, plan, suffix):
            + (f" --tols {','.join(f'{t:g}' for t in tols)}" if tols else "")
            + "".join(f" --set {k}={v}" for k, v in params.items())
            + "".join(f" --{opt.replace('_', '-')}" for opt in ("breakpoint_aware", "land_on_events")
-                     if plan.get(opt)))
+                     if plan.get(opt))
+           + (" --no-check" if plan.get("check") is False else ""))
     show = plan.get("show", ("convergence", "damping", "work-precision"))
     tag = f" ({params_text(params)})" if params else ""
     quick = (" Quick report: fewer step sizes and tolerances, the reference not cross-checked by "
-             "the sweep's second tight solver." if cc.ctx.quick else "")
+             "the sweep's second tight solver." if cc.ctx.quick else
+             " The reference is not cross-checked by the sweep's second tight solver (the plan's "
+             "check=False)." if plan.get("check") is False else "")
     blocks = list(notes)
     if "convergence" in show:
         conv = tab[[c for c in CONV_COLS if c in tab.columns]].reset_index(drop=True)

@@ -39,7 +39,7 @@ def run_task(task: Task) -> dict:
 
 def run_of_task(task: Task):
     """The :class:`harness.simulate.Run` of a sweep task (exceptions propagate)."""
-    warm_case(task.run.case, task.run.param_dict)
+    warm_case(task.run.case, task.run.param_dict, task.run.solver)
     return task.run.run()
 
 
@@ -72,15 +72,27 @@ def task_result(task: Task, r) -> dict:
 _WARMED: set = set()
 
 
-def warm_case(case: str, params) -> None:
-    """Once per process and problem: the lazily generated Jacobians (see :func:`warm_jacobians`), so that a
-    worker not forked from a warmed parent does not count code generation in a run's ``wall_s``."""
+def _implicit(solver: str) -> bool:
+    """True if the solver named by the spec ``solver`` uses the Jacobians (or is unknown here)."""
+    from solvers import load_all, registry
+
+    load_all()
+    cls = registry.get(str(solver).split(":")[0])
+    return True if cls is None else bool(getattr(cls, "implicit", True))
+
+
+def warm_case(case: str, params, solver: str) -> None:
+    """Once per process and problem, for a run of ``solver`` that needs them: the lazily generated
+    Jacobians (see :func:`warm_jacobians`), so that a worker not forked from a warmed parent does
+    not count code generation in a run's ``wall_s``."""
+    if not _implicit(solver):
+        return
     case_obj = get_case(case)
     setup = case_obj.setup(params)
     key = id(setup.problem)
     if key not in _WARMED:
         _WARMED.add(key)
-        warm_jacobians(setup, [True])
+        _generate_jacobians(setup)
 
 
 def _expected_cost(task) -> float:
@@ -178,15 +190,21 @@ def _on_grid(t, h):
     return np.abs(r - np.round(r)) < SAME_TIME * np.maximum(1.0, r)
 
 
-def warm_jacobians(setup, objs):
-    """Generate the lazily compiled Jacobians in this process when a solver needs them, so that the
-    forked workers inherit them (and no run's ``wall_s`` contains code generation)."""
-    if objs:  # the reference's check solver (Radau) uses them too
-        n = setup.problem.n
-        try:
-            setup.problem.second_order_jacobians(0.0, setup.q0, setup.qd0, np.zeros(n))
-        except Exception:  # noqa: BLE001  (a problem without them: the runs will say so)
-            pass
+def warm_jacobians(setup, objs, check: bool = True):
+    """Generate the lazily compiled Jacobians in this process when a solver needs them (an implicit
+    one, or the reference's check solver, LSODA, when ``check``), so that the forked workers
+    inherit them (and no run's ``wall_s`` contains code generation).  Explicit solvers alone do not
+    need them: on a large spatial model they take minutes to generate cold (excavator3d: 235 s)."""
+    if any(o.implicit for o in objs) or check:
+        _generate_jacobians(setup)
+
+
+def _generate_jacobians(setup):
+    n = setup.problem.n
+    try:
+        setup.problem.second_order_jacobians(0.0, setup.q0, setup.qd0, np.zeros(n))
+    except Exception:  # noqa: BLE001  (a problem without them: the runs will say so)
+        pass
 
 
 def task_cost(task: Task, setup=None) -> float:
@@ -198,5 +216,5 @@ def task_cost(task: Task, setup=None) -> float:
 
 def tight_task(case: str, spec: str, params, t_end: float, dt: float):
     """A reference's tight run in a worker (by case name): the :class:`harness.simulate.Run`."""
-    warm_case(case, params)
+    warm_case(case, params, spec)
     return tight_run(get_case(case), spec, params, t_end, dt)

@@ -187,7 +187,7 @@ def plan_sweep(case, solvers=None, hs=None, params: dict | None = None, tols=Non
     params = {**dflt.params, **(params or {})}
     p = case_obj.resolve(params)
     setup = case_obj.setup(params)  # compiles the model once, before any worker is forked
-    warm_jacobians(setup, objs)
+    warm_jacobians(setup, objs, check)
     t_end = setup.t_end
     fixed = [o for o in objs if not o.adaptive]
     adaptive = [o for o in objs if o.adaptive]
