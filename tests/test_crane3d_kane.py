@@ -131,22 +131,23 @@ def test_trajectories_equal_kane(case, params, t_end, tol):
     assert dq < tol
     assert len(switches) - (status != "ok") == len(r.events)
     for s, e in zip(switches, r.events):
-        assert abs(s[0] - e["t"]) < 1e-9 and s[1] == e["contact"].replace("pad_", "").replace("_z", "")
+        assert abs(s[0] - e["t"]) < 1e-9 and s[1] == e["contact"]
     if r.status == "tipped":
         assert status == "tip_over_R" and switches[-1][0] == pytest.approx(r.t_stop, abs=1e-9)
 
 
 @pytest.mark.slow
 def test_check_judges_the_kane_export(tmp_path):
-    """``harness check`` of the Kane model's CSV (excavator B, 1 ms): exit 0; judged against the
-    case with a 5 % heavier load in the bucket it exits 1."""
+    """``harness check`` of the Kane model's CSV (excavator B, 1 ms) at ``--max-delta-E 1e-8``:
+    exit 0 (measured delta_E 1.3e-13); judged against the case with 5 % more load in the bucket
+    it exits 1 (measured 1.0e-2)."""
     out = tmp_path / "kane.csv"
     subprocess.run([sys.executable, str(HERE / "crane3d_kane.py"), "excavator3d", "--set",
-                    "example=B", "--out", str(out)], check=True)
-    ok = subprocess.run([sys.executable, "-m", "harness", "check", str(out), "--case",
-                         "excavator3d", "--set", "example=B"], capture_output=True, text=True)
+                    "example=B", "--out", str(out)], check=True, cwd=tmp_path)
+    check = [sys.executable, "-m", "harness", "check", str(out), "--case", "excavator3d",
+             "--set", "example=B", "--max-delta-E", "1e-8", "--out", str(tmp_path / "checks")]
+    ok = subprocess.run(check, capture_output=True, text=True, cwd=tmp_path)
     assert ok.returncode == 0, ok.stdout + ok.stderr
-    bad = subprocess.run([sys.executable, "-m", "harness", "check", str(out), "--case",
-                          "excavator3d", "--set", "example=B", "--set", "mL=1470"],
-                         capture_output=True, text=True)
+    bad = subprocess.run(check + ["--set", "mL=1470"], capture_output=True, text=True,
+                         cwd=tmp_path)
     assert bad.returncode == 1, bad.stdout + bad.stderr
