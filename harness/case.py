@@ -397,6 +397,7 @@ def get_case(spec) -> Case:
     * ``path/to/file.py:ClassName``, a file anywhere (relative to the working directory), imported
       by path;
     * ``package.module:ClassName``, an importable module;
+    * ``path/to/model.xml`` (or ``.urdf``, ``.mjcf``): a MuJoCo model file (:mod:`harness.engines.mjcf`);
     * a :class:`Case` instance, or a Case subclass (instantiated without arguments).
 
     The same spec gives the same instance within a process.  Anything else is :class:`InputError`
@@ -412,6 +413,14 @@ def get_case(spec) -> Case:
     _load()
     if spec in _registry:
         return _registry[spec]
+    from .engines.mjcf import is_model_file, model_file_case
+
+    if is_model_file(spec):   # an MJCF / URDF file, compiled by MuJoCo (harness.engines.mjcf)
+        key = str(Path(spec).expanduser().resolve())
+        if key not in _registry:
+            _registry[key] = model_file_case(spec)
+            _origin[key] = f"file {spec}"
+        return _registry[key]
     if ":" in spec:
         target, _, cls_name = spec.rpartition(":")
         if not cls_name.isidentifier() or not target:

@@ -1,0 +1,243 @@
+"""An MJCF or URDF file as a case: the model MuJoCo compiles from it, as a spatial harness Model.
+
+``model_file_case(path)`` reads the file with MuJoCo's own compiler (``mujoco.MjModel.from_xml_path``
+reads MJCF and URDF) and describes the compiled model to the generator:
+
+* the body tree: each body's frame from its parent's by ``body_pos`` and ``body_quat``, then its
+  joints in order, as MuJoCo's ``mj_kinematics`` applies them: a hinge turns the frame about the
+  anchor ``jnt_pos`` and the axis ``jnt_axis`` (body axes) by ``q - qpos0``, a slide moves it along
+  ``jnt_axis`` by ``q - qpos0``;
+* each body with mass: its mass centre ``body_ipos``, its inertia tensor in body axes
+  ``R(body_iquat) diag(body_inertia) R(body_iquat)^T`` (a ``fullinertia`` of the file), its mass;
+* per joint: ``stiffness`` as a spring on ``q - qpos_spring`` (``springref``), ``damping`` as a
+  viscous damper on ``q``, ``armature`` as the rotor term ``1/2 a q'^2`` of ``T`` (a body
+  ``armature_<joint>`` without geometry that moves with ``q`` alone);
+* gravity ``opt.gravity``, which must point along ``-z``.
+
+The coordinates are the joints, named after them (``joint<k>`` if unnamed), in ``qpos`` order; hinge
+angles in rad, slides in m.  The initial state is the first keyframe (``qpos``, ``qvel``), else
+``qpos0`` at rest; every joint's initial value is a parameter (``--set NAME=VALUE``), and
+``NAME_dot`` its rate.  What the harness's equations do not represent is refused before any work
+with one line naming it: ball and free joints, actuators, tendons, equality constraints, joint
+limits, friction loss, contacts that are enabled, fluid forces, plugins, gravity compensation,
+polynomial stiffness or damping.
+"""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import sympy as sp
+
+from ..case import Case
+from ..errors import InputError
+from ..model import Model
+from ..spatial import Frame, rot_axis
+
+#: file endings taken as MuJoCo model files where a case is named
+SUFFIXES = (".xml", ".mjcf", ".urdf")
+#: mjtJoint
+FREE, BALL, SLIDE, HINGE = 0, 1, 2, 3
+
+
+def _mujoco():
+    try:
+        import mujoco
+    except ModuleNotFoundError:
+        raise InputError("an MJCF/URDF case needs MuJoCo: pip install mujoco (the harness's test "
+                         "extra installs it)") from None
+    return mujoco
+
+
+def quat_matrix(q) -> sp.ImmutableMatrix:
+    """The rotation matrix of the unit quaternion ``(w, x, y, z)`` (MuJoCo's order), as numbers."""
+    w, x, y, z = (float(c) for c in q)
+    R = [[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+         [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+         [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]]
+    return sp.ImmutableMatrix([[_num(c) for c in row] for row in R])
+
+
+def _num(v: float):
+    """A float as a sympy number; exact zeros and ones stay exact (shorter expressions)."""
+    v = float(v)
+    if v == 0.0:
+        return sp.S.Zero
+    if v == 1.0:
+        return sp.S.One
+    if v == -1.0:
+        return -sp.S.One
+    return sp.Float(v)
+
+
+def _vec(v):
+    return tuple(_num(c) for c in v)
+
+
+def _name(mujoco, m, kind, k, default):
+    nm = mujoco.mj_id2name(m, kind, k) or default
+    return re.sub(r"\W", "_", nm)
+
+
+def refusals(mujoco, m) -> list[str]:
+    """What the compiled model ``m`` has that the harness's equations do not represent."""
+    out = []
+    names = lambda kind, ids: ", ".join(_name(mujoco, m, kind, k, f"#{k}") for k in ids)  # noqa: E731
+    J = mujoco.mjtObj.mjOBJ_JOINT
+    for typ, what in ((FREE, "free joints"), (BALL, "ball joints")):
+        ids = [k for k in range(m.njnt) if m.jnt_type[k] == typ]
+        if ids:
+            out.append(f"{what} ({names(J, ids)}): only hinge and slide joints are represented")
+    for count, what in ((m.nu, "actuators"), (m.ntendon, "tendons"), (m.neq, "equality constraints"),
+                        (getattr(m, "nplugin", 0), "plugins")):
+        if count:
+            out.append(f"{count} {what}")
+    lim = [k for k in range(m.njnt) if m.jnt_limited[k]]
+    if lim:
+        out.append(f"joint limits ({names(J, lim)})")
+    fl = [int(m.dof_jntid[k]) for k in range(m.nv) if m.dof_frictionloss[k] > 0]
+    if fl:
+        out.append(f"friction loss ({names(J, fl)})")
+    for field, what in (("dof_dampingpoly", "polynomial damping"),
+                        ("jnt_stiffnesspoly", "polynomial stiffness")):
+        arr = getattr(m, field, None)
+        if arr is not None and np.any(np.asarray(arr) != 0):
+            out.append(what)
+    if np.any(np.asarray(m.body_gravcomp) != 0):
+        out.append("gravity compensation (gravcomp)")
+    if m.opt.density > 0 or m.opt.viscosity > 0:
+        out.append(f"fluid forces (density {m.opt.density:g}, viscosity {m.opt.viscosity:g})")
+    contact_on = not (m.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_CONTACT))
+    colliding = [g for g in range(m.ngeom) if m.geom_contype[g] or m.geom_conaffinity[g]]
+    if contact_on and len({int(m.geom_bodyid[g]) for g in colliding}) > 1:
+        out.append("enabled contacts (set contype=0 conaffinity=0 on the geoms, or "
+                   "<option><flag contact=\"disable\"/></option>)")
+    gx, gy, gz = (float(c) for c in m.opt.gravity)
+    if gx != 0 or gy != 0 or gz > 0:
+        out.append(f"gravity {m.opt.gravity.tolist()} not along -z")
+    return out
+
+
+def compile_file(path: str):
+    """``(mujoco, mjModel)`` of the file, or InputError with MuJoCo's first line."""
+    mujoco = _mujoco()
+    p = Path(path).expanduser()
+    if not p.is_file():
+        raise InputError(f"no file {path} (relative to {Path.cwd()})")
+    try:
+        m = mujoco.MjModel.from_xml_path(str(p))
+    except Exception as exc:  # noqa: BLE001  (MuJoCo raises ValueError with the compiler's text)
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise InputError(f"{path}: MuJoCo cannot compile it: {first}") from None
+    bad = refusals(mujoco, m)
+    if bad:
+        raise InputError(f"{path}: the harness cannot represent {'; '.join(bad)}")
+    return mujoco, m
+
+
+class ModelFileCase(Case):
+    """A case over an MJCF/URDF file (see the module docstring).  Subclass it to give laws to
+    masses and inertias (:meth:`body_mass`, :meth:`body_inertia`, docs/engines.md)."""
+
+    h = 1e-3
+    t_end = 2.0
+
+    def __init__(self, path: str):
+        self.path = str(path)
+        mujoco, m = compile_file(self.path)
+        self.mj = m
+        J = mujoco.mjtObj.mjOBJ_JOINT
+        B = mujoco.mjtObj.mjOBJ_BODY
+        self.joint_names = [_name(mujoco, m, J, k, f"joint{k}") for k in range(m.njnt)]
+        self.body_names = [_name(mujoco, m, B, k, f"body{k}") for k in range(m.nbody)]
+        if len(set(self.joint_names)) != len(self.joint_names):
+            raise InputError(f"{path}: two joints have the same name; name each joint")
+        self.name = Path(path).stem
+        self.description = f"MuJoCo model {Path(path).name}: {m.nbody - 1} bodies, {m.njnt} joints"
+        q0, v0 = (np.array(m.key_qpos[0]), np.array(m.key_qvel[0])) if m.nkey else \
+            (np.array(m.qpos0), np.zeros(m.nv))
+        self.params = {"t_end": self.t_end}
+        self.param_info = {"t_end": ("s", "end time of the run")}
+        for k, nm in enumerate(self.joint_names):
+            unit = "rad" if m.jnt_type[k] == HINGE else "m"
+            self.params[nm] = float(q0[m.jnt_qposadr[k]])
+            self.params[nm + "_dot"] = float(v0[m.jnt_dofadr[k]])
+            self.param_info[nm] = (unit, f"initial value of joint {nm}")
+            self.param_info[nm + "_dot"] = (unit + "/s", f"initial rate of joint {nm}")
+        self.state_params = tuple(self.params)
+
+    # -- the parts a subclass may make time-dependent -------------------------------------------
+    def body_mass(self, k: int, p: dict):
+        """Mass [kg] of body ``k`` (a number, or a TimeLaw for variable mass)."""
+        return float(self.mj.body_mass[k])
+
+    def body_inertia(self, k: int, p: dict):
+        """Inertia tensor [kg m^2] of body ``k`` about its mass centre in body axes (3x3: numbers,
+        or TimeLaws for a time-varying tensor)."""
+        Ri = np.array(quat_matrix(self.mj.body_iquat[k]).tolist(), float)
+        return Ri @ np.diag(self.mj.body_inertia[k]) @ Ri.T
+
+    # -- the model --------------------------------------------------------------------------------
+    def build_model(self, p):
+        m = self.mj
+        model = Model(self.name, g=-float(m.opt.gravity[2]))
+        q = model.coordinates(" ".join(self.joint_names))
+        frames = {0: Frame()}
+        for b in range(1, m.nbody):
+            f = frames[int(m.body_parentid[b])].frame(quat_matrix(m.body_quat[b]), _vec(m.body_pos[b]))
+            for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b]):
+                dq = q[j] - _num(m.qpos0[m.jnt_qposadr[j]])
+                axis = _vec(m.jnt_axis[j])
+                if m.jnt_type[j] == HINGE:
+                    anchor = f.point(_vec(m.jnt_pos[j]))
+                    R = sp.ImmutableMatrix(f.R * rot_axis(axis, dq))
+                    off = Frame(R).vector(_vec(m.jnt_pos[j]))
+                    f = Frame(R, tuple(a - o for a, o in zip(anchor, off)))
+                else:
+                    f = Frame(f.R, f.point(tuple(c * dq for c in axis)))
+            frames[b] = f
+            mass = self.body_mass(b, p)
+            if not (isinstance(mass, (int, float)) and mass == 0):
+                inertia = self.body_inertia(b, p)
+                model.add_body(self.body_names[b], mass, f.point(_vec(m.body_ipos[b])),
+                               inertia=_tensor(inertia), rotation=f.R)
+        for j, nm in enumerate(self.joint_names):
+            d, a = float(m.dof_damping[m.jnt_dofadr[j]]), float(m.dof_armature[m.jnt_dofadr[j]])
+            k = float(m.jnt_stiffness[j])
+            if k:
+                model.add_spring(f"stiffness_{nm}", q[j] - _num(m.qpos_spring[m.jnt_qposadr[j]]), k)
+            if d:
+                model.add_damper(f"damping_{nm}", q[j], d)
+            if a:
+                # T += 1/2 a q'^2: a point "mass" a moving along x by q (no height: no weight)
+                model.add_body(f"armature_{nm}", a, (q[j], 0, 0))
+        return model
+
+    def initial_state(self, problem, p):
+        return ([p[nm] for nm in self.joint_names], [p[nm + "_dot"] for nm in self.joint_names])
+
+    def default_t_end(self, p):
+        return float(p["t_end"])
+
+
+def _tensor(inertia):
+    """A 3x3 tensor of numbers or laws as the model takes it (symmetrised numbers)."""
+    arr = np.asarray(inertia, dtype=object)
+    if arr.shape != (3, 3):
+        raise InputError(f"a body's inertia must be 3x3, got shape {arr.shape}")
+    if all(isinstance(c, (int, float, np.floating)) for c in arr.ravel()):
+        a = np.asarray(arr, float)
+        a = 0.5 * (a + a.T)
+        return sp.ImmutableMatrix([[_num(c) for c in row] for row in a])
+    return inertia
+
+
+def is_model_file(spec: str) -> bool:
+    return isinstance(spec, str) and spec.lower().endswith(SUFFIXES)
+
+
+def model_file_case(path: str) -> ModelFileCase:
+    return ModelFileCase(path)
+
+

@@ -1,0 +1,111 @@
+"""MJCF files as cases and MuJoCo runs judged by the oracle (``harness.engines``).
+
+The independent reference is MuJoCo itself: its compiler reads the file, its own RK4 integrates
+it.  ``tests/data/chain.xml``: a spatial hinge/slide/hinge chain with oblique axes, offset mass
+centres, full inertia tensors, damping, stiffness with a spring reference, armature, a keyframe.
+"""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from harness.engines.mujoco_run import mujoco_trajectory, write_csv
+from harness.simulate import run
+
+CHAIN = str(Path(__file__).parent / "data" / "chain.xml")
+
+
+def _harness(path=CHAIN, **kw):
+    return run(path, "DOP853:rtol=1e-13:atol=1e-13", output_dt=0.01, **kw)
+
+
+def _max_dq(r, mj, h):
+    idx = np.round(r.t / h).astype(int)
+    return max(np.max(np.abs(mj[n][idx] - r.q[:, i])) for i, n in enumerate(r.names))
+
+
+def test_harness_run_equals_mujoco_rk4():
+    """``harness run chain.xml`` (DOP853, rtol 1e-13) against MuJoCo's own RK4: q to 1e-7 at
+    h = 1e-4 (measured 2.1e-13; 1.2e-11 at h = 1e-3, RK4's h^4)."""
+    r = _harness()
+    assert r.names == ["swing", "slide", "tilt"] and r.status == "ok"
+    assert _max_dq(r, mujoco_trajectory(CHAIN, "RK4", 1e-4, 2.0), 1e-4) < 1e-7
+
+
+def _heavier(tmp_path, factor=1.05):
+    text = Path(CHAIN).read_text().replace('mass="2.0"', f'mass="{2.0 * factor:g}"')
+    p = tmp_path / "chain_heavier.xml"
+    p.write_text(text)
+    return str(p)
+
+
+def test_twin_a_heavier_link_moves_otherwise(tmp_path):
+    """Seeded: the file with link1 5 % heavier, run by the harness, is 1e-3 away from MuJoCo's
+    run of the original (the comparison above can fail)."""
+    r = _harness(_heavier(tmp_path))
+    assert _max_dq(r, mujoco_trajectory(CHAIN, "RK4", 1e-4, 2.0), 1e-4) > 1e-3
+
+
+def _check(csv, case, tmp_path, *extra):
+    return subprocess.run([sys.executable, "-m", "harness", "check", str(csv), "--case", case,
+                           "--out", str(tmp_path / "checks"), *extra], capture_output=True,
+                          text=True, cwd=tmp_path)
+
+
+def _delta_E(out: str) -> float:
+    return float(out.split("delta_E=")[1].split()[0])
+
+
+def test_check_of_mujoco_rk4_falls_at_order_4(tmp_path):
+    """``harness check`` of MuJoCo's RK4 exports at h = 4, 2, 1 ms: delta_E falls at order 4
+    (measured 1.97e-10, 1.27e-11, 8.0e-13: 3.96, 3.98); against the file with link1 5 % heavier
+    the finest export exits 1 at --max-delta-E 1e-8 (and 0 against the right file)."""
+    dE = []
+    for h in (4e-3, 2e-3, 1e-3):
+        csv = tmp_path / f"mj_{h:g}.csv"
+        write_csv(mujoco_trajectory(CHAIN, "RK4", h, 2.0), str(csv))
+        res = _check(csv, CHAIN, tmp_path, "--max-delta-E", "1e-8")
+        assert res.returncode == 0, res.stdout + res.stderr
+        dE.append(_delta_E(res.stdout))
+    orders = np.log2(np.array(dE[:-1]) / np.array(dE[1:]))
+    assert np.all(np.abs(orders - 4) < 0.3), (dE, orders)
+    bad = _check(csv, _heavier(tmp_path), tmp_path, "--max-delta-E", "1e-8")
+    assert bad.returncode == 1, bad.stdout + bad.stderr
+    assert _delta_E(bad.stdout) > 1e-4
+
+
+@pytest.mark.parametrize("text,says", [
+    ("<mujoco><worldbody><body><joint type='hinge'/><geom size='.1'/></body></worldbod></mujoco>",
+     "MuJoCo cannot compile it"),
+    ("<mujoco><worldbody><body name='b'><joint name='j' type='hinge'/><geom size='.1' "
+     "contype='0' conaffinity='0'/></body></worldbody><actuator><motor joint='j'/></actuator>"
+     "</mujoco>", "1 actuators"),
+    ("<mujoco><worldbody><body name='b'><joint name='ball' type='ball'/><geom size='.1'/></body>"
+     "</worldbody></mujoco>", "ball joints (ball)"),
+    ("<mujoco><worldbody><body name='b'><joint name='j' type='hinge' range='-1 1' limited='true'/>"
+     "<geom size='.1'/></body></worldbody></mujoco>", "joint limits (j)"),
+])
+def test_bad_files_exit_2_with_one_line(tmp_path, text, says):
+    """A malformed file, an actuator, a ball joint, a joint limit: exit 2, one line naming it,
+    nothing written."""
+    f = tmp_path / "bad.xml"
+    f.write_text(text)
+    res = subprocess.run([sys.executable, "-m", "harness", "run", str(f), "--out",
+                          str(tmp_path / "out")], capture_output=True, text=True, cwd=tmp_path)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and says in lines[0], res.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_set_overrides_a_joint_and_the_keyframe_is_the_start():
+    """The first keyframe is the initial state; ``--set tilt=0.2`` overrides one joint's value."""
+    r = run(CHAIN, "rk4", h=1e-3, t_end=0.01)
+    np.testing.assert_allclose(r.q[0], [0.4, 0.1, -0.6])
+    np.testing.assert_allclose(r.qd[0], [0.5, -0.2, 1.0])
+    r2 = run(CHAIN, "rk4", h=1e-3, t_end=0.01, params={"tilt": 0.2})
+    assert r2.q[0, 2] == 0.2
