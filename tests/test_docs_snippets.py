@@ -1,6 +1,6 @@
 """The examples of the user docs are executed, so that the docs cannot go stale.
 
-A fenced block in ``docs/extending.md`` or ``docs/method.md`` is taken when the line before it is a
+A fenced block in ``docs/extending.md``, ``docs/method.md`` or ``docs/engines.md`` is taken when the line before it is a
 marker comment:
 
 * ``<!-- file: NAME -->``: the block is written to ``NAME`` in a fresh working directory (a model
@@ -32,7 +32,7 @@ import pytest
 import shown_numbers
 
 ROOT = Path(__file__).resolve().parents[1]
-PAGES = ("docs/extending.md", "docs/method.md")
+PAGES = ("docs/extending.md", "docs/method.md", "docs/engines.md")
 _MARK = re.compile(r"<!--\s*(file:\s*(?P<file>\S+)|(?P<run>run))\s*-->")
 _FENCE = re.compile(r"^```(\w*)\s*$")
 

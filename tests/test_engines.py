@@ -109,3 +109,26 @@ def test_set_overrides_a_joint_and_the_keyframe_is_the_start():
     np.testing.assert_allclose(r.qd[0], [0.5, -0.2, 1.0])
     r2 = run(CHAIN, "rk4", h=1e-3, t_end=0.01, params={"tilt": 0.2})
     assert r2.q[0, 2] == 0.2
+
+
+def test_mujoco_mass_rewrite_solves_the_comoving_law():
+    """MuJoCo's workaround for variable mass (``body_mass``/``body_inertia`` rewritten before each
+    step, examples/mujoco_variable_mass.py) judged under both laws: it solves ``comoving``, first
+    order in h with the mass of the step's start (delta_E 1.20e-5, 6.0e-6, 3.0e-6 at 4, 2, 1 ms)
+    and second order with the midpoint's (4.9e-8, 1.2e-8, 3.0e-9); under ``paper`` delta_E stays at
+    7.1e-3 whatever the step (the oracle says which equations the engine solves)."""
+    from harness.trajectory_check import check
+
+    sys.path.insert(0, str(Path(__file__).parent.parent / "examples"))
+    import mujoco_variable_mass as vm
+
+    case = vm.DrainingChain()
+    for where, order in (("start", 1), ("mid", 2)):
+        dE = {law: [] for law in ("comoving", "paper")}
+        for h in (4e-3, 2e-3, 1e-3):
+            cols = vm.run_mujoco(h, where)
+            for law in dE:
+                dE[law].append(check(cols, case, params={"mass_flow": law}).delta_E)
+        orders = np.log2(np.array(dE["comoving"][:-1]) / np.array(dE["comoving"][1:]))
+        assert np.all(np.abs(orders - order) < 0.15), (where, dE)
+        assert min(dE["paper"]) > 1e-3 and min(dE["paper"]) > 100 * max(dE["comoving"])

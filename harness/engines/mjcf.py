@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import sympy as sp
 
-from ..case import Case
+from ..case_base import Case
 from ..errors import InputError
 from ..model import Model
 from ..spatial import Frame, rot_axis
@@ -157,15 +157,18 @@ class ModelFileCase(Case):
         self.description = f"MuJoCo model {Path(path).name}: {m.nbody - 1} bodies, {m.njnt} joints"
         q0, v0 = (np.array(m.key_qpos[0]), np.array(m.key_qvel[0])) if m.nkey else \
             (np.array(m.qpos0), np.zeros(m.nv))
-        self.params = {"t_end": self.t_end}
-        self.param_info = {"t_end": ("s", "end time of the run")}
+        self.params = {"t_end": self.t_end, "mass_flow": "paper"}
+        self.param_info = {"t_end": ("s", "end time of the run"),
+                           "mass_flow": ("", "paper | comoving: the law of a body whose mass or "
+                                             "inertia a subclass makes time-dependent")}
+        self.choices = {"mass_flow": ("paper", "comoving")}
         for k, nm in enumerate(self.joint_names):
             unit = "rad" if m.jnt_type[k] == HINGE else "m"
             self.params[nm] = float(q0[m.jnt_qposadr[k]])
             self.params[nm + "_dot"] = float(v0[m.jnt_dofadr[k]])
             self.param_info[nm] = (unit, f"initial value of joint {nm}")
             self.param_info[nm + "_dot"] = (unit + "/s", f"initial rate of joint {nm}")
-        self.state_params = tuple(self.params)
+        self.state_params = tuple(k for k in self.params if k != "mass_flow")
 
     # -- the parts a subclass may make time-dependent -------------------------------------------
     def body_mass(self, k: int, p: dict):
@@ -181,7 +184,7 @@ class ModelFileCase(Case):
     # -- the model --------------------------------------------------------------------------------
     def build_model(self, p):
         m = self.mj
-        model = Model(self.name, g=-float(m.opt.gravity[2]))
+        model = Model(self.name, g=-float(m.opt.gravity[2]), mass_flow=p["mass_flow"])
         q = model.coordinates(" ".join(self.joint_names))
         frames = {0: Frame()}
         for b in range(1, m.nbody):
