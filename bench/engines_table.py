@@ -1,4 +1,4 @@
-"""The tables of docs/engines.md: MuJoCo's integrators on tests/data/chain.xml judged by the
+"""The tables of docs/engines.md: MuJoCo's integrators on examples/chain.xml judged by the
 oracle (delta_E against h, its order), and MuJoCo's variable-mass workaround judged under both
 mass-flow laws (examples/mujoco_variable_mass.py).
 
@@ -17,7 +17,7 @@ sys.path.insert(0, str(ROOT / "examples"))
 from harness.engines.mujoco_run import INTEGRATORS, mujoco_trajectory  # noqa: E402
 from harness.trajectory_check import check  # noqa: E402
 
-CHAIN = str(ROOT / "tests" / "data" / "chain.xml")
+CHAIN = str(ROOT / "examples" / "chain.xml")
 HS = (4e-3, 2e-3, 1e-3, 5e-4)
 
 

@@ -1,4 +1,4 @@
-"""Variable mass on an imported model: the chain of ``tests/data/chain.xml`` whose last link
+"""Variable mass on an imported model: the chain of ``examples/chain.xml`` whose last link
 (``link3``) drains, ``m(t) = m0 (1 - rate t)``, its inertia tensor scaled with it (its mass centre
 stays put).  A small Case over the file (:class:`harness.engines.mjcf.ModelFileCase`): only the
 body's mass and inertia become time laws; the rest is what MuJoCo compiled.
@@ -21,7 +21,7 @@ from harness.engines.mjcf import ModelFileCase
 from harness.engines.mujoco_run import mujoco_trajectory, write_csv
 from harness.laws import Linear
 
-CHAIN = str(Path(__file__).resolve().parent.parent / "tests" / "data" / "chain.xml")
+CHAIN = str(Path(__file__).resolve().parent / "chain.xml")
 BODY = "link3"
 RATE = 0.2      # 1/s: link3 loses 20 % of its mass per second
 

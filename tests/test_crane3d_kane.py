@@ -83,7 +83,8 @@ def test_accelerations_equal_kane(variant):
         assert np.max(np.abs(a_h - a_k)) <= 1e-10 * np.max(np.abs(a_k)), (t, J)
 
 
-@pytest.mark.parametrize("case,key", [("crane3d", "m3"), ("excavator3d", "mL")])
+@pytest.mark.parametrize("case,key", [("crane3d", "m3"),
+                                      pytest.param("excavator3d", "mL", marks=pytest.mark.slow)])
 def test_twin_a_heavier_body_is_seen(case, key):
     """Seeded: the Kane model with the jib (crane) / the bucket's load (excavator) 5 % heavier
     differs from the harness's accelerations by > 1e-4 relative at the same states."""

@@ -1,7 +1,7 @@
 """MJCF files as cases and MuJoCo runs judged by the oracle (``harness.engines``).
 
 The independent reference is MuJoCo itself: its compiler reads the file, its own RK4 integrates
-it.  ``tests/data/chain.xml``: a spatial hinge/slide/hinge chain with oblique axes, offset mass
+it.  ``examples/chain.xml``: a spatial hinge/slide/hinge chain with oblique axes, offset mass
 centres, full inertia tensors, damping, stiffness with a spring reference, armature, a keyframe.
 """
 from __future__ import annotations
@@ -16,7 +16,7 @@ import pytest
 from harness.engines.mujoco_run import mujoco_trajectory, write_csv
 from harness.simulate import run
 
-CHAIN = str(Path(__file__).parent / "data" / "chain.xml")
+CHAIN = str(Path(__file__).resolve().parent.parent / "examples" / "chain.xml")
 
 
 def _harness(path=CHAIN, **kw):

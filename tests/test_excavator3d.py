@@ -27,9 +27,10 @@ def _col(r, name):
 @pytest.mark.parametrize("example", ["A", "B"])
 def test_reduction_to_the_planar_examples(example):
     """swing_law = 0: y, z, phi at the spec's check times t = 0, 1, ..., 6 s equal the planar
-    example's to 1e-7 (m, rad; measured 4.4e-14), x, theta, chi stay below 1e-12."""
-    r3 = run("excavator3d", TIGHT, params={"example": example, "swing_law": "0"}, output_dt=1.0)
-    r2 = run("excavator", TIGHT, params={"example": example}, output_dt=1.0)
+    example's to 1e-7 (m, rad; measured 4.4e-14 at rtol 1e-12, here at 1e-10), x, theta, chi stay
+    below 1e-12."""
+    r3 = run("excavator3d", SWING, params={"example": example, "swing_law": "0"}, output_dt=1.0)
+    r2 = run("excavator", SWING, params={"example": example}, output_dt=1.0)
     at = np.isin(np.round(r2.t, 9), CHECK_TIMES)
     assert at.sum() == 7 and np.array_equal(r3.t, r2.t)
     for k, name in enumerate(("y", "z", "phi")):
