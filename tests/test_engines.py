@@ -84,13 +84,14 @@ def test_check_of_mujoco_rk4_falls_at_order_4(tmp_path):
     ("<mujoco><worldbody><body name='b'><joint name='j' type='hinge'/><geom size='.1' "
      "contype='0' conaffinity='0'/></body></worldbody><actuator><motor joint='j'/></actuator>"
      "</mujoco>", "1 actuators"),
-    ("<mujoco><worldbody><body name='b'><joint name='ball' type='ball'/><geom size='.1'/></body>"
-     "</worldbody></mujoco>", "ball joints (ball)"),
+    ("<mujoco><worldbody><geom type='plane' size='1 1 .1'/><body name='b' pos='0 0 1'>"
+     "<joint name='h' type='hinge'/><geom size='.1'/></body></worldbody></mujoco>",
+     "enabled contacts"),
     ("<mujoco><worldbody><body name='b'><joint name='j' type='hinge' range='-1 1' limited='true'/>"
      "<geom size='.1'/></body></worldbody></mujoco>", "joint limits (j)"),
 ])
 def test_bad_files_exit_2_with_one_line(tmp_path, text, says):
-    """A malformed file, an actuator, a ball joint, a joint limit: exit 2, one line naming it,
+    """A malformed file, an actuator, enabled contacts, a joint limit: exit 2, one line naming it,
     nothing written."""
     f = tmp_path / "bad.xml"
     f.write_text(text)
@@ -132,3 +133,43 @@ def test_mujoco_mass_rewrite_solves_the_comoving_law():
         orders = np.log2(np.array(dE["comoving"][:-1]) / np.array(dE["comoving"][1:]))
         assert np.all(np.abs(orders - order) < 0.15), (where, dE)
         assert min(dE["paper"]) > 1e-3 and min(dE["paper"]) > 100 * max(dE["comoving"])
+
+
+TUMBLER = str(Path(__file__).resolve().parent.parent / "examples" / "tumbler.xml")
+
+
+def test_ball_and_free_joints_equal_mujoco_rk4():
+    """examples/tumbler.xml: a ball-joint pendulum with a hinged flap and a free tumbling body (full
+    tensors, offset centres), each ball/free rotation as three angles: the harness's run against
+    MuJoCo's RK4 at h = 1e-4 to 1e-7 (measured 1.6e-12)."""
+    r = run(TUMBLER, "DOP853:rtol=1e-13:atol=1e-13", output_dt=0.01)
+    assert r.names[:4] == ["pivot_rz", "pivot_ry", "pivot_rx", "hinge"] and r.status == "ok"
+    assert _max_dq(r, mujoco_trajectory(TUMBLER, "RK4", 1e-4, 2.0), 1e-4) < 1e-7
+
+
+def test_check_of_ball_joint_exports_and_a_wrong_rate_conversion(tmp_path, monkeypatch):
+    """``check`` of MuJoCo's RK4 exports of the tumbler: delta_E falls at order 4 (measured 3.9-4.0);
+    seeded: an export that takes a ball's angular velocity (body axes) for the angles' rates is
+    flagged (delta_E > 1e-3)."""
+    from harness.engines import mjcf
+    from harness.trajectory_check import check
+
+    dE = [check(mujoco_trajectory(TUMBLER, "RK4", h, 1.0), TUMBLER).delta_E
+          for h in (4e-3, 2e-3, 1e-3)]
+    orders = np.log2(np.array(dE[:-1]) / np.array(dE[1:]))
+    assert np.all(np.abs(orders - 4) < 0.3), dE
+    monkeypatch.setattr(mjcf, "zyx_rates", lambda angles, w: tuple(float(x) for x in w))
+    assert check(mujoco_trajectory(TUMBLER, "RK4", 1e-3, 1.0), TUMBLER).delta_E > 1e-3
+
+
+def test_ball_joint_near_its_singularity_is_refused(tmp_path):
+    """A keyframe with the ball turned 89 deg about y: exit 2, one line naming the joint."""
+    text = ("<mujoco><option><flag contact='disable'/></option><worldbody><body name='b'>"
+            "<joint name='pivot' type='ball'/><inertial pos='0 0 -1' mass='1' diaginertia='.1 .1 .1'/>"
+            "</body></worldbody><keyframe><key qpos='0.7133 0 0.7009 0'/></keyframe></mujoco>")
+    f = tmp_path / "singular.xml"
+    f.write_text(text)
+    res = subprocess.run([sys.executable, "-m", "harness", "run", str(f)], capture_output=True,
+                         text=True, cwd=tmp_path)
+    assert res.returncode == 2
+    assert len(res.stderr.strip().splitlines()) == 1 and "pivot" in res.stderr, res.stderr

@@ -14,16 +14,21 @@ reads MJCF and URDF) and describes the compiled model to the generator:
   ``armature_<joint>`` without geometry that moves with ``q`` alone);
 * gravity ``opt.gravity``, which must point along ``-z``.
 
-The coordinates are the joints, named after them (``joint<k>`` if unnamed), in ``qpos`` order; hinge
-angles in rad, slides in m.  The initial state is the first keyframe (``qpos``, ``qvel``), else
+The coordinates are the joints', named after them (``joint<k>`` if unnamed), in joint order: a hinge
+``NAME`` [rad], a slide ``NAME`` [m], a ball joint three angles ``NAME_rz, NAME_ry, NAME_rx`` [rad]
+with ``R = rot_z rot_y rot_x`` (its quaternion converted, its angular velocity converted to their
+rates; refused within 2.6 deg of ``NAME_ry = +-90 deg``), a free joint its position
+``NAME_x, NAME_y, NAME_z`` [m] (ground axes) and three angles as a ball's.  The initial state is the first keyframe (``qpos``, ``qvel``), else
 ``qpos0`` at rest; every joint's initial value is a parameter (``--set NAME=VALUE``), and
 ``NAME_dot`` its rate.  What the harness's equations do not represent is refused before any work
-with one line naming it: ball and free joints, actuators, tendons, equality constraints, joint
+with one line naming it: a free joint on a moving body, damping, stiffness or armature on ball and
+free joints, actuators, tendons, equality constraints, joint
 limits, friction loss, contacts that are enabled, fluid forces, plugins, gravity compensation,
 polynomial stiffness or damping.
 """
 from __future__ import annotations
 
+import math
 import re
 from pathlib import Path
 
@@ -33,7 +38,7 @@ import sympy as sp
 from ..case_base import Case
 from ..errors import InputError
 from ..model import Model
-from ..spatial import Frame, rot_axis
+from ..spatial import Frame, rot_axis, rot_x, rot_y, rot_z
 
 #: file endings taken as MuJoCo model files where a case is named
 SUFFIXES = (".xml", ".mjcf", ".urdf")
@@ -71,6 +76,28 @@ def _num(v: float):
     return sp.Float(v)
 
 
+def zyx_angles(R) -> tuple[float, float, float]:
+    """``(a, b, c)`` with ``R = rot_z(a) rot_y(b) rot_x(c)`` (numbers; ``|b| < 90 deg``)."""
+    R = np.asarray(R, float)
+    b = -math.asin(max(-1.0, min(1.0, R[2, 0])))
+    return math.atan2(R[1, 0], R[0, 0]), b, math.atan2(R[2, 1], R[2, 2])
+
+
+def zyx_rates(angles, w) -> tuple[float, float, float]:
+    """``(a', b', c')`` of ``R = rot_z(a) rot_y(b) rot_x(c)`` from the angular velocity ``w`` in the
+    rotated (body) axes, MuJoCo's ``qvel`` of a ball joint:
+    ``w = (c' - a' sin b, b' cos c + a' cos b sin c, -b' sin c + a' cos b cos c)``."""
+    _, b, c = angles
+    wx, wy, wz = (float(x) for x in w)
+    ad = (math.sin(c) * wy + math.cos(c) * wz) / math.cos(b)
+    return ad, math.cos(c) * wy - math.sin(c) * wz, wx + math.sin(b) * ad
+
+
+#: the three angles are refused at the initial state when |cos b| is below this (b within 2.6 deg
+#: of +-90 deg: the rates of a and c are then no longer determined by the angular velocity)
+ZYX_SINGULAR = 0.045
+
+
 def _vec(v):
     return tuple(_num(c) for c in v)
 
@@ -85,10 +112,10 @@ def refusals(mujoco, m) -> list[str]:
     out = []
     names = lambda kind, ids: ", ".join(_name(mujoco, m, kind, k, f"#{k}") for k in ids)  # noqa: E731
     J = mujoco.mjtObj.mjOBJ_JOINT
-    for typ, what in ((FREE, "free joints"), (BALL, "ball joints")):
-        ids = [k for k in range(m.njnt) if m.jnt_type[k] == typ]
-        if ids:
-            out.append(f"{what} ({names(J, ids)}): only hinge and slide joints are represented")
+    free = [k for k in range(m.njnt) if m.jnt_type[k] == FREE and m.body_parentid[m.jnt_bodyid[k]]]
+    if free:
+        out.append(f"free joints on a moving body ({names(J, free)}): only a child of the world "
+                   f"may have one")
     for count, what in ((m.nu, "actuators"), (m.ntendon, "tendons"), (m.neq, "equality constraints"),
                         (getattr(m, "nplugin", 0), "plugins")):
         if count:
@@ -155,20 +182,58 @@ class ModelFileCase(Case):
             raise InputError(f"{path}: two joints have the same name; name each joint")
         self.name = Path(path).stem
         self.description = f"MuJoCo model {Path(path).name}: {m.nbody - 1} bodies, {m.njnt} joints"
-        q0, v0 = (np.array(m.key_qpos[0]), np.array(m.key_qvel[0])) if m.nkey else \
+        qpos, qvel = (np.array(m.key_qpos[0]), np.array(m.key_qvel[0])) if m.nkey else \
             (np.array(m.qpos0), np.zeros(m.nv))
         self.params = {"t_end": self.t_end, "mass_flow": "paper"}
         self.param_info = {"t_end": ("s", "end time of the run"),
                            "mass_flow": ("", "paper | comoving: the law of a body whose mass or "
                                              "inertia a subclass makes time-dependent")}
         self.choices = {"mass_flow": ("paper", "comoving")}
-        for k, nm in enumerate(self.joint_names):
-            unit = "rad" if m.jnt_type[k] == HINGE else "m"
-            self.params[nm] = float(q0[m.jnt_qposadr[k]])
-            self.params[nm + "_dot"] = float(v0[m.jnt_dofadr[k]])
-            self.param_info[nm] = (unit, f"initial value of joint {nm}")
-            self.param_info[nm + "_dot"] = (unit + "/s", f"initial rate of joint {nm}")
+        #: per joint: its coordinates' names, units
+        self.coordinates = []
+        q0, v0 = self.state(qpos, qvel, path)
+        for j, nm in enumerate(self.joint_names):
+            self.coordinates.append(joint_coordinates(int(m.jnt_type[j]), nm))
+        self.names = [c for cs in self.coordinates for c, _ in cs]
+        #: the angles read from a quaternion by atan2 (wrapped to (-pi, pi]; a run unwraps them)
+        self.wrapped = {f"{nm}_r{a}" for j, nm in enumerate(self.joint_names)
+                        if m.jnt_type[j] in (BALL, FREE) for a in "zx"}
+        units = [u for cs in self.coordinates for _, u in cs]
+        for c, u, x, v in zip(self.names, units, q0, v0):
+            self.params[c] = float(x)
+            self.params[c + "_dot"] = float(v)
+            self.param_info[c] = (u, f"initial value of coordinate {c}")
+            self.param_info[c + "_dot"] = (u + "/s", f"initial rate of coordinate {c}")
         self.state_params = tuple(k for k in self.params if k != "mass_flow")
+
+    def state(self, qpos, qvel, where="state"):
+        """MuJoCo's ``(qpos, qvel)`` as the harness's ``(q, q')``: hinge and slide as they are; a
+        ball's quaternion as the angles ``rz, ry, rx`` (``R = rot_z rot_y rot_x``) and its angular
+        velocity (body axes) as their rates; a free joint's position and linear velocity (ground
+        axes) then its rotation as a ball's.  Refused (InputError) within 2.6 deg of the angles'
+        singularity ``ry = +-90 deg``."""
+        m = self.mj
+        q, v = [], []
+        for j in range(m.njnt):
+            a, d, typ = int(m.jnt_qposadr[j]), int(m.jnt_dofadr[j]), int(m.jnt_type[j])
+            if typ in (HINGE, SLIDE):
+                q.append(float(qpos[a]))
+                v.append(float(qvel[d]))
+                continue
+            if typ == FREE:
+                q += [float(x) for x in qpos[a:a + 3]]
+                v += [float(x) for x in qvel[d:d + 3]]
+                a, d = a + 3, d + 3
+            R = np.array(quat_matrix(np.asarray(qpos[a:a + 4]) / np.linalg.norm(qpos[a:a + 4])
+                                     ).tolist(), float)
+            ang = zyx_angles(R)
+            if abs(math.cos(ang[1])) < ZYX_SINGULAR:
+                raise InputError(f"{where}: joint {self.joint_names[j]}'s rotation is {math.degrees(ang[1]):.1f} "
+                                 f"deg about y, within 2.6 deg of the singularity of its angles "
+                                 f"rz, ry, rx (ry = +-90 deg): turn the model's frame")
+            q += list(ang)
+            v += list(zyx_rates(ang, qvel[d:d + 3]))
+        return np.array(q), np.array(v)
 
     # -- the parts a subclass may make time-dependent -------------------------------------------
     def body_mass(self, k: int, p: dict):
@@ -185,20 +250,16 @@ class ModelFileCase(Case):
     def build_model(self, p):
         m = self.mj
         model = Model(self.name, g=-float(m.opt.gravity[2]), mass_flow=p["mass_flow"])
-        q = model.coordinates(" ".join(self.joint_names))
+        syms = model.coordinates(" ".join(self.names))
+        qs, k = [], 0
+        for cs in self.coordinates:
+            qs.append(syms[k:k + len(cs)])
+            k += len(cs)
         frames = {0: Frame()}
         for b in range(1, m.nbody):
             f = frames[int(m.body_parentid[b])].frame(quat_matrix(m.body_quat[b]), _vec(m.body_pos[b]))
             for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b]):
-                dq = q[j] - _num(m.qpos0[m.jnt_qposadr[j]])
-                axis = _vec(m.jnt_axis[j])
-                if m.jnt_type[j] == HINGE:
-                    anchor = f.point(_vec(m.jnt_pos[j]))
-                    R = sp.ImmutableMatrix(f.R * rot_axis(axis, dq))
-                    off = Frame(R).vector(_vec(m.jnt_pos[j]))
-                    f = Frame(R, tuple(a - o for a, o in zip(anchor, off)))
-                else:
-                    f = Frame(f.R, f.point(tuple(c * dq for c in axis)))
+                f = _joint_frame(f, m, j, qs[j])
             frames[b] = f
             mass = self.body_mass(b, p)
             if not (isinstance(mass, (int, float)) and mass == 0):
@@ -208,20 +269,55 @@ class ModelFileCase(Case):
         for j, nm in enumerate(self.joint_names):
             d, a = float(m.dof_damping[m.jnt_dofadr[j]]), float(m.dof_armature[m.jnt_dofadr[j]])
             k = float(m.jnt_stiffness[j])
+            if m.jnt_type[j] in (BALL, FREE) and (d or a or k):
+                raise InputError(f"{self.path}: joint {nm}: damping, armature and stiffness of "
+                                 f"ball and free joints are not represented")
+            q = qs[j][0]
             if k:
-                model.add_spring(f"stiffness_{nm}", q[j] - _num(m.qpos_spring[m.jnt_qposadr[j]]), k)
+                model.add_spring(f"stiffness_{nm}", q - _num(m.qpos_spring[m.jnt_qposadr[j]]), k)
             if d:
-                model.add_damper(f"damping_{nm}", q[j], d)
+                model.add_damper(f"damping_{nm}", q, d)
             if a:
                 # T += 1/2 a q'^2: a point "mass" a moving along x by q (no height: no weight)
-                model.add_body(f"armature_{nm}", a, (q[j], 0, 0))
+                model.add_body(f"armature_{nm}", a, (q, 0, 0))
         return model
 
     def initial_state(self, problem, p):
-        return ([p[nm] for nm in self.joint_names], [p[nm + "_dot"] for nm in self.joint_names])
+        return [p[c] for c in self.names], [p[c + "_dot"] for c in self.names]
 
     def default_t_end(self, p):
         return float(p["t_end"])
+
+
+def joint_coordinates(typ: int, name: str) -> list:
+    """``[(coordinate, unit), ...]`` of a joint: hinge ``name`` [rad], slide ``name`` [m], ball
+    ``name_rz, name_ry, name_rx`` [rad], free ``name_x, name_y, name_z`` [m] and its angles."""
+    angles = [(f"{name}_r{a}", "rad") for a in "zyx"]
+    if typ == HINGE:
+        return [(name, "rad")]
+    if typ == SLIDE:
+        return [(name, "m")]
+    if typ == BALL:
+        return angles
+    return [(f"{name}_{a}", "m") for a in "xyz"] + angles
+
+
+def _joint_frame(f: Frame, m, j: int, q) -> Frame:
+    """The body frame ``f`` moved by joint ``j`` at the coordinates ``q`` (MuJoCo's kinematics)."""
+    typ = int(m.jnt_type[j])
+    if typ == FREE:           # the body's pose is the joint's: position, then rotation
+        return Frame(rot_z(q[3]) * rot_y(q[4]) * rot_x(q[5]), tuple(q[:3]))
+    if typ == SLIDE:
+        dq = q[0] - _num(m.qpos0[m.jnt_qposadr[j]])
+        return Frame(f.R, f.point(tuple(c * dq for c in _vec(m.jnt_axis[j]))))
+    anchor = f.point(_vec(m.jnt_pos[j]))
+    if typ == HINGE:
+        rot = rot_axis(_vec(m.jnt_axis[j]), q[0] - _num(m.qpos0[m.jnt_qposadr[j]]))
+    else:                     # ball: qpos is the rotation itself (not relative to qpos0)
+        rot = rot_z(q[0]) * rot_y(q[1]) * rot_x(q[2])
+    R = sp.ImmutableMatrix(f.R * rot)
+    off = Frame(R).vector(_vec(m.jnt_pos[j]))
+    return Frame(R, tuple(a - o for a, o in zip(anchor, off)))
 
 
 def _tensor(inertia):

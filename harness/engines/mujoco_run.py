@@ -31,7 +31,8 @@ def mujoco_trajectory(path: str, integrator: str = "RK4", h: float | None = None
     if integrator not in INTEGRATORS:
         raise InputError(f"integrator {integrator!r}: valid are {', '.join(INTEGRATORS)}")
     mujoco, m = compile_file(path)
-    names = model_file_case(path).joint_names
+    case = model_file_case(path)
+    names = case.names
     m.opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
     if h is not None:
         if not h > 0:
@@ -44,16 +45,18 @@ def mujoco_trajectory(path: str, integrator: str = "RK4", h: float | None = None
             raise InputError(f"keyframe {key}: the file has {m.nkey}")
         mujoco.mj_resetDataKeyframe(m, d, key)
     n = int(round(t_end / h))
-    qadr = [int(m.jnt_qposadr[j]) for j in range(m.njnt)]
-    vadr = [int(m.jnt_dofadr[j]) for j in range(m.njnt)]
-    Q = np.empty((n + 1, m.njnt))
-    V = np.empty((n + 1, m.njnt))
-    Q[0], V[0] = d.qpos[qadr], d.qvel[vadr]
+    Q = np.empty((n + 1, len(names)))
+    V = np.empty((n + 1, len(names)))
+    Q[0], V[0] = case.state(d.qpos, d.qvel)
     for k in range(1, n + 1):
         if step_hook is not None:
             step_hook(m, d)
         mujoco.mj_step(m, d)
-        Q[k], V[k] = d.qpos[qadr], d.qvel[vadr]
+        Q[k], V[k] = case.state(d.qpos, d.qvel, f"t = {d.time:g} s")
+    # the angles of ball and free joints continue across +-pi (atan2 wraps them)
+    for j, nm in enumerate(names):
+        if nm in case.wrapped:
+            Q[:, j] = np.unwrap(Q[:, j])
     out = {"t": np.arange(n + 1) * h}
     for j, nm in enumerate(names):
         out[nm] = Q[:, j]
