@@ -1,0 +1,93 @@
+"""Pinocchio's articulated-body algorithm (``pin.aba``) as an independent O(n) reference of the
+harness's equations on MJCF models (Pinocchio parses the file itself), and of the ``paper``
+mass-flow law on a draining link: ``aba`` with the external wrench ``-(dI/dt) v`` on that link
+(spatial inertia rate times the link's spatial velocity, in its joint frame) gives
+``d(I v)/dt = f`` (measured to 1e-14 against the harness).  Without the wrench ``aba`` solves the
+``comoving`` law: the seeded twin.
+
+Needs the engines extra (``pip install -e .[engines]``: ``pin``); skipped with that reason without
+it.
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pin = pytest.importorskip("pinocchio", reason="Pinocchio is in the engines extra: pip install -e .[engines]")
+pytestmark = pytest.mark.engines
+
+from harness.case import get_case  # noqa: E402
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+CHAIN = str(EXAMPLES / "chain.xml")
+
+
+def _joint_torques(mj, q, v):
+    """Joint damping and stiffness as generalized forces (Pinocchio's aba takes them as tau)."""
+    return -mj.dof_damping * v - mj.jnt_stiffness * (q - mj.qpos_spring)
+
+
+def _harness_accel(setup, t, q, v):
+    pr = setup.problem
+    a, _, _ = pr.accel(t, np.concatenate([q, v, [0.0, 0.0]]), pr.law_values(t), [])
+    return np.asarray(a, float)
+
+
+def test_aba_equals_the_harness_on_the_chain():
+    """examples/chain.xml (oblique axes, full tensors, armature, damping, stiffness): q'' of the
+    harness equals Pinocchio's aba at random states to 1e-10 relative (measured 1e-14)."""
+    model = pin.buildModelFromMJCF(CHAIN)
+    data = model.createData()
+    case = get_case(CHAIN)
+    setup = case.setup({})
+    rng = np.random.default_rng(30)
+    for _ in range(10):
+        q, v = setup.q0 + rng.normal(0, 0.5, 3), rng.normal(0, 1.5, 3)
+        a_p = pin.aba(model, data, q, v, _joint_torques(case.mj, q, v))
+        a_h = _harness_accel(setup, 0.0, q, v)
+        assert np.max(np.abs(a_h - a_p)) <= 1e-10 * np.max(np.abs(a_p))
+
+
+def _draining(model, data, q, v, t, vm, paper: bool):
+    """aba of the chain with link3 at its mass of time t; with paper: the wrench -(dI/dt) v."""
+    j = model.getJointId("tilt")
+    I0 = model.inertias[j].copy()
+    s = 1.0 - vm.RATE * t
+    model.inertias[j] = pin.Inertia(I0.mass * s, I0.lever, I0.inertia * s)
+    fext = pin.StdVec_Force()
+    for _ in range(model.njoints):
+        fext.append(pin.Force.Zero())
+    if paper:
+        pin.forwardKinematics(model, data, q, v)
+        Idot = -vm.RATE * I0.matrix()               # the 6x6 spatial inertia's rate
+        fext[j] = pin.Force(-(Idot @ data.v[j].vector))
+    try:
+        return pin.aba(model, data, q, v, _joint_torques(vm.DrainingChain().mj, q, v), fext)
+    finally:
+        model.inertias[j] = I0
+
+
+@pytest.mark.parametrize("law", ["paper", "comoving"])
+def test_aba_with_the_inertia_rate_wrench_is_the_paper_law(law):
+    """The draining chain (examples/mujoco_variable_mass.py, link3 losing 20 %/s of mass and
+    inertia): aba with -(dI/dt) v equals the harness's paper law, aba without it the comoving
+    law, to 1e-10 relative (measured 2.8e-15); each differs from the other law by > 1e-4 (2.8e-3)."""
+    sys.path.insert(0, str(EXAMPLES))
+    import mujoco_variable_mass as vm
+
+    model = pin.buildModelFromMJCF(CHAIN)
+    data = model.createData()
+    setup = vm.DrainingChain().setup({"mass_flow": law})
+    rng = np.random.default_rng(31)
+    for _ in range(8):
+        t = rng.uniform(0, 2)
+        q, v = setup.q0 + rng.normal(0, 0.5, 3), rng.normal(0, 1.5, 3)
+        a_h = _harness_accel(setup, t, q, v)
+        same = _draining(model, data, q, v, t, vm, paper=(law == "paper"))
+        other = _draining(model, data, q, v, t, vm, paper=(law != "paper"))
+        scale = np.max(np.abs(same))
+        assert np.max(np.abs(a_h - same)) <= 1e-10 * scale
+        assert np.max(np.abs(a_h - other)) > 1e-4 * scale
