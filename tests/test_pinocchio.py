@@ -91,3 +91,20 @@ def test_aba_with_the_inertia_rate_wrench_is_the_paper_law(law):
         scale = np.max(np.abs(same))
         assert np.max(np.abs(a_h - same)) <= 1e-10 * scale
         assert np.max(np.abs(a_h - other)) > 1e-4 * scale
+
+
+def test_aba_from_the_urdf_equals_the_harness():
+    """examples/two_link.urdf read by Pinocchio's URDF parser and by MuJoCo's (the harness's case):
+    q'' equal at random states to 1e-10 relative."""
+    urdf = str(EXAMPLES / "two_link.urdf")
+    model = pin.buildModelFromUrdf(urdf)
+    data = model.createData()
+    case = get_case(urdf)
+    setup = case.setup({})
+    rng = np.random.default_rng(32)
+    for _ in range(10):
+        q, v = rng.normal(0, 1.0, 2), rng.normal(0, 1.5, 2)
+        q_pin = np.ravel([[np.cos(x), np.sin(x)] for x in q])   # continuous joints: (cos, sin)
+        a_p = pin.aba(model, data, q_pin, v, _joint_torques(case.mj, q, v))
+        a_h = _harness_accel(setup, 0.0, q, v)
+        assert np.max(np.abs(a_h - a_p)) <= 1e-10 * np.max(np.abs(a_p))

@@ -23,11 +23,13 @@ INTEGRATORS = ("RK4", "Euler", "implicit", "implicitfast")
 
 
 def mujoco_trajectory(path: str, integrator: str = "RK4", h: float | None = None,
-                      t_end: float = 2.0, key: int = 0, step_hook=None) -> dict:
+                      t_end: float = 2.0, key: int = 0, step_hook=None, qpos=None,
+                      qvel=None) -> dict:
     """``{t, <joint>, <joint>_dot}`` arrays of a MuJoCo run of ``path`` from keyframe ``key`` (or
     ``qpos0`` at rest), ``round(t_end / h)`` steps of ``integrator`` with step ``h`` [s] (default
-    the file's ``timestep``).  ``step_hook(model, data)``, if given, is called before each step
-    (e.g. to rewrite ``body_mass``: docs/engines.md)."""
+    the file's ``timestep``); ``qpos``, ``qvel`` (MuJoCo's vectors) replace the start's.
+    ``step_hook(model, data)``, if given, is called before each step (e.g. to rewrite
+    ``body_mass``: docs/engines.md)."""
     if integrator not in INTEGRATORS:
         raise InputError(f"integrator {integrator!r}: valid are {', '.join(INTEGRATORS)}")
     mujoco, m = compile_file(path)
@@ -44,6 +46,13 @@ def mujoco_trajectory(path: str, integrator: str = "RK4", h: float | None = None
         if not 0 <= key < m.nkey:
             raise InputError(f"keyframe {key}: the file has {m.nkey}")
         mujoco.mj_resetDataKeyframe(m, d, key)
+    for vec, given in ((d.qpos, qpos), (d.qvel, qvel)):
+        if given is not None:
+            if len(given) != len(vec):
+                raise InputError(f"a start vector has {len(given)} entries; the model needs "
+                                 f"{len(vec)}")
+            vec[:] = given
+    mujoco.mj_forward(m, d)
     n = int(round(t_end / h))
     Q = np.empty((n + 1, len(names)))
     V = np.empty((n + 1, len(names)))
