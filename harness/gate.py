@@ -195,8 +195,13 @@ def load_config(path: str | Path | None = None) -> list[Check]:
 
 
 def config_relative_case(spec: str, base: Path) -> str:
-    """``spec`` with a relative ``FILE.py:Class`` path made relative to ``base`` (the folder of the
-    configuration file that names it); names and ``module:Class`` specs unchanged."""
+    """``spec`` with a relative ``FILE.py:Class`` path or a relative MJCF/URDF file made relative to
+    ``base`` (the folder of the configuration file that names it); names and ``module:Class``
+    specs unchanged."""
+    from .engines.mjcf import is_model_file
+
+    if is_model_file(spec) and not Path(spec).expanduser().is_absolute():
+        return str((base / spec).resolve())
     target, sep, cls = spec.rpartition(":")
     if sep and target.endswith(".py") and not Path(target).expanduser().is_absolute():
         return f"{(base / target).resolve()}:{cls}"

@@ -183,3 +183,16 @@ def test_a_urdf_file_equals_mujoco_rk4():
     assert r.names == ["shoulder", "elbow"]
     mj = mujoco_trajectory(urdf, "RK4", 1e-4, 2.0, qpos=[0.5, 0.0])
     assert _max_dq(r, mj, 1e-4) < 1e-7
+
+
+def test_gate_takes_a_model_file_relative_to_its_config(tmp_path):
+    """A gate config naming ``case = "chain.xml"`` beside it, run from another folder: the file
+    is found beside the config and the threshold is judged (measured delta_E 4.5e-13 at 1 ms)."""
+    sub = tmp_path / "ci"
+    sub.mkdir()
+    (sub / "chain.xml").write_text(Path(CHAIN).read_text())
+    (sub / "gate.toml").write_text('[[tool.harness.gate.check]]\ncase = "chain.xml"\n'
+                                   'solver = "rk4"\nh = 0.001\ndelta_E_max = 2e-12\n')
+    res = subprocess.run([sys.executable, "-m", "harness", "gate", "--config", "ci/gate.toml"],
+                         capture_output=True, text=True, cwd=tmp_path)
+    assert res.returncode == 0 and "gate passed: 1 thresholds" in res.stdout, res.stdout + res.stderr
