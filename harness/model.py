@@ -178,6 +178,8 @@ class Model:
         self.springs: list[Spring] = []
         self.force_elements: list[ForceElement] = []
         self.point_forces: list[PointForce] = []
+        #: what the model's author says it leaves out (each run's summary repeats it as a warning)
+        self.notes: list[str] = []
         self.torques: list[Torque] = []
         self.generalized_forces: list[list] = []
         self.potentials: list = []

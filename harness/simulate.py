@@ -585,12 +585,14 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
 def _model_warnings(model, events) -> list:
     """Modelling problems the run revealed: a spring kept in ``V`` but gated by a contact that opened
     (its stored energy vanishes at the opening, so ``C`` jumps there; method.md: model it as a force)."""
+    out = list(getattr(model, "notes", []))
     opened = {e["contact"] for e in events if e["kind"] == "opening"}
     bad = sorted(s.name for s in model.springs if s.gate in opened)
     if not bad:
-        return []
-    return [f"spring(s) {', '.join(bad)} in V are gated by a contact that opened: their energy jumps "
-            f"at the opening and C with it; model them as force elements (add_force_element)"]
+        return out
+    return out + [f"spring(s) {', '.join(bad)} in V are gated by a contact that opened: their "
+                  f"energy jumps at the opening and C with it; model them as force elements "
+                  f"(add_force_element)"]
 
 
 def _dense_eval(dense, t_out, ts, ys):

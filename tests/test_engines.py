@@ -196,3 +196,18 @@ def test_gate_takes_a_model_file_relative_to_its_config(tmp_path):
     res = subprocess.run([sys.executable, "-m", "harness", "gate", "--config", "ci/gate.toml"],
                          capture_output=True, text=True, cwd=tmp_path)
     assert res.returncode == 0 and "gate passed: 1 thresholds" in res.stdout, res.stdout + res.stderr
+
+
+def test_ignore_leaves_a_part_out_and_the_summary_says_so(tmp_path):
+    """A file with an actuator: refused (exit 2) unless ``--set ignore=actuators``, which runs it
+    with the actuator left out and a warning in the summary; a part that cannot be left out is
+    refused by name."""
+    f = tmp_path / "act.xml"
+    f.write_text("<mujoco><worldbody><body name='b'><joint name='j' type='hinge' axis='1 0 0'/>"
+                 "<geom size='.1' pos='0 0 -1' contype='0' conaffinity='0'/></body></worldbody>"
+                 "<actuator><motor joint='j'/></actuator></mujoco>")
+    r = run(str(f), "rk4", h=1e-3, t_end=0.1, params={"ignore": "actuators", "j": 0.3})
+    assert any("left out of the equations (ignore=actuators): 1 actuators" in w for w in r.warnings)
+    res = subprocess.run([sys.executable, "-m", "harness", "run", str(f), "--set", "ignore=plugins"],
+                         capture_output=True, text=True, cwd=tmp_path)
+    assert res.returncode == 2 and "the parts that can be left out are" in res.stderr

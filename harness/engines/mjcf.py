@@ -107,42 +107,51 @@ def _name(mujoco, m, kind, k, default):
     return re.sub(r"\W", "_", nm)
 
 
-def refusals(mujoco, m) -> list[str]:
-    """What the compiled model ``m`` has that the harness's equations do not represent."""
+#: the parts of a model file that ``--set ignore=KIND,...`` may leave out (the run's summary then
+#: says so); the others cannot be left out
+IGNORABLE = ("actuators", "tendons", "equality", "limits", "frictionloss", "contacts", "fluid",
+             "gravcomp")
+
+
+def refusals(mujoco, m) -> list[tuple[str, str]]:
+    """What the compiled model ``m`` has that the harness's equations do not represent, as
+    ``(kind, text)``; the kinds of :data:`IGNORABLE` may be left out on request."""
     out = []
     names = lambda kind, ids: ", ".join(_name(mujoco, m, kind, k, f"#{k}") for k in ids)  # noqa: E731
     J = mujoco.mjtObj.mjOBJ_JOINT
     free = [k for k in range(m.njnt) if m.jnt_type[k] == FREE and m.body_parentid[m.jnt_bodyid[k]]]
     if free:
-        out.append(f"free joints on a moving body ({names(J, free)}): only a child of the world "
-                   f"may have one")
-    for count, what in ((m.nu, "actuators"), (m.ntendon, "tendons"), (m.neq, "equality constraints"),
-                        (getattr(m, "nplugin", 0), "plugins")):
+        out.append(("free", f"free joints on a moving body ({names(J, free)}): only a child of "
+                            f"the world may have one"))
+    for count, kind, what in ((m.nu, "actuators", "actuators"), (m.ntendon, "tendons", "tendons"),
+                              (m.neq, "equality", "equality constraints"),
+                              (getattr(m, "nplugin", 0), "plugins", "plugins")):
         if count:
-            out.append(f"{count} {what}")
+            out.append((kind, f"{count} {what}"))
     lim = [k for k in range(m.njnt) if m.jnt_limited[k]]
     if lim:
-        out.append(f"joint limits ({names(J, lim)})")
+        out.append(("limits", f"joint limits ({names(J, lim)})"))
     fl = [int(m.dof_jntid[k]) for k in range(m.nv) if m.dof_frictionloss[k] > 0]
     if fl:
-        out.append(f"friction loss ({names(J, fl)})")
+        out.append(("frictionloss", f"friction loss ({names(J, fl)})"))
     for field, what in (("dof_dampingpoly", "polynomial damping"),
                         ("jnt_stiffnesspoly", "polynomial stiffness")):
         arr = getattr(m, field, None)
         if arr is not None and np.any(np.asarray(arr) != 0):
-            out.append(what)
+            out.append(("poly", what))
     if np.any(np.asarray(m.body_gravcomp) != 0):
-        out.append("gravity compensation (gravcomp)")
+        out.append(("gravcomp", "gravity compensation (gravcomp)"))
     if m.opt.density > 0 or m.opt.viscosity > 0:
-        out.append(f"fluid forces (density {m.opt.density:g}, viscosity {m.opt.viscosity:g})")
+        out.append(("fluid", f"fluid forces (density {m.opt.density:g}, viscosity "
+                              f"{m.opt.viscosity:g})"))
     contact_on = not (m.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_CONTACT))
     colliding = [g for g in range(m.ngeom) if m.geom_contype[g] or m.geom_conaffinity[g]]
     if contact_on and len({int(m.geom_bodyid[g]) for g in colliding}) > 1:
-        out.append("enabled contacts (set contype=0 conaffinity=0 on the geoms, or "
-                   "<option><flag contact=\"disable\"/></option>)")
+        out.append(("contacts", "enabled contacts (set contype=0 conaffinity=0 on the geoms, or "
+                                "<option><flag contact=\"disable\"/></option>)"))
     gx, gy, gz = (float(c) for c in m.opt.gravity)
     if gx != 0 or gy != 0 or gz > 0:
-        out.append(f"gravity {m.opt.gravity.tolist()} not along -z")
+        out.append(("gravity", f"gravity {m.opt.gravity.tolist()} not along -z"))
     return out
 
 
@@ -157,10 +166,18 @@ def compile_file(path: str):
     except Exception as exc:  # noqa: BLE001  (MuJoCo raises ValueError with the compiler's text)
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise InputError(f"{path}: MuJoCo cannot compile it: {first}") from None
-    bad = refusals(mujoco, m)
-    if bad:
-        raise InputError(f"{path}: the harness cannot represent {'; '.join(bad)}")
     return mujoco, m
+
+
+def refused(path: str, found: list, ignore: str = "") -> list[str]:
+    """The texts of ``found`` (:func:`refusals`) that ``ignore`` (a comma list of kinds) does not
+    leave out; InputError for an unknown kind or one that cannot be left out."""
+    kinds = [k.strip() for k in str(ignore or "").split(",") if k.strip()]
+    for k in kinds:
+        if k not in IGNORABLE:
+            raise InputError(f"{path}: ignore={k!r}: the parts that can be left out are "
+                             f"{', '.join(IGNORABLE)}")
+    return [text for kind, text in found if kind not in kinds]
 
 
 class ModelFileCase(Case):
@@ -189,6 +206,14 @@ class ModelFileCase(Case):
                            "mass_flow": ("", "paper | comoving: the law of a body whose mass or "
                                              "inertia a subclass makes time-dependent")}
         self.choices = {"mass_flow": ("paper", "comoving")}
+        self.found = refusals(mujoco, m)
+        self.params["ignore"] = ""
+        self.param_info["ignore"] = ("", "comma list of parts of the file to leave out of the "
+                                         f"equations (of {', '.join(IGNORABLE)}); the run's "
+                                         f"summary says so")
+        bad = refused(self.path, [f for f in self.found if f[0] not in IGNORABLE])
+        if bad:
+            raise InputError(f"{path}: the harness cannot represent {'; '.join(bad)}")
         #: per joint: its coordinates' names, units
         self.coordinates = []
         q0, v0 = self.state(qpos, qvel, path)
@@ -204,7 +229,13 @@ class ModelFileCase(Case):
             self.params[c + "_dot"] = float(v)
             self.param_info[c] = (u, f"initial value of coordinate {c}")
             self.param_info[c + "_dot"] = (u + "/s", f"initial rate of coordinate {c}")
-        self.state_params = tuple(k for k in self.params if k != "mass_flow")
+        self.state_params = tuple(k for k in self.params if k not in ("mass_flow", "ignore"))
+
+    def check_params(self, p):
+        bad = refused(self.path, self.found, p["ignore"])
+        if bad:
+            raise InputError(f"{self.path}: the harness cannot represent {'; '.join(bad)} "
+                             f"(--set ignore=KIND,... leaves it out: {', '.join(IGNORABLE)})")
 
     def state(self, qpos, qvel, where="state"):
         """MuJoCo's ``(qpos, qvel)`` as the harness's ``(q, q')``: hinge and slide as they are; a
@@ -250,6 +281,10 @@ class ModelFileCase(Case):
     def build_model(self, p):
         m = self.mj
         model = Model(self.name, g=-float(m.opt.gravity[2]), mass_flow=p["mass_flow"])
+        left = [text for kind, text in self.found if kind in str(p["ignore"]).split(",")]
+        if left:
+            model.notes.append(f"left out of the equations (ignore={p['ignore']}): "
+                               f"{'; '.join(left)}")
         syms = model.coordinates(" ".join(self.names))
         qs, k = [], 0
         for cs in self.coordinates:
