@@ -25,9 +25,8 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 CHAIN = str(EXAMPLES / "chain.xml")
 
 
-def _joint_torques(mj, q, v):
-    """Joint damping and stiffness as generalized forces (Pinocchio's aba takes them as tau)."""
-    return -mj.dof_damping * v - mj.jnt_stiffness * (q - mj.qpos_spring)
+sys.path.insert(0, str(EXAMPLES))
+from pinocchio_paper_law import joint_torques as _joint_torques  # noqa: E402
 
 
 def _harness_accel(setup, t, q, v):
@@ -51,25 +50,6 @@ def test_aba_equals_the_harness_on_the_chain():
         assert np.max(np.abs(a_h - a_p)) <= 1e-10 * np.max(np.abs(a_p))
 
 
-def _draining(model, data, q, v, t, vm, paper: bool):
-    """aba of the chain with link3 at its mass of time t; with paper: the wrench -(dI/dt) v."""
-    j = model.getJointId("tilt")
-    I0 = model.inertias[j].copy()
-    s = 1.0 - vm.RATE * t
-    model.inertias[j] = pin.Inertia(I0.mass * s, I0.lever, I0.inertia * s)
-    fext = pin.StdVec_Force()
-    for _ in range(model.njoints):
-        fext.append(pin.Force.Zero())
-    if paper:
-        pin.forwardKinematics(model, data, q, v)
-        Idot = -vm.RATE * I0.matrix()               # the 6x6 spatial inertia's rate
-        fext[j] = pin.Force(-(Idot @ data.v[j].vector))
-    try:
-        return pin.aba(model, data, q, v, _joint_torques(vm.DrainingChain().mj, q, v), fext)
-    finally:
-        model.inertias[j] = I0
-
-
 @pytest.mark.parametrize("law", ["paper", "comoving"])
 def test_aba_with_the_inertia_rate_wrench_is_the_paper_law(law):
     """The draining chain (examples/mujoco_variable_mass.py, link3 losing 20 %/s of mass and
@@ -77,6 +57,7 @@ def test_aba_with_the_inertia_rate_wrench_is_the_paper_law(law):
     law, to 1e-10 relative (measured 2.8e-15); each differs from the other law by > 1e-4 (2.8e-3)."""
     sys.path.insert(0, str(EXAMPLES))
     import mujoco_variable_mass as vm
+    from pinocchio_paper_law import aba_draining
 
     model = pin.buildModelFromMJCF(CHAIN)
     data = model.createData()
@@ -86,8 +67,8 @@ def test_aba_with_the_inertia_rate_wrench_is_the_paper_law(law):
         t = rng.uniform(0, 2)
         q, v = setup.q0 + rng.normal(0, 0.5, 3), rng.normal(0, 1.5, 3)
         a_h = _harness_accel(setup, t, q, v)
-        same = _draining(model, data, q, v, t, vm, paper=(law == "paper"))
-        other = _draining(model, data, q, v, t, vm, paper=(law != "paper"))
+        same = aba_draining(model, data, q, v, t, paper=(law == "paper"))
+        other = aba_draining(model, data, q, v, t, paper=(law != "paper"))
         scale = np.max(np.abs(same))
         assert np.max(np.abs(a_h - same)) <= 1e-10 * scale
         assert np.max(np.abs(a_h - other)) > 1e-4 * scale
