@@ -15,13 +15,10 @@ from harness.report.kit import figure, intervals, run_frame, shown_frame, table
 from harness.report.plans import REFERENCE
 
 from .crane3d import PADS
+from .crane_report import _q, reference
 
 #: line colours of the four pads
 PAD_COLOURS = {"L1": "tab:blue", "L2": "tab:cyan", "R1": "tab:red", "R2": "tab:orange"}
-
-
-def _q(r, name):
-    return r.q[:, list(r.names).index(name)]
 
 
 def _st(col, **k):
@@ -30,10 +27,7 @@ def _st(col, **k):
 
 def crane3d_blocks(cc) -> list:
     """Plan view and swing, pad forces and lift-offs, decreasing against constant load."""
-    p = cc.plan["params"]
-    dt = cc.plan["h_good"]
-    ref = cc.run(REFERENCE, None, p, output_dt=dt)
-    cmd = cc.cmd(REFERENCE, None, p, output_dt=dt)
+    ref, cmd, dt = reference(cc)
     c = ref.columns
     blocks = []
     plan = [("plan view [m]: jib tip B and load", [("rB (jib tip)", c["rB_x"], c["rB_y"], _st("tab:green")),

@@ -20,12 +20,16 @@ def _q(r, name):
     return r.q[:, list(r.names).index(name)]
 
 
+def reference(cc):
+    """``(run, command, dt)``: the section's tight run at its plan's parameters on the grid
+    ``h_good`` [s], and the command that regenerates it."""
+    p, dt = cc.plan["params"], cc.plan["h_good"]
+    return cc.run(REFERENCE, None, p, output_dt=dt), cc.cmd(REFERENCE, None, p, output_dt=dt), dt
+
+
 def crane_blocks(cc) -> list:
     """Paper Figs. 6-11: rope force, pad reactions with lift-off, trajectories; mass contrast."""
-    p = cc.plan["params"]
-    dt = cc.plan["h_good"]
-    ref = cc.run(REFERENCE, None, p, output_dt=dt)
-    cmd = cc.cmd(REFERENCE, None, p, output_dt=dt)
+    ref, cmd, dt = reference(cc)
     c = ref.columns
     blocks = []
     st = lambda col, **k: dict(color=col, lw=1.0, **k)  # noqa: E731

@@ -19,6 +19,7 @@ import numpy as np
 from harness.engines.mjcf import ModelFileCase
 from harness.engines.mujoco_run import write_csv
 from harness.laws import Linear
+from harness.trajectory_io import state_columns
 
 ARM = str(Path(__file__).resolve().parent / "two_link.urdf")
 BODY = "lower"
@@ -80,13 +81,7 @@ def run_drake(h: float, where: str | None = "start", t_end: float = 2.0, path: s
         sim.AdvanceTo(k * h)
         rows.append(np.concatenate([[k * h], plant.GetPositions(ctx), plant.GetVelocities(ctx)]))
     rows = np.array(rows)
-    names = ["shoulder", "elbow"]
-    out = {"t": rows[:, 0]}
-    for i, nm in enumerate(names):
-        out[nm] = rows[:, 1 + i]
-    for i, nm in enumerate(names):
-        out[nm + "_dot"] = rows[:, 3 + i]
-    return out
+    return state_columns(rows[:, 0], ["shoulder", "elbow"], rows[:, 1:3], rows[:, 3:5])
 
 
 if __name__ == "__main__":

@@ -76,6 +76,16 @@ def read_table(source) -> tuple[dict, str]:
     return {str(c).strip(): df[c].to_numpy() for c in df.columns}, str(path)
 
 
+def state_columns(t, names, q, qd) -> dict:
+    """``{t, <name>, <name>_dot}`` of a trajectory given as arrays ``q``, ``qd`` of shape
+    ``(len(t), len(names))``: the columns ``check`` reads (what an exporter writes)."""
+    q, qd = np.asarray(q, float), np.asarray(qd, float)
+    out = {"t": np.asarray(t, float)}
+    out.update({nm: q[:, i] for i, nm in enumerate(names)})
+    out.update({nm + "_dot": qd[:, i] for i, nm in enumerate(names)})
+    return out
+
+
 def expected_columns(names, velocities=True) -> str:
     """The contract's column list for coordinates ``names`` (for messages)."""
     cols = ["t", *names] + ([f"{n}_dot" for n in names] if velocities else [])

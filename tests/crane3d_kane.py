@@ -58,10 +58,11 @@ import sympy as sp
 import sympy.physics.mechanics as me
 
 try:
-    from spatial_user_kane import G, TT, KaneModel, _lambdify, _mass_flow_loads, _speeds, _vel, integrate
+    from spatial_user_kane import (G, TT, KaneModel, _lambdify, _mass_flow_loads, _speeds, _vel,
+                                   columns, integrate)
 except ImportError:                                                     # imported as tests.crane3d_kane
     from tests.spatial_user_kane import (G, TT, KaneModel, _lambdify, _mass_flow_loads, _speeds, _vel,
-                                         integrate)
+                                         columns, integrate)
 
 DEG = math.pi / 180.0
 #: pads whose zero lies within this time of the located one switch with it [s]
@@ -598,12 +599,7 @@ def run(km: ContactKaneModel, t_eval, rtol=1e-12, atol=1e-14, t_end=None):
     """``(columns, switches, status)``."""
     ts, xs, switches, status = integrate_contacts(km, t_eval, rtol, atol, t_end)
     n = len(km.names)
-    out = {"t": ts}
-    for i, nm in enumerate(km.names):
-        out[nm] = xs[:, i]
-    for i, nm in enumerate(km.names):
-        out[nm + "_dot"] = xs[:, n + i]
-    return out, switches, status
+    return columns(ts, km.names, xs[:, :n], xs[:, n:2 * n]), switches, status
 
 
 MODELS = {"crane3d": crane3d, "excavator3d": excavator3d}

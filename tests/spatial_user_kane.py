@@ -320,17 +320,20 @@ def integrate(km: KaneModel, t_eval, rtol=1e-12, atol=1e-12, x0=None):
     return np.concatenate(out_t), np.concatenate(out_x), switches
 
 
+def columns(t, names, q, qd) -> dict:
+    """``{t, <name>, <name>_dot}``: the check.md columns of arrays ``q``, ``qd`` (len(t), n)."""
+    out = {"t": np.asarray(t)}
+    out.update({nm: q[:, i] for i, nm in enumerate(names)})
+    out.update({nm + "_dot": qd[:, i] for i, nm in enumerate(names)})
+    return out
+
+
 def trajectory(name, p, t_eval, mass_flow=None, rtol=1e-12, atol=1e-12) -> dict:
     """``{t, <coordinate>, <coordinate>_dot}`` arrays on ``t_eval``: the check.md columns."""
     km = model(name, p, mass_flow)
     ts, xs, _ = integrate(km, t_eval, rtol, atol)
     n = len(km.names)
-    out = {"t": ts}
-    for i, nm in enumerate(km.names):
-        out[nm] = xs[:, i]
-    for i, nm in enumerate(km.names):
-        out[nm + "_dot"] = xs[:, n + i]
-    return out
+    return columns(ts, km.names, xs[:, :n], xs[:, n:2 * n])
 
 
 def case_params(name, overrides=None) -> dict:

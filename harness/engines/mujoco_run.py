@@ -16,6 +16,7 @@ import sys
 import numpy as np
 
 from ..errors import InputError
+from ..trajectory_io import state_columns
 from .mjcf import compile_file, model_file_case
 
 #: MuJoCo's integrators by the names this module takes
@@ -66,12 +67,7 @@ def mujoco_trajectory(path: str, integrator: str = "RK4", h: float | None = None
     for j, nm in enumerate(names):
         if nm in case.wrapped:
             Q[:, j] = np.unwrap(Q[:, j])
-    out = {"t": np.arange(n + 1) * h}
-    for j, nm in enumerate(names):
-        out[nm] = Q[:, j]
-    for j, nm in enumerate(names):
-        out[nm + "_dot"] = V[:, j]
-    return out
+    return state_columns(np.arange(n + 1) * h, names, Q, V)
 
 
 def write_csv(columns: dict, path: str) -> None:
