@@ -120,10 +120,14 @@ class Context:
             return
         runs, sweeps = [], []
         for c in cases:
+            # generating a model (and a sweep's Jacobians) takes minutes for a large one, cold
+            self.progress(f"{c}: generating the models of its runs")
             for solver, h, params, kw in planned_runs(c):
                 runs.append(RunSpec.of(c, solver, params, h=h, **kw))
                 get_case(c).setup(params or None)
             for sp in planned_sweeps(self, c):
+                tag = " ".join(f"{k}={v}" for k, v in (sp.get("params") or {}).items())
+                self.progress(f"{c}: planning the sweep {tag}".rstrip())
                 a = sweep_inputs(self, c, sp)
                 plan = S.plan_sweep(a["case"], a["solvers"], a["hs"], params=a["params"],
                                     tols=a["tols"], jobs=a["jobs"], **a["kw"])
