@@ -130,6 +130,12 @@ class Crane3D(Case):
                   "j3": ("kg m^2", "jib central moment about its x axis (the luffing axis)"),
                   "gamma0_deg": ("deg", "initial cord angle in the jib's vertical plane from the "
                                         "downward vertical (< 0: load towards the crane)"),
+                  "b_L": ("m", "chassis y of the pads L1, L2 (< 0, away from the unslewed load)"),
+                  "b_R": ("m", "chassis y of the pads R1, R2 (> 0, the unslewed load's side)"),
+                  "c2_z": ("m", "chassis z of the superstructure mass centre C2, on the slewing "
+                                "axis"),
+                  "a_y": ("m", "superstructure y of the jib hinge A (turns with psi)"),
+                  "a_z": ("m", "superstructure z of the jib hinge A"),
                   **_SPATIAL_INFO}
     state_params = ("gamma0_deg", "delta0_deg", "t_end")
     order = 31
