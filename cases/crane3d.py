@@ -174,7 +174,7 @@ class Crane3D(Case):
     h = 0.005
 
     def check_params(self, p):
-        Crane.check_params(self, {**p, "beta_law": p["beta_law"]})
+        Crane.check_params(self, p)
         for key in ("j1_y", "j1_z", "j2_y", "j2_z", "j3_y", "j3_z", "b_x", "slew_ramp"):
             if p[key] <= 0:
                 raise InputError(f"crane3d: {key}={p[key]:g} {self.param_unit(key)} must be > 0")

@@ -12,10 +12,9 @@ import pandas as pd
 
 from harness.report import figures as F
 from harness.report.kit import figure, intervals, run_frame, shown_frame, table
-from harness.report.plans import REFERENCE
 
 from .crane3d import PADS
-from .crane_report import _q, reference
+from .crane_report import _q, reference, variant_runs
 
 #: line colours of the four pads
 PAD_COLOURS = {"L1": "tab:blue", "L2": "tab:cyan", "R1": "tab:red", "R2": "tab:orange"}
@@ -64,14 +63,7 @@ def crane3d_blocks(cc) -> list:
                         caption="Maximal intervals with u <= 0 on the tight run's output grid "
                                 f"(dt = {dt:g} s, crossings interpolated linearly).",
                         shown=shown_frame(lt), commands=[cmd]))
-    runs, data, cmds = [], [], []
-    for lab, vp, col in cc.plan["variants"]:
-        r = cc.run(REFERENCE, None, vp, output_dt=dt)
-        runs.append((lab, r, col))
-        d = run_frame(r, ["phi", "theta", "delta"])
-        d.insert(0, "variant", lab)
-        data.append(d)
-        cmds.append(cc.cmd(REFERENCE, None, vp, output_dt=dt))
+    runs, data, cmds = variant_runs(cc, dt, ["phi", "theta", "delta"])
     panels = [("phi [rad]", [(f"{lab} ({r.status})", r.t, _q(r, "phi"), _st(col)) for lab, r, col in runs]),
               ("theta [rad]", [(lab, r.t, _q(r, "theta"), _st(col)) for lab, r, col in runs]),
               ("delta [rad]", [(lab, r.t, _q(r, "delta"), _st(col)) for lab, r, col in runs])]
@@ -84,5 +76,5 @@ def crane3d_blocks(cc) -> list:
                          f"of the tight runs. Ends: {ends}. What to see: with the decreasing load "
                          f"the crane stays on its pads (max |phi| = {phi_max:.2e} rad); a stop "
                          "names the pad line the chassis tips over (tip_over_R: pads R1, R2).",
-                         pd.concat(data, ignore_index=True), cmds))
+                         data, cmds))
     return blocks

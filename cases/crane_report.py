@@ -27,6 +27,21 @@ def reference(cc):
     return cc.run(REFERENCE, None, p, output_dt=dt), cc.cmd(REFERENCE, None, p, output_dt=dt), dt
 
 
+def variant_runs(cc, dt, cols):
+    """The tight runs of the plan's ``variants`` (label, parameters, colour) on the grid ``dt``:
+    ``([(label, run, colour)], frame of their columns ``cols`` with a ``variant`` column,
+    commands)``."""
+    runs, data, cmds = [], [], []
+    for lab, vp, col in cc.plan["variants"]:
+        r = cc.run(REFERENCE, None, vp, output_dt=dt)
+        runs.append((lab, r, col))
+        d = run_frame(r, cols)
+        d.insert(0, "variant", lab)
+        data.append(d)
+        cmds.append(cc.cmd(REFERENCE, None, vp, output_dt=dt))
+    return runs, pd.concat(data, ignore_index=True), cmds
+
+
 def crane_blocks(cc) -> list:
     """Paper Figs. 6-11: rope force, pad reactions with lift-off, trajectories; mass contrast."""
     ref, cmd, dt = reference(cc)
@@ -70,15 +85,7 @@ def crane_blocks(cc) -> list:
                        "end follows it magnified by the jib, the load swings on a widening arc.",
                        run_frame(ref, ["r1_y", "r1_z", "rB_y", "rB_z", "r4_y", "r4_z"]), [cmd]))
     # stable (variable mass) against constant mass; the mass-flow law as a third line
-    variants = cc.plan["variants"]
-    runs, data, cmds = [], [], []
-    for lab, vp, col in variants:
-        r = cc.run(REFERENCE, None, vp, output_dt=dt)
-        runs.append((lab, r, col))
-        d = run_frame(r, ["phi", "gamma", "R_L"])
-        d.insert(0, "variant", lab)
-        data.append(d)
-        cmds.append(cc.cmd(REFERENCE, None, vp, output_dt=dt))
+    runs, data, cmds = variant_runs(cc, dt, ["phi", "gamma", "R_L"])
     panels = [("phi [rad]", [(f"{lab} ({r.status})", r.t, _q(r, "phi"), st(col)) for lab, r, col in runs]),
               ("gamma [rad]", [(lab, r.t, _q(r, "gamma"), st(col)) for lab, r, col in runs]),
               ("R_L [N]", [(lab, r.t, r.columns["R_L"], st(col)) for lab, r, col in runs])]
@@ -93,5 +100,5 @@ def crane_blocks(cc) -> list:
                        f"load the crane stays on its pads (max |phi| = "
                        f"{phi_max:.2e} rad); with the constant load pad L "
                        f"lifts off for good and the crane {tip}.",
-                       pd.concat(data, ignore_index=True), cmds))
+                       data, cmds))
     return blocks

@@ -289,6 +289,14 @@ def crane3d_laws(p):
     return psi, beta, m4
 
 
+def _zyx_frame(N, chi, theta, phi, name):
+    """The frame ``R1 = rot_z(chi) rot_y(theta) rot_x(phi)`` of ``N``: about z, then the new y,
+    then the new x."""
+    Fz = N.orientnew(name + "_z", "Axis", (chi, N.z))
+    Fy = Fz.orientnew(name + "_zy", "Axis", (theta, Fz.y))
+    return Fy.orientnew(name, "Axis", (phi, Fy.x))
+
+
 def _crane3d(p, mass_flow) -> ContactKaneModel:
     t_start = time.perf_counter()
     q = list(me.dynamicsymbols("x y z phi theta chi gamma delta"))
@@ -299,10 +307,7 @@ def _crane3d(p, mass_flow) -> ContactKaneModel:
     N = me.ReferenceFrame("N")
     O = me.Point("O")
     O.set_vel(N, 0)
-    # R1 = rot_z(chi) rot_y(theta) rot_x(phi) (ground axes) = z, then the new y, then the new x
-    Fz = N.orientnew("Fz", "Axis", (chi, N.z))
-    Fy = Fz.orientnew("Fy", "Axis", (theta, Fz.y))
-    C = Fy.orientnew("C", "Axis", (phi, Fy.x))                     # chassis, R1
+    C = _zyx_frame(N, chi, theta, phi, "C")                        # chassis, R1
     S = C.orientnew("S", "Axis", (psi, C.z))                       # superstructure, R2 = R1 rot_z(psi)
     Jb = S.orientnew("Jb", "Axis", (beta, S.x))                    # jib, R3 = R2 rot_x(beta)
     Pf = N.orientnew("Pf", "Axis", (psi, N.z))                     # the ground turned by psi
@@ -429,9 +434,7 @@ def _excavator3d(p) -> ContactKaneModel:
     N = me.ReferenceFrame("N")
     O = me.Point("O")
     O.set_vel(N, 0)
-    Fz = N.orientnew("Fz", "Axis", (chi, N.z))
-    Fy = Fz.orientnew("Fy", "Axis", (theta, Fz.y))
-    R1 = Fy.orientnew("R1", "Axis", (phi, Fy.x))                   # undercarriage
+    R1 = _zyx_frame(N, chi, theta, phi, "R1")                      # undercarriage
     Ru = R1.orientnew("Ru", "Axis", (psi, R1.z))                   # upper carriage (superstructure)
     R3 = Ru.orientnew("R3", "Axis", (beta, Ru.x))                  # boom
     R4 = R3.orientnew("R4", "Axis", (gma, R3.x))                   # arm

@@ -169,10 +169,15 @@ def compile_file(path: str):
     return mujoco, m
 
 
+def ignored_kinds(ignore: str) -> list[str]:
+    """The kinds named by the parameter ``ignore`` (a comma list)."""
+    return [k.strip() for k in str(ignore or "").split(",") if k.strip()]
+
+
 def refused(path: str, found: list, ignore: str = "") -> list[str]:
     """The texts of ``found`` (:func:`refusals`) that ``ignore`` (a comma list of kinds) does not
     leave out; InputError for an unknown kind or one that cannot be left out."""
-    kinds = [k.strip() for k in str(ignore or "").split(",") if k.strip()]
+    kinds = ignored_kinds(ignore)
     for k in kinds:
         if k not in IGNORABLE:
             raise InputError(f"{path}: ignore={k!r}: the parts that can be left out are "
@@ -281,7 +286,7 @@ class ModelFileCase(Case):
     def build_model(self, p):
         m = self.mj
         model = Model(self.name, g=-float(m.opt.gravity[2]), mass_flow=p["mass_flow"])
-        left = [text for kind, text in self.found if kind in str(p["ignore"]).split(",")]
+        left = [text for kind, text in self.found if kind in ignored_kinds(p["ignore"])]
         if left:
             model.notes.append(f"left out of the equations (ignore={p['ignore']}): "
                                f"{'; '.join(left)}")
