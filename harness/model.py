@@ -470,12 +470,18 @@ class Model:
 
     def breakpoints(self, t0: float, t1: float) -> list[float]:
         """All law breakpoints strictly inside ``(t0, t1)``, sorted, merged within 1e-12 s."""
-        pts = sorted({b for ls in self.laws for b in ls.law.breakpoints(t0, t1)})
-        merged: list[float] = []
-        for b in pts:
-            if not merged or b - merged[-1] > 1e-12:
-                merged.append(b)
-        return merged
+        return law_breakpoints(self.laws, t0, t1)
+
+
+def law_breakpoints(laws, t0: float, t1: float) -> list[float]:
+    """The breakpoints of the :class:`LawSymbol` list ``laws`` strictly inside ``(t0, t1)``,
+    sorted, merged within 1e-12 s."""
+    pts = sorted({b for ls in laws for b in ls.law.breakpoints(t0, t1)})
+    merged: list[float] = []
+    for b in pts:
+        if not merged or b - merged[-1] > 1e-12:
+            merged.append(b)
+    return merged
 
 
 def _check_rotation(b: Body, known) -> None:

@@ -250,24 +250,30 @@ class Problem:
         """``(what, time)`` of the first body mass or inertia law reaching <= 0 in [t0, t1] (a
         spatial inertia tensor: its first leading principal minor to do so)."""
         fn, labels = _mass_function(self)
-        edges = [t0] + self.breakpoints(t0, t1) + [t1]
-        for a, b in zip(edges[:-1], edges[1:]):
-            ts = np.linspace(a, b, 401)
-            for k, s in enumerate(ts):
-                vals = fn(s, self.law_values(s, select=0.5 * (a + b)))
-                for i, val in enumerate(vals):
-                    if val <= 0.0:
-                        if k == 0:
-                            return labels[i], float(s)
-                        lo, hi = ts[k - 1], s
-                        for _ in range(100):
-                            mid = 0.5 * (lo + hi)
-                            if fn(mid, self.law_values(mid, 0.5 * (a + b)))[i] <= 0.0:
-                                hi = mid
-                            else:
-                                lo = mid
-                        return labels[i], float(hi)
-        return None
+        return first_nonpositive(fn, labels, self.law_values, self.breakpoints(t0, t1), t0, t1)
+
+
+def first_nonpositive(fn, labels, law_values, breakpoints, t0: float, t1: float):
+    """``(label, time)`` of the first of the values ``fn(t, lv)`` (labelled ``labels``) to reach
+    <= 0 in ``[t0, t1]``: 401 samples per law piece (``breakpoints`` inside), then bisection."""
+    edges = [t0] + list(breakpoints) + [t1]
+    for a, b in zip(edges[:-1], edges[1:]):
+        ts = np.linspace(a, b, 401)
+        for k, s in enumerate(ts):
+            vals = fn(s, law_values(s, select=0.5 * (a + b)))
+            for i, val in enumerate(vals):
+                if val <= 0.0:
+                    if k == 0:
+                        return labels[i], float(s)
+                    lo, hi = ts[k - 1], s
+                    for _ in range(100):
+                        mid = 0.5 * (lo + hi)
+                        if fn(mid, law_values(mid, 0.5 * (a + b)))[i] <= 0.0:
+                            hi = mid
+                        else:
+                            lo = mid
+                    return labels[i], float(hi)
+    return None
 
 
 _ARITH = (ValueError, ZeroDivisionError, OverflowError)

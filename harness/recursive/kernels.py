@@ -1,0 +1,721 @@
+"""The compiled recursion over a joint tree's arrays: kinematics, Newton-Euler, the articulated-body
+algorithm, the mass matrix and the checking function's rates.
+
+One set of functions serves every tree: a model is data (:func:`harness.recursive.data.pack`), so
+numba compiles these once per machine (``cache=True``, beside this module or in
+``NUMBA_CACHE_DIR``) and a new tree costs no compilation.  The kinematic passes are written for any
+number type: the same code runs on complex numbers for the complex-step derivatives of the oracle
+(``Im f(x + i h dx) / h`` is the derivative along ``dx`` to round-off, with no difference quotient).
+
+Conventions: body ``i``'s spatial vectors are ``(w, v)`` in its body axes, ``w`` its angular
+velocity and ``v`` the velocity of its frame's origin [rad/s, m/s]; its accelerations ``(al, av)``
+are the time derivatives of those components; wrenches ``(N, F)`` are a moment about the body
+frame's origin and a force, body axes [N m, N].  Joint ``i`` maps parent axes to body axes by
+``Rrel^T`` and puts the body origin at ``rrel`` (parent axes).  Law values ``lv = [L, L', L'']``,
+``nl`` laws each.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+#: the complex step [1]: far below round-off of any value, so ``Re`` is the value itself
+H = 1e-30
+
+# data tuple indices (harness.recursive.data.pack)
+PARENT, JTYPE, JQ, JLAW, AXIS, ANCHOR, R0, RR0, REF, MASS, MLAW, COM, CLAW, INER, ILAW, FLOW, EJ, \
+    KS, KREF, CD, CQ, CK, CAT, CSIDE, SIZES, SCAL = range(26)
+
+
+@njit(cache=True)
+def _cross(a0, a1, a2, b0, b1, b2):
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
+@njit(cache=True)
+def _entry(lv, nl, idx, const, order, zero):
+    """A number-or-law entry: its value (order 0), rate (1) or second rate (2)."""
+    if idx < 0:
+        return zero + const if order == 0 else zero
+    return lv[order * nl + idx] + zero
+
+
+@njit(cache=True)
+def body_params(data, i, lv, zero, out_c, out_I):
+    """Mass and rates of body ``i``: returns ``(m, m')``; writes ``c, c', c''`` into ``out_c``
+    (3x3, rows) and ``I, I'`` into ``out_I`` (2x3x3)."""
+    nl = data[SIZES][1]
+    m = _entry(lv, nl, data[MLAW][i], data[MASS][i], 0, zero)
+    md = _entry(lv, nl, data[MLAW][i], data[MASS][i], 1, zero)
+    for k in range(3):
+        for o in range(3):
+            out_c[o, k] = _entry(lv, nl, data[CLAW][i, k], data[COM][i, k], o, zero)
+        for l in range(3):
+            for o in range(2):
+                out_I[o, k, l] = _entry(lv, nl, data[ILAW][i, k, l], data[INER][i, k, l], o, zero)
+    return m, md
+
+
+@njit(cache=True)
+def joint(data, i, q, qd, lv, zero, Rrel, rrel, S, cJ):
+    """Joint ``i`` at ``q, q'``: writes ``Rrel`` (body -> parent axes), ``rrel``, the motion
+    subspace ``S`` (6 x dof, body axes) and ``cJ = S' s'`` (plus ``S s''`` of a prescribed joint);
+    returns ``(dof, s'_0, s'_1, s'_2)`` (the joint rates; a prescribed joint has dof 0)."""
+    nl = data[SIZES][1]
+    typ = data[JTYPE][i]
+    jq, jl = data[JQ][i], data[JLAW][i]
+    Rm = data[R0][i]
+    r0 = data[RR0][i]
+    ax = data[AXIS][i]
+    an = data[ANCHOR][i]
+    for k in range(6):
+        cJ[k] = zero
+        for l in range(3):
+            S[k, l] = zero
+    Rj = np.zeros((3, 3), Rrel.dtype)
+    s0 = zero
+    s1 = zero
+    s2 = zero
+    dof = 0
+    if typ == 0:
+        for k in range(3):
+            Rj[k, k] = 1.0
+    elif typ == 1 or typ == 2:
+        if jq >= 0:
+            s, sd, sdd = q[jq], qd[jq], zero
+            dof = 1
+        else:
+            s, sd, sdd = lv[jl] + zero, lv[nl + jl] + zero, lv[2 * nl + jl] + zero
+        s = s - data[REF][i]
+        s0 = sd
+        if typ == 1:
+            c, sn = np.cos(s), np.sin(s)
+            K = np.zeros((3, 3), Rrel.dtype)
+            K[0, 1], K[0, 2], K[1, 2] = -ax[2], ax[1], -ax[0]
+            K[1, 0], K[2, 0], K[2, 1] = ax[2], -ax[1], ax[0]
+            for k in range(3):
+                for l in range(3):
+                    K2 = K[k, 0] * K[0, l] + K[k, 1] * K[1, l] + K[k, 2] * K[2, l]
+                    Rj[k, l] = (1.0 if k == l else 0.0) + sn * K[k, l] + (1.0 - c) * K2
+            lin = _cross(an[0], an[1], an[2], ax[0], ax[1], ax[2])
+            for k in range(3):
+                S[k, 0] = zero + ax[k]
+                S[3 + k, 0] = zero + lin[k]
+        else:
+            for k in range(3):
+                Rj[k, k] = 1.0
+                S[3 + k, 0] = zero + ax[k]
+        if jq < 0:  # a prescribed joint: its velocity and acceleration are known
+            for k in range(6):
+                cJ[k] = S[k, 0] * sdd
+            dof = -1
+    else:  # spherical: R = rot_z(a) rot_y(b) rot_x(c)
+        a, b, cc = q[jq], q[jq + 1], q[jq + 2]
+        ad, bd, cd = qd[jq], qd[jq + 1], qd[jq + 2]
+        dof = 3
+        s0, s1, s2 = ad, bd, cd
+        ca, sa, cb, sb, cx, sx = np.cos(a), np.sin(a), np.cos(b), np.sin(b), np.cos(cc), np.sin(cc)
+        Rj[0, 0], Rj[0, 1], Rj[0, 2] = ca * cb, ca * sb * sx - sa * cx, ca * sb * cx + sa * sx
+        Rj[1, 0], Rj[1, 1], Rj[1, 2] = sa * cb, sa * sb * sx + ca * cx, sa * sb * cx - ca * sx
+        Rj[2, 0], Rj[2, 1], Rj[2, 2] = -sb, cb * sx, cb * cx
+        # body angular velocity w = E (a', b', c'), and E' (a', b', c')
+        S[0, 0], S[1, 0], S[2, 0] = -sb, sx * cb, cx * cb
+        S[0, 1], S[1, 1], S[2, 1] = zero, cx, -sx
+        S[0, 2], S[1, 2], S[2, 2] = zero + 1.0, zero, zero
+        cJ[0] = -cb * bd * ad
+        cJ[1] = -sx * cd * bd + (cx * cd * cb - sx * sb * bd) * ad
+        cJ[2] = -cx * cd * bd + (-sx * cd * cb - cx * sb * bd) * ad
+        for l in range(3):
+            lin = _cross(an[0], an[1], an[2], S[0, l], S[1, l], S[2, l])
+            S[3, l], S[4, l], S[5, l] = lin
+        lin = _cross(an[0], an[1], an[2], cJ[0], cJ[1], cJ[2])
+        cJ[3], cJ[4], cJ[5] = lin
+    for k in range(3):
+        for l in range(3):
+            Rrel[k, l] = Rm[k, 0] * Rj[0, l] + Rm[k, 1] * Rj[1, l] + Rm[k, 2] * Rj[2, l]
+    if typ == 2:
+        for k in range(3):
+            d = Rm[k, 0] * ax[0] + Rm[k, 1] * ax[1] + Rm[k, 2] * ax[2]
+            rrel[k] = r0[k] + d * s
+    else:
+        # origin = r0 + R0 (a - Rj a)
+        ra = (an[0] - (Rj[0, 0] * an[0] + Rj[0, 1] * an[1] + Rj[0, 2] * an[2]),
+              an[1] - (Rj[1, 0] * an[0] + Rj[1, 1] * an[1] + Rj[1, 2] * an[2]),
+              an[2] - (Rj[2, 0] * an[0] + Rj[2, 1] * an[1] + Rj[2, 2] * an[2]))
+        for k in range(3):
+            rrel[k] = r0[k] + Rm[k, 0] * ra[0] + Rm[k, 1] * ra[1] + Rm[k, 2] * ra[2]
+    return dof, s0, s1, s2
+
+
+@njit(cache=True)
+def _joint_velocity(S, dof, s0, s1, s2, vJ):
+    """``vJ = S s'`` (a prescribed joint: its law's rate along ``S``'s single column)."""
+    for k in range(6):
+        if dof == 3:
+            vJ[k] = S[k, 0] * s0 + S[k, 1] * s1 + S[k, 2] * s2
+        else:
+            vJ[k] = S[k, 0] * s0
+
+
+@njit(cache=True)
+def kinematics(data, q, qd, qdd, lv, zero, Rabs, pabs, Rrel, rrel, S, dof, vel, acc):
+    """Every body's pose (``Rabs`` body -> ground, origin ``pabs``), velocity ``vel`` and
+    acceleration ``acc`` (6 per body, body axes) at ``q, q', q''``; the joints' ``Rrel, rrel, S``
+    and ``dof`` kept for the passes that follow."""
+    nb = data[PARENT].shape[0]
+    cJ = np.zeros(6, vel.dtype)
+    vJ = np.zeros(6, vel.dtype)
+    for i in range(nb):
+        d, s0, s1, s2 = joint(data, i, q, qd, lv, zero, Rrel[i], rrel[i], S[i], cJ)
+        dof[i] = d
+        _joint_velocity(S[i], d, s0, s1, s2, vJ)
+        p = data[PARENT][i]
+        R = Rrel[i]
+        r = rrel[i]
+        if p < 0:
+            wp = (zero, zero, zero)
+            vp = (zero, zero, zero)
+            alp = (zero, zero, zero)
+            avp = (zero, zero, zero)
+            for k in range(3):
+                pabs[i, k] = r[k]
+                for l in range(3):
+                    Rabs[i, k, l] = R[k, l]
+        else:
+            wp = (vel[p, 0], vel[p, 1], vel[p, 2])
+            vp = (vel[p, 3], vel[p, 4], vel[p, 5])
+            alp = (acc[p, 0], acc[p, 1], acc[p, 2])
+            avp = (acc[p, 3], acc[p, 4], acc[p, 5])
+            for k in range(3):
+                pabs[i, k] = pabs[p, k] + Rabs[p, k, 0] * r[0] + Rabs[p, k, 1] * r[1] + Rabs[p, k, 2] * r[2]
+                for l in range(3):
+                    Rabs[i, k, l] = Rabs[p, k, 0] * R[0, l] + Rabs[p, k, 1] * R[1, l] + Rabs[p, k, 2] * R[2, l]
+        # X v_p, X a_p (Rrel^T, the origin moved by rrel)
+        wr = _cross(wp[0], wp[1], wp[2], r[0], r[1], r[2])
+        ar = _cross(alp[0], alp[1], alp[2], r[0], r[1], r[2])
+        for k in range(3):
+            vel[i, k] = R[0, k] * wp[0] + R[1, k] * wp[1] + R[2, k] * wp[2]
+            vel[i, 3 + k] = R[0, k] * (vp[0] + wr[0]) + R[1, k] * (vp[1] + wr[1]) + R[2, k] * (vp[2] + wr[2])
+            acc[i, k] = R[0, k] * alp[0] + R[1, k] * alp[1] + R[2, k] * alp[2]
+            acc[i, 3 + k] = R[0, k] * (avp[0] + ar[0]) + R[1, k] * (avp[1] + ar[1]) + R[2, k] * (avp[2] + ar[2])
+        for k in range(6):
+            vel[i, k] += vJ[k]
+            acc[i, k] += cJ[k]
+        # v x vJ (the spatial cross product) and S q''
+        w0, w1, w2, v0, v1, v2 = vel[i, 0], vel[i, 1], vel[i, 2], vel[i, 3], vel[i, 4], vel[i, 5]
+        c1 = _cross(w0, w1, w2, vJ[0], vJ[1], vJ[2])
+        c2 = _cross(w0, w1, w2, vJ[3], vJ[4], vJ[5])
+        c3 = _cross(v0, v1, v2, vJ[0], vJ[1], vJ[2])
+        for k in range(3):
+            acc[i, k] += c1[k]
+            acc[i, 3 + k] += c2[k] + c3[k]
+        if d > 0:
+            jq = data[JQ][i]
+            for l in range(d):
+                for k in range(6):
+                    acc[i, k] += S[i, k, l] * qdd[jq + l]
+
+
+@njit(cache=True)
+def body_wrench(data, i, lv, zero, Rabs, vel, acc, inertial, cbuf, Ibuf, W, Wflow, gravity=True):
+    """The wrench ``W`` (about the body origin, body axes) that body ``i`` needs from its joint
+    beyond gravity: ``d(m v_c)/dt`` at the mass centre and ``d(I w)/dt + w x I w`` about it under
+    the body's mass-flow law, minus its weight; ``inertial=False`` leaves the accelerations out
+    (the bias of the articulated-body algorithm).  ``Wflow``: the flow wrench the law adds to the
+    ``paper`` equations (comoving, Ejection), the ``f_flow`` of docs/method.md."""
+    m, md = body_params(data, i, lv, zero, cbuf, Ibuf)
+    g = data[SCAL][0] if gravity else 0.0
+    w = (vel[i, 0], vel[i, 1], vel[i, 2])
+    v = (vel[i, 3], vel[i, 4], vel[i, 5])
+    if inertial:
+        al = (acc[i, 0], acc[i, 1], acc[i, 2])
+        av = (acc[i, 3], acc[i, 4], acc[i, 5])
+    else:
+        al = (zero, zero, zero)
+        av = al
+    c = (cbuf[0, 0], cbuf[0, 1], cbuf[0, 2])
+    cd = (cbuf[1, 0], cbuf[1, 1], cbuf[1, 2])
+    cdd = (cbuf[2, 0], cbuf[2, 1], cbuf[2, 2])
+    wc = _cross(w[0], w[1], w[2], c[0], c[1], c[2])
+    vc = (v[0] + wc[0] + cd[0], v[1] + wc[1] + cd[1], v[2] + wc[2] + cd[2])
+    alc = _cross(al[0], al[1], al[2], c[0], c[1], c[2])
+    wcd = _cross(w[0], w[1], w[2], cd[0], cd[1], cd[2])
+    wvc = _cross(w[0], w[1], w[2], vc[0], vc[1], vc[2])
+    ac = (av[0] + alc[0] + wcd[0] + cdd[0] + wvc[0], av[1] + alc[1] + wcd[1] + cdd[1] + wvc[1],
+          av[2] + alc[2] + wcd[2] + cdd[2] + wvc[2])
+    Iw = (Ibuf[0, 0, 0] * w[0] + Ibuf[0, 0, 1] * w[1] + Ibuf[0, 0, 2] * w[2],
+          Ibuf[0, 1, 0] * w[0] + Ibuf[0, 1, 1] * w[1] + Ibuf[0, 1, 2] * w[2],
+          Ibuf[0, 2, 0] * w[0] + Ibuf[0, 2, 1] * w[1] + Ibuf[0, 2, 2] * w[2])
+    Ia = (Ibuf[0, 0, 0] * al[0] + Ibuf[0, 0, 1] * al[1] + Ibuf[0, 0, 2] * al[2],
+          Ibuf[0, 1, 0] * al[0] + Ibuf[0, 1, 1] * al[1] + Ibuf[0, 1, 2] * al[2],
+          Ibuf[0, 2, 0] * al[0] + Ibuf[0, 2, 1] * al[1] + Ibuf[0, 2, 2] * al[2])
+    Idw = (Ibuf[1, 0, 0] * w[0] + Ibuf[1, 0, 1] * w[1] + Ibuf[1, 0, 2] * w[2],
+           Ibuf[1, 1, 0] * w[0] + Ibuf[1, 1, 1] * w[1] + Ibuf[1, 1, 2] * w[2],
+           Ibuf[1, 2, 0] * w[0] + Ibuf[1, 2, 1] * w[1] + Ibuf[1, 2, 2] * w[2])
+    wIw = _cross(w[0], w[1], w[2], Iw[0], Iw[1], Iw[2])
+    # the paper equations: d(m v_c)/dt and d(I w)/dt + w x I w, body axes
+    F0 = m * ac[0] + md * vc[0]
+    F1 = m * ac[1] + md * vc[1]
+    F2 = m * ac[2] + md * vc[2]
+    N0 = Ia[0] + Idw[0] + wIw[0]
+    N1 = Ia[1] + Idw[1] + wIw[1]
+    N2 = Ia[2] + Idw[2] + wIw[2]
+    fl = data[FLOW][i]
+    fF0, fF1, fF2, fN0, fN1, fN2 = zero, zero, zero, zero, zero, zero
+    if fl == 1:   # comoving: the shed mass takes m' v_c and (dI/dt) w with it
+        fF0, fF1, fF2 = md * vc[0], md * vc[1], md * vc[2]
+        fN0, fN1, fN2 = Idw[0], Idw[1], Idw[2]
+    elif fl == 2:  # Ejection: it leaves at p with u relative to the body there
+        ej = data[EJ][i]
+        wp = _cross(w[0], w[1], w[2], ej[3], ej[4], ej[5])
+        rel = (ej[0] + wp[0], ej[1] + wp[1], ej[2] + wp[2])
+        fF0, fF1, fF2 = md * (vc[0] + rel[0]), md * (vc[1] + rel[1]), md * (vc[2] + rel[2])
+        pr = _cross(ej[3], ej[4], ej[5], rel[0], rel[1], rel[2])
+        fN0, fN1, fN2 = md * pr[0], md * pr[1], md * pr[2]
+    # weight m g along -z, in body axes
+    F0 = F0 - fF0 + m * g * Rabs[i, 2, 0]
+    F1 = F1 - fF1 + m * g * Rabs[i, 2, 1]
+    F2 = F2 - fF2 + m * g * Rabs[i, 2, 2]
+    N0, N1, N2 = N0 - fN0, N1 - fN1, N2 - fN2
+    cF = _cross(c[0], c[1], c[2], F0, F1, F2)
+    W[0], W[1], W[2], W[3], W[4], W[5] = N0 + cF[0], N1 + cF[1], N2 + cF[2], F0, F1, F2
+    cf = _cross(c[0], c[1], c[2], fF0, fF1, fF2)
+    Wflow[0], Wflow[1], Wflow[2] = fN0 + cf[0], fN1 + cf[1], fN2 + cf[2]
+    Wflow[3], Wflow[4], Wflow[5] = fF0, fF1, fF2
+
+
+@njit(cache=True)
+def to_parent(Rrel, rrel, f, out):
+    """Add the wrench ``f`` (child origin, child axes) to ``out`` (parent origin, parent axes)."""
+    F = (Rrel[0, 0] * f[3] + Rrel[0, 1] * f[4] + Rrel[0, 2] * f[5],
+         Rrel[1, 0] * f[3] + Rrel[1, 1] * f[4] + Rrel[1, 2] * f[5],
+         Rrel[2, 0] * f[3] + Rrel[2, 1] * f[4] + Rrel[2, 2] * f[5])
+    rF = _cross(rrel[0], rrel[1], rrel[2], F[0], F[1], F[2])
+    for k in range(3):
+        out[k] += Rrel[k, 0] * f[0] + Rrel[k, 1] * f[1] + Rrel[k, 2] * f[2] + rF[k]
+        out[3 + k] += F[k]
+
+
+@njit(cache=True)
+def applied(data, q, qd, J, tau):
+    """The joint forces of the springs, dampers and contacts [N or N m], per coordinate."""
+    n = data[SIZES][0]
+    for j in range(n):
+        tau[j] = -data[KS][j] * (q[j] - data[KREF][j]) - data[CD][j] * qd[j]
+    for k in range(data[CQ].shape[0]):
+        j = data[CQ][k]
+        u = data[CSIDE][k] * (q[j] - data[CAT][k])
+        tau[j] -= J[k] * data[CK][k] * u * data[CSIDE][k]
+
+
+@njit(cache=True)
+def gaps(data, q, out):
+    """The contacts' deformations ``u = side (q - at)`` (compression positive)."""
+    for k in range(data[CQ].shape[0]):
+        out[k] = data[CSIDE][k] * (q[data[CQ][k]] - data[CAT][k])
+
+
+@njit(cache=True)
+def _alloc(nb, like):
+    """The work arrays of :func:`kinematics`, of ``like``'s number type."""
+    t = like.dtype
+    return (np.zeros((nb, 3, 3), t), np.zeros((nb, 3), t), np.zeros((nb, 3, 3), t),
+            np.zeros((nb, 3), t), np.zeros((nb, 6, 3), t), np.zeros(nb, np.int64),
+            np.zeros((nb, 6), t), np.zeros((nb, 6), t))
+
+
+@njit(cache=True)
+def rnea(data, q, qd, qdd, lv, J, zero, inertia_only, out):
+    """``out = M q'' + bias - tau`` (Newton-Euler): the residual of the equations at ``q''``.
+    ``inertia_only``: velocities, law rates, gravity and loads left out, so ``out = M q''``."""
+    nb = data[PARENT].shape[0]
+    n = data[SIZES][0]
+    Rabs, pabs, Rrel, rrel, S, dof, vel, acc = _alloc(nb, q)
+    lvw = lv.copy()
+    qdw = qd.copy()
+    nl = data[SIZES][1]
+    if inertia_only:
+        for k in range(nl, lvw.shape[0]):
+            lvw[k] = zero
+        for k in range(n):
+            qdw[k] = zero
+    kinematics(data, q, qdw, qdd, lvw, zero, Rabs, pabs, Rrel, rrel, S, dof, vel, acc)
+    f = np.zeros((nb, 6), vel.dtype)
+    cbuf = np.zeros((3, 3), vel.dtype)
+    Ibuf = np.zeros((2, 3, 3), vel.dtype)
+    Wf = np.zeros(6, vel.dtype)
+    for i in range(nb):
+        body_wrench(data, i, lvw, zero, Rabs, vel, acc, True, cbuf, Ibuf, f[i], Wf, not inertia_only)
+    for k in range(n):
+        out[k] = zero
+    for i in range(nb - 1, -1, -1):
+        d = dof[i]
+        if d > 0:
+            jq = data[JQ][i]
+            for l in range(d):
+                s = zero
+                for k in range(6):
+                    s += S[i, k, l] * f[i, k]
+                out[jq + l] = s
+        p = data[PARENT][i]
+        if p >= 0:
+            to_parent(Rrel[i], rrel[i], f[i], f[p])
+    if not inertia_only:
+        tau = np.zeros(n, out.dtype)
+        applied(data, q, qd, J, tau)
+        for k in range(n):
+            out[k] -= tau[k]
+
+
+@njit(cache=True)
+def mass_matrix(data, q, lv, J, M):
+    """``M`` (n x n) column by column, ``M e_j`` by the inertia-only Newton-Euler pass."""
+    n = data[SIZES][0]
+    e = np.zeros(n)
+    col = np.zeros(n)
+    zd = np.zeros(n)
+    for j in range(n):
+        e[j] = 1.0
+        rnea(data, q, zd, e, lv, J, 0.0, True, col)
+        for i in range(n):
+            M[i, j] = col[i]
+        e[j] = 0.0
+
+
+@njit(cache=True)
+def _spatial_inertia(m, c, I, out):
+    """The 6x6 spatial inertia about the body origin, body axes, ``(w, v)`` order."""
+    cc = c[0] * c[0] + c[1] * c[1] + c[2] * c[2]
+    for k in range(3):
+        for l in range(3):
+            out[k, l] = I[k, l] + m * ((cc if k == l else 0.0) - c[k] * c[l])
+            out[3 + k, 3 + l] = m if k == l else 0.0
+    # m [c]x (upper right) and its transpose
+    out[0, 3], out[0, 4], out[0, 5] = 0.0, -m * c[2], m * c[1]
+    out[1, 3], out[1, 4], out[1, 5] = m * c[2], 0.0, -m * c[0]
+    out[2, 3], out[2, 4], out[2, 5] = -m * c[1], m * c[0], 0.0
+    for k in range(3):
+        for l in range(3):
+            out[3 + l, k] = out[k, 3 + l]
+
+
+@njit(cache=True)
+def _plucker(Rrel, rrel, X):
+    """Motion transform parent -> child: ``[[E, 0], [-E [r]x, E]]`` with ``E = Rrel^T``."""
+    for k in range(3):
+        for l in range(3):
+            E = Rrel[l, k]
+            X[k, l] = E
+            X[3 + k, 3 + l] = E
+            X[k, 3 + l] = 0.0
+    r = rrel
+    # -E [r]x
+    for k in range(3):
+        e0, e1, e2 = Rrel[0, k], Rrel[1, k], Rrel[2, k]
+        X[3 + k, 0] = -(e1 * r[2] - e2 * r[1])
+        X[3 + k, 1] = -(e2 * r[0] - e0 * r[2])
+        X[3 + k, 2] = -(e0 * r[1] - e1 * r[0])
+
+
+@njit(cache=True)
+def aba(data, q, qd, lv, J, qdd):
+    """``q''`` by the articulated-body algorithm (Featherstone), extended to time-varying mass: a
+    body's bias wrench is its :func:`body_wrench` at zero acceleration.  Returns False where an
+    articulated inertia ``S^T I^A S`` is not positive definite (a singular mass matrix)."""
+    nb = data[PARENT].shape[0]
+    n = data[SIZES][0]
+    Rabs, pabs, Rrel, rrel, S, dof, vel, acc = _alloc(nb, q)
+    zq = np.zeros(n)
+    kinematics(data, q, qd, zq, lv, 0.0, Rabs, pabs, Rrel, rrel, S, dof, vel, acc)
+    # acc now holds c_i + X a_p with a_p from the same convention: rebuild the bias accelerations
+    cbias = np.zeros((nb, 6))
+    for i in range(nb):
+        p = data[PARENT][i]
+        for k in range(6):
+            cbias[i, k] = acc[i, k]
+        if p >= 0:
+            X = np.zeros((6, 6))
+            _plucker(Rrel[i], rrel[i], X)
+            for k in range(6):
+                s = 0.0
+                for l in range(6):
+                    s += X[k, l] * acc[p, l]
+                cbias[i, k] -= s
+    IA = np.zeros((nb, 6, 6))
+    pA = np.zeros((nb, 6))
+    cbuf = np.zeros((3, 3))
+    Ibuf = np.zeros((2, 3, 3))
+    Wf = np.zeros(6)
+    for i in range(nb):
+        m, md = body_params(data, i, lv, 0.0, cbuf, Ibuf)
+        _spatial_inertia(m, cbuf[0], Ibuf[0], IA[i])
+        body_wrench(data, i, lv, 0.0, Rabs, vel, acc, False, cbuf, Ibuf, pA[i], Wf)
+    tau = np.zeros(n)
+    applied(data, q, qd, J, tau)
+    U = np.zeros((nb, 6, 3))
+    Dinv = np.zeros((nb, 3, 3))
+    u = np.zeros((nb, 3))
+    X = np.zeros((6, 6))
+    Ia = np.zeros((6, 6))
+    pa = np.zeros(6)
+    XtI = np.zeros((6, 6))
+    for i in range(nb - 1, -1, -1):
+        d = dof[i]
+        for k in range(6):
+            for l in range(6):
+                Ia[k, l] = IA[i, k, l]
+        if d > 0:
+            jq = data[JQ][i]
+            for l in range(d):
+                for k in range(6):
+                    s = 0.0
+                    for r in range(6):
+                        s += IA[i, k, r] * S[i, r, l]
+                    U[i, k, l] = s
+            D = np.zeros((3, 3))
+            for a in range(d):
+                s2 = tau[jq + a]
+                for k in range(6):
+                    s2 -= S[i, k, a] * pA[i, k]
+                u[i, a] = s2
+                for b in range(d):
+                    s = 0.0
+                    for k in range(6):
+                        s += S[i, k, a] * U[i, k, b]
+                    D[a, b] = s
+            if not _inverse(D, d, Dinv[i]):
+                return False
+            for k in range(6):
+                for l in range(6):
+                    s = 0.0
+                    for a in range(d):
+                        for b in range(d):
+                            s += U[i, k, a] * Dinv[i, a, b] * U[i, l, b]
+                    Ia[k, l] -= s
+        p = data[PARENT][i]
+        if p < 0:
+            continue
+        for k in range(6):
+            s = pA[i, k]
+            for l in range(6):
+                s += Ia[k, l] * cbias[i, l]
+            if d > 0:
+                for a in range(d):
+                    for b in range(d):
+                        s += U[i, k, a] * Dinv[i, a, b] * u[i, b]
+            pa[k] = s
+        _plucker(Rrel[i], rrel[i], X)
+        # IA_p += X^T Ia X, pA_p += X^T pa
+        for k in range(6):
+            for l in range(6):
+                s = 0.0
+                for r in range(6):
+                    s += X[r, k] * Ia[r, l]
+                XtI[k, l] = s
+        for k in range(6):
+            for l in range(6):
+                s = 0.0
+                for r in range(6):
+                    s += XtI[k, r] * X[r, l]
+                IA[p, k, l] += s
+            s = 0.0
+            for r in range(6):
+                s += X[r, k] * pa[r]
+            pA[p, k] += s
+    a = np.zeros((nb, 6))
+    ap = np.zeros(6)
+    for i in range(nb):
+        p = data[PARENT][i]
+        if p >= 0:
+            _plucker(Rrel[i], rrel[i], X)
+            for k in range(6):
+                s = 0.0
+                for l in range(6):
+                    s += X[k, l] * a[p, l]
+                ap[k] = s + cbias[i, k]
+        else:
+            for k in range(6):
+                ap[k] = cbias[i, k]
+        d = dof[i]
+        if d > 0:
+            jq = data[JQ][i]
+            for a_ in range(d):
+                s = u[i, a_]
+                for k in range(6):
+                    s -= U[i, k, a_] * ap[k]
+                pa[a_] = s
+            for a_ in range(d):
+                s = 0.0
+                for b in range(d):
+                    s += Dinv[i, a_, b] * pa[b]
+                qdd[jq + a_] = s
+            for k in range(6):
+                for a_ in range(d):
+                    ap[k] += S[i, k, a_] * qdd[jq + a_]
+        for k in range(6):
+            a[i, k] = ap[k]
+    return True
+
+
+@njit(cache=True)
+def _inverse(D, d, out):
+    """``out = D^-1`` of a 1x1 or 3x3 symmetric matrix; False unless it is positive definite."""
+    if d == 1:
+        if not D[0, 0] > 0.0:
+            return False
+        out[0, 0] = 1.0 / D[0, 0]
+        return True
+    a, b, c = D[0, 0], D[0, 1], D[0, 2]
+    e, f, i = D[1, 1], D[1, 2], D[2, 2]
+    m2 = a * e - b * b
+    det = a * (e * i - f * f) - b * (b * i - f * c) + c * (b * f - e * c)
+    if not (a > 0.0 and m2 > 0.0 and det > 0.0):
+        return False
+    out[0, 0] = (e * i - f * f) / det
+    out[0, 1] = out[1, 0] = (c * f - b * i) / det
+    out[0, 2] = out[2, 0] = (b * f - c * e) / det
+    out[1, 1] = (a * i - c * c) / det
+    out[1, 2] = out[2, 1] = (b * c - a * f) / det
+    out[2, 2] = m2 / det
+    return True
+
+
+@njit(cache=True)
+def energies(data, q, qd, qdd, lv, J, zero, out):
+    """``out = (T, Tdot, V_g, V_s, P_flow)`` at one state: the kinetic energy [J], its total rate
+    along the motion at ``q''`` [W], the weight's and the springs' potentials [J], and the flow
+    wrenches' power on the generalized velocities' part of the body velocities, ``sum Wflow .
+    (v - v|q'=0)``, read from the imaginary part (so ``P_flow`` is meaningful only in the
+    ``q' -> (1 + i h) q'`` pass, divided by ``h``)."""
+    nb = data[PARENT].shape[0]
+    n = data[SIZES][0]
+    g, datum = data[SCAL][0], data[SCAL][1]
+    Rabs, pabs, Rrel, rrel, S, dof, vel, acc = _alloc(nb, q)
+    kinematics(data, q, qd, qdd, lv, zero, Rabs, pabs, Rrel, rrel, S, dof, vel, acc)
+    cbuf = np.zeros((3, 3), vel.dtype)
+    Ibuf = np.zeros((2, 3, 3), vel.dtype)
+    W = np.zeros(6, vel.dtype)
+    Wf = np.zeros(6, vel.dtype)
+    T = zero
+    Td = zero
+    Vg = zero
+    Pf = 0.0
+    for i in range(nb):
+        m, md = body_params(data, i, lv, zero, cbuf, Ibuf)
+        w = (vel[i, 0], vel[i, 1], vel[i, 2])
+        v = (vel[i, 3], vel[i, 4], vel[i, 5])
+        al = (acc[i, 0], acc[i, 1], acc[i, 2])
+        av = (acc[i, 3], acc[i, 4], acc[i, 5])
+        c = (cbuf[0, 0], cbuf[0, 1], cbuf[0, 2])
+        cd = (cbuf[1, 0], cbuf[1, 1], cbuf[1, 2])
+        cdd = (cbuf[2, 0], cbuf[2, 1], cbuf[2, 2])
+        wc = _cross(w[0], w[1], w[2], c[0], c[1], c[2])
+        vc = (v[0] + wc[0] + cd[0], v[1] + wc[1] + cd[1], v[2] + wc[2] + cd[2])
+        alc = _cross(al[0], al[1], al[2], c[0], c[1], c[2])
+        wcd = _cross(w[0], w[1], w[2], cd[0], cd[1], cd[2])
+        wvc = _cross(w[0], w[1], w[2], vc[0], vc[1], vc[2])
+        vv = vc[0] * vc[0] + vc[1] * vc[1] + vc[2] * vc[2]
+        acv = zero
+        wIw = zero
+        wIa = zero
+        wIdw = zero
+        for k in range(3):
+            ack = av[k] + alc[k] + wcd[k] + cdd[k] + wvc[k]
+            acv += ack * vc[k]
+            for l in range(3):
+                wIw += w[k] * Ibuf[0, k, l] * w[l]
+                wIa += w[k] * Ibuf[0, k, l] * al[l]
+                wIdw += w[k] * Ibuf[1, k, l] * w[l]
+        T += 0.5 * m * vv + 0.5 * wIw
+        Td += m * acv + 0.5 * md * vv + wIa + 0.5 * wIdw
+        zc = pabs[i, 2] + Rabs[i, 2, 0] * c[0] + Rabs[i, 2, 1] * c[1] + Rabs[i, 2, 2] * c[2]
+        Vg += m * g * (zc - datum)
+        if data[FLOW][i] != 0:
+            body_wrench(data, i, lv, zero, Rabs, vel, acc, True, cbuf, Ibuf, W, Wf)
+            for k in range(6):
+                Pf += Wf[k].real * vel[i, k].imag
+    Vs = zero
+    for j in range(n):
+        Vs += 0.5 * data[KS][j] * (q[j] - data[KREF][j]) ** 2
+    for k in range(data[CQ].shape[0]):
+        u = data[CSIDE][k] * (q[data[CQ][k]] - data[CAT][k])
+        Vs += 0.5 * J[k] * data[CK][k] * u * u
+    out[0], out[1], out[2], out[3] = T, Td, Vg, Vs
+    out[4] = Pf
+
+
+@njit(cache=True)
+def momentum_b(data, q, lv, b):
+    """``b = dT/dq'`` at ``q' = 0`` (the coefficients of ``T1``): the bodies' momentum wrenches of
+    the prescribed motion alone, projected on the joints."""
+    nb = data[PARENT].shape[0]
+    n = data[SIZES][0]
+    Rabs, pabs, Rrel, rrel, S, dof, vel, acc = _alloc(nb, q)
+    z = np.zeros(n)
+    kinematics(data, q, z, z, lv, 0.0, Rabs, pabs, Rrel, rrel, S, dof, vel, acc)
+    f = np.zeros((nb, 6))
+    cbuf = np.zeros((3, 3))
+    Ibuf = np.zeros((2, 3, 3))
+    for i in range(nb):
+        m, md = body_params(data, i, lv, 0.0, cbuf, Ibuf)
+        w = (vel[i, 0], vel[i, 1], vel[i, 2])
+        c = (cbuf[0, 0], cbuf[0, 1], cbuf[0, 2])
+        wc = _cross(w[0], w[1], w[2], c[0], c[1], c[2])
+        F = (m * (vel[i, 3] + wc[0] + cbuf[1, 0]), m * (vel[i, 4] + wc[1] + cbuf[1, 1]),
+             m * (vel[i, 5] + wc[2] + cbuf[1, 2]))
+        cF = _cross(c[0], c[1], c[2], F[0], F[1], F[2])
+        for k in range(3):
+            f[i, k] = Ibuf[0, k, 0] * w[0] + Ibuf[0, k, 1] * w[1] + Ibuf[0, k, 2] * w[2] + cF[k]
+            f[i, 3 + k] = F[k]
+    for k in range(n):
+        b[k] = 0.0
+    for i in range(nb - 1, -1, -1):
+        d = dof[i]
+        if d > 0:
+            jq = data[JQ][i]
+            for l in range(d):
+                s = 0.0
+                for k in range(6):
+                    s += S[i, k, l] * f[i, k]
+                b[jq + l] = s
+        p = data[PARENT][i]
+        if p >= 0:
+            to_parent(Rrel[i], rrel[i], f[i], f[p])
+
+
+@njit(cache=True)
+def rates(data, q, qd, qdd, lv, J, out):
+    """``out = (Z_T', Z', T, V_g, V_s)`` at ``q, q', q''`` (docs/method.md, section 4):
+    ``Z_T' = q'^T dTdot/dq' - Tdot`` and ``Z' = -q'^T f - dV/dt|q - 2 q'^T dT/dq``, each derivative
+    a complex step: ``q' -> (1 + i h) q'`` for ``dTdot/dq'`` (and the flow power), ``q -> q + i h
+    q'`` for ``dT/dq``, the laws ``L -> L + i h L'`` for ``dV/dt|q``."""
+    n = data[SIZES][0]
+    nl = data[SIZES][1]
+    zc = 0.0 + 0.0j
+    e = np.zeros(5, np.complex128)
+    qc = q.astype(np.complex128)
+    qdc = qd * (1.0 + 1j * H)
+    qddc = qdd.astype(np.complex128)
+    lvc = lv.astype(np.complex128)
+    Jc = J.astype(np.complex128)
+    energies(data, qc, qdc, qddc, lvc, Jc, zc, e)
+    Td, dTd = e[1].real, e[1].imag / H
+    Pflow = e[4].real / H
+    damp = 0.0
+    for j in range(n):
+        damp -= data[CD][j] * qd[j] * qd[j]
+    qc2 = q + 1j * H * qd
+    energies(data, qc2, qd.astype(np.complex128), qddc, lvc, Jc, zc, e)
+    qdTdq = e[0].imag / H
+    T = e[0].real
+    lvt = lv.astype(np.complex128)
+    for k in range(nl):
+        lvt[k] += 1j * H * lv[nl + k]
+        lvt[nl + k] += 1j * H * lv[2 * nl + k]
+    energies(data, qc, qd.astype(np.complex128), qddc, lvt, Jc, zc, e)
+    dVdt = e[2].imag / H
+    out[0] = dTd - Td
+    out[1] = -(Pflow + damp) - dVdt - 2.0 * qdTdq
+    out[2] = T
+    out[3] = e[2].real
+    out[4] = e[3].real
