@@ -176,8 +176,28 @@ class Case:
     def check_params(self, p: dict):
         """Physical range checks of a subclass (raise InputError)."""
 
-    def build_model(self, p: dict):  # pragma: no cover
-        raise NotImplementedError
+    def build_model(self, p: dict):
+        """The :class:`harness.model.Model` at parameters ``p``; a tree case's default expands
+        :meth:`build_tree` (:meth:`harness.tree.Tree.to_model`, planar if ``planar_tree``)."""
+        tree = self.tree(p)
+        if tree is None:  # pragma: no cover
+            raise NotImplementedError(f"{type(self).__name__} defines neither build_model nor build_tree")
+        return tree.to_model(planar=self.planar_tree)
+
+    #: a tree case (:meth:`build_tree`) expanded as a planar model for Nielsen's generator
+    planar_tree: bool = False
+
+    def tree(self, p: dict):
+        """The case's :class:`harness.tree.Tree` at ``p`` (:meth:`build_tree`), None if it has none."""
+        if type(self).build_tree is Case.build_tree:
+            return None
+        with _no_exit(self, "build_tree"):
+            return self.build_tree(p)
+
+    def build_tree(self, p: dict):
+        """A joint tree (:class:`harness.tree.Tree`) at ``p``: define it to make the case run on
+        either generator (``--generator``, :mod:`harness.generators`)."""
+        return None
 
     def initial_state(self, problem, p: dict):  # pragma: no cover
         raise NotImplementedError
@@ -189,16 +209,28 @@ class Case:
         """An exact solution ``t -> (q, q')`` where one exists, else None."""
         return None
 
-    def setup(self, overrides: dict | None = None, form: str = "nielsen") -> Setup:
+    def setup(self, overrides: dict | None = None, form: str = "nielsen",
+              generator: str | None = None) -> Setup:
+        """The case built at ``overrides``: its problem from the ``generator`` (``nielsen``,
+        ``recursive``, ``auto``; None: the process's, :mod:`harness.generators`), the initial
+        state and the interval."""
+        from . import generators
         from .problem import compile_model
 
         p = self.resolve(overrides)
-        key = (form, tuple(sorted((k, v) for k, v in p.items() if k not in self.state_params)))
+        gen = generator if generator is not None else generators.current()
+        key = (form, gen, tuple(sorted((k, v) for k, v in p.items() if k not in self.state_params)))
         cache = self.__dict__.setdefault("_cache", {})
         if key not in cache:
-            with _no_exit(self, "build_model"):
-                model = self.build_model(p)
-            cache[key] = compile_model(model, form=form)
+            gen, tree = generators.resolve(self, p, gen, form)
+            if gen == "recursive":
+                from .recursive import RecursiveProblem
+
+                cache[key] = RecursiveProblem(tree)
+            else:
+                with _no_exit(self, "build_model"):
+                    model = self.build_model(p)
+                cache[key] = compile_model(model, form=form)
         problem = cache[key]
         with _no_exit(self, "initial_state"):
             state = self.initial_state(problem, p)

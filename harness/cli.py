@@ -16,6 +16,7 @@ from .case import case_names, case_origin, get_case
 from .errors import BAD_INPUT, InputError, OutputError
 from .progress import Bar, wanted
 from .version import __version__
+from . import generators
 from .progress import add_arguments as add_progress_arguments
 
 #: what ``--help`` says first
@@ -172,6 +173,7 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
     r.add_argument("--backend", choices=("auto", "python", "numba"), default="auto",
                    help="fixed step: compiled (numba) time loop or the interpreted driver (default auto)")
     add_progress_arguments(r)
+    generators.add_argument(r)
     for name, (mod, hlp) in EXTERNAL.items():
         sp = sub.add_parser(name, help=hlp)
         try:
@@ -182,6 +184,7 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
             sp.set_defaults(_missing=mod)
             continue
         m.add_arguments(sp)
+        generators.add_argument(sp)
         sp.set_defaults(_func=m.main)
     return p
 
@@ -204,6 +207,8 @@ def main(argv=None, prog: str = "python -m harness") -> int:
             raise InputError(f"subcommand {args.command!r} is not available in this build")
         if hasattr(args, "_func"):
             return int(args._func(args) or 0)
+        generators.apply(args)
+        generators.current()                   # a bad $HARNESS_GENERATOR: one line, before any work
         return {"cases": cmd_cases, "solvers": cmd_solvers, "run": cmd_run}[args.command](args)
     except BAD_INPUT as exc:
         print(f"error: {exc}", file=sys.stderr)

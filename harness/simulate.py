@@ -587,7 +587,7 @@ def _model_warnings(model, events) -> list:
     (its stored energy vanishes at the opening, so ``C`` jumps there; method.md: model it as a force)."""
     out = list(getattr(model, "notes", []))
     opened = {e["contact"] for e in events if e["kind"] == "opening"}
-    bad = sorted(s.name for s in model.springs if s.gate in opened)
+    bad = sorted(s.name for s in getattr(model, "springs", ()) if s.gate in opened)
     if not bad:
         return out
     return out + [f"spring(s) {', '.join(bad)} in V are gated by a contact that opened: their "

@@ -24,8 +24,9 @@ Each body has a mass [kg], a mass centre ``com`` (body axes, from the body frame
 an inertia tensor about the mass centre in body axes [kg m^2] (3x3, 3 principal moments or 0);
 each of them, entry by entry, a number or a :class:`harness.laws.TimeLaw` (laws ``m_<body>``,
 ``c_<body>_x|y|z``, ``j_<body>_xx|xy|...``).  A body of mass 0 and inertia 0 is a massless frame.
-Loads: gravity along ``-z`` (``g``), and per coordinate a spring, a damper, or a unilateral
-contact spring ``u = side (q - at)`` (compressed while ``u > 0``).  The mass-flow laws are the
+Loads: gravity along ``-z`` (``g``), and per coordinate a spring, a damper, an armature (a rotor
+inertia, ``T += 1/2 a q'^2``) or a unilateral contact spring ``u = side (q - at)`` (compressed while
+``u > 0``).  The mass-flow laws are the
 harness's (``paper``, ``comoving``, ``Ejection`` with constant numbers), for the tree or per body.
 
 Two generators read it: :meth:`Tree.to_model` expands it into a :class:`harness.model.Model`
@@ -144,6 +145,7 @@ class JointLoad:
     ref: float = 0.0
     damping: float = 0.0
     name: str = ""
+    armature: float = 0.0
 
 
 @dataclass
@@ -267,9 +269,9 @@ class Tree:
         for i in range(3):
             for j in range(i, 3):
                 a, b = rows[i][j], rows[j][i]
-                if not isinstance(a, TimeLaw) and not isinstance(b, TimeLaw) and float(a) != float(b) \
-                        or isinstance(a, TimeLaw) != isinstance(b, TimeLaw) \
-                        or isinstance(a, TimeLaw) and a is not b:
+                # two laws: the upper triangle's is taken (as Model.add_body does)
+                if isinstance(a, TimeLaw) != isinstance(b, TimeLaw) \
+                        or not isinstance(a, TimeLaw) and float(a) != float(b):
                     raise ModelError(f"{w}: the inertia tensor is not symmetric (I_{_AXES[i]}"
                                      f"{_AXES[j]} != I_{_AXES[j]}{_AXES[i]})")
                 out[i][j] = out[j][i] = self._entry(a, f"j_{name}_{_AXES[i]}{_AXES[j]}",
@@ -306,6 +308,13 @@ class Tree:
                                  f"already; give one spring and one damper per coordinate")
         self.loads.append(JointLoad(c, float(stiffness), float(ref), float(damping),
                                     f"spring_{c}" if stiffness else f"damper_{c}"))
+
+    def add_armature(self, coordinate: str, armature: float):
+        """A rotor inertia on a 1-dof joint: ``T += 1/2 a q'^2`` [kg m^2 or kg] (MuJoCo's armature)."""
+        c = self._coordinate(coordinate, "armature")
+        if any(ld.coordinate == c and ld.armature for ld in self.loads):
+            raise ModelError(f"coordinate {c!r} has an armature already")
+        self.loads.append(JointLoad(c, name=f"armature_{c}", armature=float(armature)))
 
     def add_joint_damper(self, coordinate: str, damping: float):
         """A viscous damper ``-c q'`` [N s/m or N m s/rad] on a coordinate."""
@@ -412,6 +421,9 @@ class Tree:
                 model.add_spring(f"spring_{ld.coordinate}", q - _num(ld.ref), ld.stiffness)
             if ld.damping:
                 model.add_damper(f"damper_{ld.coordinate}", q, ld.damping)
+            if ld.armature:  # a point "mass" a moving along x by q at height 0: no weight
+                model.add_body(f"armature_{ld.coordinate}", ld.armature,
+                               (q, 0) if planar else (q, 0, 0))
         for c in self.joint_contacts:
             model.add_spring(c.name, _num(c.side) * (sym[c.coordinate] - _num(c.at)), c.stiffness,
                              unilateral=True)

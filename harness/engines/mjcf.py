@@ -33,12 +33,10 @@ import re
 from pathlib import Path
 
 import numpy as np
-import sympy as sp
 
 from ..case_base import Case
 from ..errors import InputError
-from ..model import Model
-from ..spatial import Frame, rot_axis, rot_x, rot_y, rot_z
+from ..tree import Fixed, Prismatic, Revolute, Spherical, Tree
 
 #: file endings taken as MuJoCo model files where a case is named
 SUFFIXES = (".xml", ".mjcf", ".urdf")
@@ -55,25 +53,12 @@ def _mujoco():
     return mujoco
 
 
-def quat_matrix(q) -> sp.ImmutableMatrix:
-    """The rotation matrix of the unit quaternion ``(w, x, y, z)`` (MuJoCo's order), as numbers."""
+def quat_matrix(q) -> np.ndarray:
+    """The rotation matrix of the unit quaternion ``(w, x, y, z)`` (MuJoCo's order)."""
     w, x, y, z = (float(c) for c in q)
-    R = [[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-         [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-         [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]]
-    return sp.ImmutableMatrix([[_num(c) for c in row] for row in R])
-
-
-def _num(v: float):
-    """A float as a sympy number; exact zeros and ones stay exact (shorter expressions)."""
-    v = float(v)
-    if v == 0.0:
-        return sp.S.Zero
-    if v == 1.0:
-        return sp.S.One
-    if v == -1.0:
-        return -sp.S.One
-    return sp.Float(v)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
 
 
 def zyx_angles(R) -> tuple[float, float, float]:
@@ -96,10 +81,6 @@ def zyx_rates(angles, w) -> tuple[float, float, float]:
 #: the three angles are refused at the initial state when |cos b| is below this (b within 2.6 deg
 #: of +-90 deg: the rates of a and c are then no longer determined by the angular velocity)
 ZYX_SINGULAR = 0.045
-
-
-def _vec(v):
-    return tuple(_num(c) for c in v)
 
 
 def _name(mujoco, m, kind, k, default):
@@ -260,8 +241,7 @@ class ModelFileCase(Case):
                 q += [float(x) for x in qpos[a:a + 3]]
                 v += [float(x) for x in qvel[d:d + 3]]
                 a, d = a + 3, d + 3
-            R = np.array(quat_matrix(np.asarray(qpos[a:a + 4]) / np.linalg.norm(qpos[a:a + 4])
-                                     ).tolist(), float)
+            R = quat_matrix(np.asarray(qpos[a:a + 4]) / np.linalg.norm(qpos[a:a + 4]))
             ang = zyx_angles(R)
             if abs(math.cos(ang[1])) < ZYX_SINGULAR:
                 raise InputError(f"{where}: joint {self.joint_names[j]}'s rotation is {math.degrees(ang[1]):.1f} "
@@ -279,48 +259,60 @@ class ModelFileCase(Case):
     def body_inertia(self, k: int, p: dict):
         """Inertia tensor [kg m^2] of body ``k`` about its mass centre in body axes (3x3: numbers,
         or TimeLaws for a time-varying tensor)."""
-        Ri = np.array(quat_matrix(self.mj.body_iquat[k]).tolist(), float)
+        Ri = quat_matrix(self.mj.body_iquat[k])
         return Ri @ np.diag(self.mj.body_inertia[k]) @ Ri.T
 
     # -- the model --------------------------------------------------------------------------------
-    def build_model(self, p):
+    def build_tree(self, p):
+        """The joint tree of the file (the module docstring): a MuJoCo body with several joints is
+        a chain of massless frames, one per joint, the last one carrying the body's mass."""
         m = self.mj
-        model = Model(self.name, g=-float(m.opt.gravity[2]), mass_flow=p["mass_flow"])
+        tree = Tree(self.name, g=-float(m.opt.gravity[2]), mass_flow=p["mass_flow"])
         left = [text for kind, text in self.found if kind in ignored_kinds(p["ignore"])]
         if left:
-            model.notes.append(f"left out of the equations (ignore={p['ignore']}): "
-                               f"{'; '.join(left)}")
-        syms = model.coordinates(" ".join(self.names))
-        qs, k = [], 0
-        for cs in self.coordinates:
-            qs.append(syms[k:k + len(cs)])
-            k += len(cs)
-        frames = {0: Frame()}
+            tree.notes.append(f"left out of the equations (ignore={p['ignore']}): {'; '.join(left)}")
+        last = {0: None}
         for b in range(1, m.nbody):
-            f = frames[int(m.body_parentid[b])].frame(quat_matrix(m.body_quat[b]), _vec(m.body_pos[b]))
-            for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b]):
-                f = _joint_frame(f, m, j, qs[j])
-            frames[b] = f
-            mass = self.body_mass(b, p)
-            if not (isinstance(mass, (int, float)) and mass == 0):
-                inertia = self.body_inertia(b, p)
-                model.add_body(self.body_names[b], mass, f.point(_vec(m.body_ipos[b])),
-                               inertia=_tensor(inertia), rotation=f.R)
+            parent = last[int(m.body_parentid[b])]
+            R0 = quat_matrix(m.body_quat[b])
+            r0 = np.array(m.body_pos[b], float)
+            joints = list(range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b])) or [None]
+            name = self.body_names[b]
+            for k, j in enumerate(joints):
+                end = k == len(joints) - 1
+                stem = name if end else f"{name}_frame{k}"
+                if j is not None and m.jnt_type[j] == FREE:
+                    parent = self._free_joint(tree, j, parent, stem)
+                    R0, r0 = np.eye(3), np.zeros(3)
+                    joint, coord = Spherical(), self.joint_names[j]
+                else:
+                    joint, coord = _tree_joint(m, j), (self.joint_names[j] if j is not None else None)
+                mass, inertia, com = 0.0, 0.0, (0.0, 0.0, 0.0)
+                if end and float(m.body_mass[b]) != 0.0:
+                    mass, inertia, com = self.body_mass(b, p), self.body_inertia(b, p), tuple(m.body_ipos[b])
+                tree.add_body(stem, parent, joint, offset=r0, rotation=R0, mass=mass, com=com,
+                              inertia=_tree_tensor(inertia), coordinate=coord)
+                parent, R0, r0 = stem, np.eye(3), np.zeros(3)
+            last[b] = parent
         for j, nm in enumerate(self.joint_names):
             d, a = float(m.dof_damping[m.jnt_dofadr[j]]), float(m.dof_armature[m.jnt_dofadr[j]])
             k = float(m.jnt_stiffness[j])
             if m.jnt_type[j] in (BALL, FREE) and (d or a or k):
                 raise InputError(f"{self.path}: joint {nm}: damping, armature and stiffness of "
                                  f"ball and free joints are not represented")
-            q = qs[j][0]
-            if k:
-                model.add_spring(f"stiffness_{nm}", q - _num(m.qpos_spring[m.jnt_qposadr[j]]), k)
-            if d:
-                model.add_damper(f"damping_{nm}", q, d)
+            if k or d:
+                tree.add_joint_spring(nm, k, float(m.qpos_spring[m.jnt_qposadr[j]]), damping=d)
             if a:
-                # T += 1/2 a q'^2: a point "mass" a moving along x by q (no height: no weight)
-                model.add_body(f"armature_{nm}", a, (q, 0, 0))
-        return model
+                tree.add_armature(nm, a)
+        return tree
+
+    def _free_joint(self, tree, j, parent, stem) -> str:
+        """A free joint's position (ground axes) as three slides from the ground; returns the last."""
+        nm = self.joint_names[j]
+        for a, axis in zip("xyz", np.eye(3)):
+            tree.add_body(f"{stem}_slide_{a}", parent, Prismatic(tuple(axis)), coordinate=f"{nm}_{a}")
+            parent = f"{stem}_slide_{a}"
+        return parent
 
     def initial_state(self, problem, p):
         return [p[c] for c in self.names], [p[c + "_dot"] for c in self.names]
@@ -342,34 +334,30 @@ def joint_coordinates(typ: int, name: str) -> list:
     return [(f"{name}_{a}", "m") for a in "xyz"] + angles
 
 
-def _joint_frame(f: Frame, m, j: int, q) -> Frame:
-    """The body frame ``f`` moved by joint ``j`` at the coordinates ``q`` (MuJoCo's kinematics)."""
+def _tree_joint(m, j):
+    """The :mod:`harness.tree` joint of MuJoCo joint ``j`` (None: a welded body): a hinge about its
+    anchor by ``q - qpos0``, a slide along its axis by ``q - qpos0``, a ball's three angles."""
+    if j is None:
+        return Fixed()
     typ = int(m.jnt_type[j])
-    if typ == FREE:           # the body's pose is the joint's: position, then rotation
-        return Frame(rot_z(q[3]) * rot_y(q[4]) * rot_x(q[5]), tuple(q[:3]))
-    if typ == SLIDE:
-        dq = q[0] - _num(m.qpos0[m.jnt_qposadr[j]])
-        return Frame(f.R, f.point(tuple(c * dq for c in _vec(m.jnt_axis[j]))))
-    anchor = f.point(_vec(m.jnt_pos[j]))
     if typ == HINGE:
-        rot = rot_axis(_vec(m.jnt_axis[j]), q[0] - _num(m.qpos0[m.jnt_qposadr[j]]))
-    else:                     # ball: qpos is the rotation itself (not relative to qpos0)
-        rot = rot_z(q[0]) * rot_y(q[1]) * rot_x(q[2])
-    R = sp.ImmutableMatrix(f.R * rot)
-    off = Frame(R).vector(_vec(m.jnt_pos[j]))
-    return Frame(R, tuple(a - o for a, o in zip(anchor, off)))
+        return Revolute(tuple(m.jnt_axis[j]), tuple(m.jnt_pos[j]), float(m.qpos0[m.jnt_qposadr[j]]))
+    if typ == SLIDE:
+        return Prismatic(tuple(m.jnt_axis[j]), float(m.qpos0[m.jnt_qposadr[j]]))
+    return Spherical(tuple(m.jnt_pos[j]))   # ball: qpos is the rotation itself
 
 
-def _tensor(inertia):
-    """A 3x3 tensor of numbers or laws as the model takes it (symmetrised numbers)."""
+def _tree_tensor(inertia):
+    """A 3x3 tensor of numbers (symmetrised) or laws, or 0, as :meth:`Tree.add_body` takes it."""
+    if isinstance(inertia, (int, float)) and inertia == 0:
+        return 0.0
     arr = np.asarray(inertia, dtype=object)
     if arr.shape != (3, 3):
         raise InputError(f"a body's inertia must be 3x3, got shape {arr.shape}")
     if all(isinstance(c, (int, float, np.floating)) for c in arr.ravel()):
         a = np.asarray(arr, float)
-        a = 0.5 * (a + a.T)
-        return sp.ImmutableMatrix([[_num(c) for c in row] for row in a])
-    return inertia
+        return (0.5 * (a + a.T)).tolist()
+    return arr.tolist()
 
 
 def is_model_file(spec: str) -> bool:

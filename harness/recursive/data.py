@@ -39,12 +39,13 @@ def pack(tree: Tree) -> tuple:
     flows = [flow_code(tree.flow_of(b)) for b in tree.bodies]
     flow = np.array([f[0] for f in flows], np.int64)
     ej = np.array([f[1] for f in flows], float).reshape(nb, 6)
-    ks, kref, cd = np.zeros(n), np.zeros(n), np.zeros(n)
+    ks, kref, cd, arm = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
     for ld in tree.loads:
         j = coord[ld.coordinate]
         if ld.stiffness:
             ks[j], kref[j] = ld.stiffness, ld.ref
         cd[j] += ld.damping
+        arm[j] += ld.armature
     cs = tree.joint_contacts
     cq = np.array([coord[c.coordinate] for c in cs], np.int64)
     ck = np.array([c.stiffness for c in cs], float)
@@ -53,4 +54,4 @@ def pack(tree: Tree) -> tuple:
     sizes = np.array([n, len(tree.laws)], np.int64)
     scal = np.array([tree.g, tree.datum], float)
     return (parent, jtype, jq, jlaw, axis, anchor, R0, r0, ref, mass, mlaw, com, claw, iner, ilaw,
-            flow, ej, ks, kref, cd, cq, ck, cat, cside, sizes, scal)
+            flow, ej, ks, kref, cd, cq, ck, cat, cside, sizes, scal, arm)

@@ -24,7 +24,7 @@ H = 1e-30
 
 # data tuple indices (harness.recursive.data.pack)
 PARENT, JTYPE, JQ, JLAW, AXIS, ANCHOR, R0, RR0, REF, MASS, MLAW, COM, CLAW, INER, ILAW, FLOW, EJ, \
-    KS, KREF, CD, CQ, CK, CAT, CSIDE, SIZES, SCAL = range(26)
+    KS, KREF, CD, CQ, CK, CAT, CSIDE, SIZES, SCAL, ARM = range(27)
 
 
 @njit(cache=True)
@@ -356,7 +356,7 @@ def rnea(data, q, qd, qdd, lv, J, zero, inertia_only, out):
                 s = zero
                 for k in range(6):
                     s += S[i, k, l] * f[i, k]
-                out[jq + l] = s
+                out[jq + l] = s + data[ARM][jq + l] * qdd[jq + l]
         p = data[PARENT][i]
         if p >= 0:
             to_parent(Rrel[i], rrel[i], f[i], f[p])
@@ -483,6 +483,7 @@ def aba(data, q, qd, lv, J, qdd):
                     for k in range(6):
                         s += S[i, k, a] * U[i, k, b]
                     D[a, b] = s
+                D[a, a] += data[ARM][jq + a]
             if not _inverse(D, d, Dinv[i]):
                 return False
             for k in range(6):
@@ -637,6 +638,8 @@ def energies(data, q, qd, qdd, lv, J, zero, out):
     Vs = zero
     for j in range(n):
         Vs += 0.5 * data[KS][j] * (q[j] - data[KREF][j]) ** 2
+        T += 0.5 * data[ARM][j] * qd[j] * qd[j]
+        Td += data[ARM][j] * qd[j] * qdd[j]
     for k in range(data[CQ].shape[0]):
         u = data[CSIDE][k] * (q[data[CQ][k]] - data[CAT][k])
         Vs += 0.5 * J[k] * data[CK][k] * u * u
