@@ -35,13 +35,18 @@ def _harness_accel(setup, t, q, v):
     return np.asarray(a, float)
 
 
-def test_aba_equals_the_harness_on_the_chain():
+GENERATORS = pytest.mark.parametrize("generator", ["nielsen", "recursive"])
+
+
+@GENERATORS
+def test_aba_equals_the_harness_on_the_chain(generator):
     """examples/chain.xml (oblique axes, full tensors, armature, damping, stiffness): q'' of the
-    harness equals Pinocchio's aba at random states to 1e-10 relative (measured 1e-14)."""
+    harness, from either generator, equals Pinocchio's aba at random states to 1e-10 relative
+    (measured 1e-14)."""
     model = pin.buildModelFromMJCF(CHAIN)
     data = model.createData()
     case = get_case(CHAIN)
-    setup = case.setup({})
+    setup = case.setup({}, generator=generator)
     rng = np.random.default_rng(30)
     for _ in range(10):
         q, v = setup.q0 + rng.normal(0, 0.5, 3), rng.normal(0, 1.5, 3)
@@ -50,8 +55,9 @@ def test_aba_equals_the_harness_on_the_chain():
         assert np.max(np.abs(a_h - a_p)) <= 1e-10 * np.max(np.abs(a_p))
 
 
+@GENERATORS
 @pytest.mark.parametrize("law", ["paper", "comoving"])
-def test_aba_with_the_inertia_rate_wrench_is_the_paper_law(law):
+def test_aba_with_the_inertia_rate_wrench_is_the_paper_law(law, generator):
     """The draining chain (examples/mujoco_variable_mass.py, link3 losing 20 %/s of mass and
     inertia): aba with -(dI/dt) v equals the harness's paper law, aba without it the comoving
     law, to 1e-10 relative (measured 2.8e-15); each differs from the other law by > 1e-4 (2.8e-3)."""
@@ -61,7 +67,7 @@ def test_aba_with_the_inertia_rate_wrench_is_the_paper_law(law):
 
     model = pin.buildModelFromMJCF(CHAIN)
     data = model.createData()
-    setup = vm.DrainingChain().setup({"mass_flow": law})
+    setup = vm.DrainingChain().setup({"mass_flow": law}, generator=generator)
     rng = np.random.default_rng(31)
     for _ in range(8):
         t = rng.uniform(0, 2)
@@ -74,14 +80,15 @@ def test_aba_with_the_inertia_rate_wrench_is_the_paper_law(law):
         assert np.max(np.abs(a_h - other)) > 1e-4 * scale
 
 
-def test_aba_from_the_urdf_equals_the_harness():
+@GENERATORS
+def test_aba_from_the_urdf_equals_the_harness(generator):
     """examples/two_link.urdf read by Pinocchio's URDF parser and by MuJoCo's (the harness's case):
     q'' equal at random states to 1e-10 relative."""
     urdf = str(EXAMPLES / "two_link.urdf")
     model = pin.buildModelFromUrdf(urdf)
     data = model.createData()
     case = get_case(urdf)
-    setup = case.setup({})
+    setup = case.setup({}, generator=generator)
     rng = np.random.default_rng(32)
     for _ in range(10):
         q, v = rng.normal(0, 1.0, 2), rng.normal(0, 1.5, 2)

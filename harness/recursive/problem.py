@@ -40,6 +40,9 @@ class RecursiveProblem:
         self.output_names, self.stop_names, self.stop_status = [], [], []
         self.memo = {}
         self.data = pack(tree)
+        #: the arrays the equations are solved on; the oracle's rates always use ``data`` (a
+        #: seeded error puts another tree's arrays here: EOM wrong, rates right)
+        self.data_equations = self.data
         self.nl = len(tree.laws)
         self.cache_hit = False
         self._J0 = np.zeros(len(self.contact_names))
@@ -123,7 +126,7 @@ class RecursiveProblem:
         q = np.asarray(y[:n], float)
         v = np.asarray(y[n:2 * n], float)
         qdd = np.empty(n)
-        if not K.aba(self.data, q, v, lv, J, qdd):
+        if not K.aba(self.data_equations, q, v, lv, J, qdd):
             raise SingularMassMatrix(f"mass matrix not positive definite at t = {t:.6g} s")
         out = np.empty(5)
         K.rates(self.data, q, v, qdd, lv, J, out)
@@ -156,9 +159,9 @@ class RecursiveProblem:
         q = np.asarray(y[:n], float)
         v = np.asarray(y[n:2 * n], float)
         M = np.empty((n, n))
-        K.mass_matrix(self.data, q, lv, J, M)
+        K.mass_matrix(self.data_equations, q, lv, J, M)
         res = np.empty(n)
-        K.rnea(self.data, q, v, np.zeros(n), lv, J, 0.0, False, res)
+        K.rnea(self.data_equations, q, v, np.zeros(n), lv, J, 0.0, False, res)
         b = np.empty(n)
         K.momentum_b(self.data, q, lv, b)
         rt = np.empty(5)
@@ -189,18 +192,19 @@ class RecursiveProblem:
         ac = np.asarray(a, complex)
         lvc, Jc = lv.astype(complex), J.astype(complex)
         M = np.empty((n, n))
-        K.mass_matrix(self.data, q.real.copy(), lv, J, M)
+        d = self.data_equations
+        K.mass_matrix(d, q.real.copy(), lv, J, M)
         drho_dq, drho_dv, dMa_dq = np.empty((n, n)), np.empty((n, n)), np.empty((n, n))
         col = np.empty(n, complex)
         for j in range(n):
             q[j] += 1j * K.H
-            K.rnea(self.data, q, v, ac, lvc, Jc, 0j, False, col)
+            K.rnea(d, q, v, ac, lvc, Jc, 0j, False, col)
             drho_dq[:, j] = col.imag / K.H
-            K.rnea(self.data, q, np.zeros(n, complex), ac, lvc, Jc, 0j, True, col)
+            K.rnea(d, q, np.zeros(n, complex), ac, lvc, Jc, 0j, True, col)
             dMa_dq[:, j] = col.imag / K.H
             q[j] -= 1j * K.H
             v[j] += 1j * K.H
-            K.rnea(self.data, q, v, ac, lvc, Jc, 0j, False, col)
+            K.rnea(d, q, v, ac, lvc, Jc, 0j, False, col)
             drho_dv[:, j] = col.imag / K.H
             v[j] -= 1j * K.H
         return [*M.ravel(), *(dMa_dq - drho_dq).ravel(), *(-drho_dv).ravel(), *dMa_dq.ravel()]
