@@ -12,7 +12,11 @@ extrapolation), so that a kink never sits inside an interpolant.
 :func:`error_estimate` compares the result with the same rule on every other sample: for a rule of
 order ``p`` the error grows by ``2^p`` when the spacing doubles, so ``|Q_h - Q_2h| / (2^p - 1)``
 estimates the error of ``Q_h``; ``p`` is the order observed on every fourth sample, so that samples
-too coarse for the rule's nominal order give a larger, honest estimate.
+too coarse for the rule's nominal order give a larger, honest estimate.  A segment that holds fewer
+than ``order`` samples (a contact shorter than the stencil) is integrated mostly on points
+interpolated between its samples and extrapolated from them to its split points, which the rule's
+comparison cannot see; :func:`short_segment_error` bounds it from the mismatch of the rates at the
+segment's ends, and :func:`error_estimate` adds it.
 
 Units: whatever the rates carry times seconds (J for the checking function's rates).
 """
@@ -96,12 +100,74 @@ def cumulative(t, f, splits=(), order: int = ORDER, tol: float = 1e-9) -> np.nda
     return out[:, 0] if vec else out
 
 
-def error_estimate(t, f, splits=(), order: int = ORDER, tol: float = 1e-9) -> tuple[float, float]:
-    """``(error, observed order)`` of :func:`cumulative` on the samples ``t``: the largest difference
-    over time of the cumulative integral to the same rule on every other sample, ``|Q_h - Q_2h|``,
-    divided by ``2^p - 1``, with ``p`` the order observed from ``Q_2h - Q_4h`` (every fourth sample),
+def _end_value(t, f, idx, x0) -> float:
+    """Value at ``x0`` of the polynomial through the points ``idx`` of ``(t, f)`` (an extrapolation
+    when ``x0`` lies outside them, as :func:`cumulative` extrapolates to a split point)."""
+    nodes = t[idx]
+    c = nodes.mean()
+    H = np.ptp(nodes) if len(idx) > 1 else 1.0
+    k = np.arange(len(idx))
+    V = ((nodes - c) / H)[None, :] ** k[:, None]  # V[k, j] = s_j^k
+    w = np.linalg.solve(V, ((x0 - c) / H) ** k)
+    return float(w @ f[idx])
+
+
+def short_segment_error(t, f, splits=(), order: int = ORDER, tol: float = 1e-9, samples=None,
+                        jumps=None) -> float:
+    """A bound on the error of :func:`cumulative` over the segments that hold fewer than ``order``
+    samples [units of ``f`` times s].
+
+    Such a segment (a contact or a lift-off a few samples long) is integrated on its own few
+    samples, or on rates at states interpolated between them and extrapolated from them over the
+    stretch ``reach`` between its outermost sample and each of its split points;
+    :func:`error_estimate`'s comparison on every other point cannot see the error of those (the
+    interpolated points are the same at every level), and it is largest at the split points, the
+    farthest from a sample.  There the end polynomials of the two sides (each from its own points,
+    as :func:`cumulative` extrapolates them) differ by the rates' own jump plus their errors; the
+    neighbour's is taken as the true one (it holds the samples to resolve its end), so the
+    mismatch ``|f_right(s) - f_left(s) - jump(s)|`` is the short side's error at ``s``.  That error
+    grows from about zero at the nearest sample to the mismatch at ``s``: the bound is the sum of
+    ``mismatch * reach`` over the split ends of the short segments.
+
+    ``t, f, splits, order, tol`` as for :func:`cumulative`; ``samples``: the sample times [s] when
+    ``t`` also holds interpolated points between them (default: all of ``t`` are samples);
+    ``jumps``: the rates' own jump across each split, right minus left, in the order of ``splits``
+    (a damper gated by a contact switching there, a law breakpoint's rate; default 0, continuous
+    rates, as those of a contact spring alone: its force is zero where it closes or opens).  A jump
+    left out is counted as error: conservative, by ``jump * reach`` per end (``reach`` is at most
+    one sample interval).
+    """
+    t = np.asarray(t, float)
+    f = np.asarray(f, float)
+    samples = t if samples is None else np.asarray(samples, float)
+    jumps = np.zeros(len(splits)) if jumps is None else np.asarray(jumps, float)
+    inside = sorted((s, j) for s, j in zip(splits, jumps) if t[0] + tol < s < t[-1] - tol)
+    sp = [s for s, _ in inside]
+    seg, seg_s = segment_ids(t, sp, tol), segment_ids(samples, sp, tol)
+    n_samples = np.bincount(seg_s, minlength=len(sp) + 1)
+    total = 0.0
+    for sid in np.flatnonzero((n_samples > 0) & (n_samples < order)):
+        ts = samples[seg_s == sid]
+        # (split index, reach): its left end, then its right end
+        ends = ([(sid - 1, ts[0] - sp[sid - 1])] if sid > 0 else []) + \
+               ([(sid, sp[sid] - ts[-1])] if sid < len(sp) else [])
+        for e, reach in ends:
+            left, right = np.flatnonzero(seg == e)[-order:], np.flatnonzero(seg == e + 1)[:order]
+            if len(left) and len(right):
+                s, jump = inside[e]
+                total += abs(_end_value(t, f, right, s) - _end_value(t, f, left, s) - jump) * reach
+    return total
+
+
+def error_estimate(t, f, splits=(), order: int = ORDER, tol: float = 1e-9, samples=None,
+                   jumps=None) -> tuple[float, float]:
+    """``(error, observed order)`` of :func:`cumulative` on the points ``t``: the largest difference
+    over time of the cumulative integral to the same rule on every other point, ``|Q_h - Q_2h|``,
+    divided by ``2^p - 1``, with ``p`` the order observed from ``Q_2h - Q_4h`` (every fourth point),
     clipped to ``[1, order]``: the nominal order where the samples resolve the rates, less (a larger
-    estimate) where they do not.  With fewer than ``4 order`` samples ``p = order``."""
+    estimate) where they do not.  With fewer than ``4 order`` points ``p = order``.  Added to it:
+    :func:`short_segment_error` (zero when every segment holds ``order`` samples or more);
+    ``samples`` and ``jumps`` as there.  ``p`` is the rule's."""
     t = np.asarray(t, float)
     f = np.asarray(f, float)
     q1 = cumulative(t, f, splits, order, tol)
@@ -115,4 +181,5 @@ def error_estimate(t, f, splits=(), order: int = ORDER, tol: float = 1e-9) -> tu
             p = float(np.clip(np.log2(d24 / d12), 1.0, order))
         elif d12 > 0:
             p = 1.0
-    return d12 / (2.0 ** p - 1.0), p
+    short = short_segment_error(t, f, splits, order, tol, samples, jumps)
+    return d12 / (2.0 ** p - 1.0) + short, p

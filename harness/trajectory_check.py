@@ -430,7 +430,26 @@ def check(trajectory, case, params: dict | None = None, max_delta_E: float | Non
     C = checking.checking_function(E, ZT, Z)
     scale = checking.energy_scale(E, ZT, Z)
     max_C = float(np.max(np.abs(C)))
-    q_err, q_order = quadrature.error_estimate(tq, rq.sum(axis=1), splits, order)
+    # the rates' own jump across each split (a damper gated by a switching contact, a law's rate:
+    # not quadrature error) at the state there, extrapolated from the two samples before it, with
+    # the contact states of the samples on either side and the law pieces of either side (the
+    # left one evaluated just before the split); k: the last sample of the segment before it
+    jumps = None
+    if splits:
+        from .laws import BREAKPOINT_TOL
+
+        k = np.clip(np.searchsorted(s.t, np.asarray(splits) - 1e-9) - 1, 1, len(s.t) - 2)
+        ys = [_quintic_hermite(s.t[i - 1], s.t[i], np.stack([s.q[i - 1], qd[i - 1], bal.qdd[i - 1]]),
+                               np.stack([s.q[i], qd[i], bal.qdd[i]]), [x])[:2]
+              for i, x in zip(k, splits)]
+        sides = _balance(problem, np.repeat(splits, 2) - np.tile([2 * BREAKPOINT_TOL, 0.0], len(k)),
+                         np.repeat([y[0][0] for y in ys], 2, axis=0),
+                         np.repeat([y[1][0] for y in ys], 2, axis=0),
+                         J_fixed=[[1.0 if u > 0.0 else 0.0 for u in bal.gaps[i + j]]
+                                  for i in k for j in (0, 1)])
+        jumps = sides.rates[1::2].sum(axis=1) - sides.rates[::2].sum(axis=1)
+    q_err, q_order = quadrature.error_estimate(tq, rq.sum(axis=1), splits, order, samples=s.t,
+                                               jumps=jumps)
     limited = q_err >= LIMIT_FRACTION * max_C
     needed = None
     if limited:

@@ -83,6 +83,61 @@ def test_quadrature_estimate_below_measure_at_1ms_and_limit_at_50ms(kane, tight_
     assert "LIMITED BY SAMPLING" in coarse.summary_line()
 
 
+@pytest.fixture(scope="module")
+def bumper_exports():
+    """The bumper cart (``tests/testmodels.py``, 12 contacts of 31 ms in 5 s) run tight and exported
+    every 0.5 ms, without and with the damper gated by the bumper: ``{d_b: (columns, check)}``."""
+    from testmodels import BumperCart
+
+    out = {}
+    for d_b in (0.0, 20.0):
+        r = run(BumperCart(), "DOP853:rtol=1e-12:atol=1e-14", output_dt=0.0005, params={"d_b": d_b})
+        df = r.to_dataframe()
+        cols = {c: df[c].to_numpy() for c in df.columns}
+        out[d_b] = cols, check(cols, BumperCart(), params={"d_b": d_b})
+    return out
+
+
+def _actual_quadrature_error(exports, d_b, every):
+    """``(check of every ``every``-th sample, its actual quadrature error [J])``: the largest
+    difference of its ``C`` to that of the 0.5 ms export (whose own is below 1e-10 J)."""
+    from testmodels import BumperCart
+
+    cols, fine = exports[d_b]
+    coarse = check({c: v[::every] for c, v in cols.items()}, BumperCart(), params={"d_b": d_b})
+    return coarse, float(np.max(np.abs(coarse.C - fine.C[::every])))
+
+
+@pytest.mark.parametrize("d_b", [0.0, 20.0])
+def test_quadrature_estimate_covers_short_contact_segments(bumper_exports, d_b):
+    """Issue 32 item 8: at 10 ms each contact holds three samples, fewer than the rule's six, and is
+    integrated on interpolated states; the estimate is at least the actual quadrature error (a
+    bound: measured 4.4x without the damper, 3.3x with it, where the rates jump at the switches)
+    and at most 20x it.  Without the short-segment term it read 3.5e-7 J against 2.0e-4 J (and
+    8.6e-2 J with the damper): the trajectory was not flagged."""
+    from harness import quadrature
+
+    coarse, actual = _actual_quadrature_error(bumper_exports, d_b, 20)
+    splits = [e["t"] for e in coarse.switches]
+    counts = np.bincount(quadrature.segment_ids(coarse.t, splits), minlength=len(splits) + 1)
+    assert len(splits) >= 20 and counts[1:-1:2].max() < quadrature.ORDER  # the contacts are short
+    assert actual > 0.1 * coarse.max_abs_C  # the sampling, not the trajectory, limits this C
+    assert actual <= coarse.quadrature_error <= 20 * actual
+    assert coarse.quadrature_limited
+
+
+def test_quadrature_estimate_not_inflated_where_the_samples_resolve(bumper_exports, kane,
+                                                                   tight_check):
+    """The estimate stays within [1, 100] x the actual quadrature error where every segment holds
+    enough samples: the bumper cart at 1 ms (contacts of 31 samples; measured 1.3x) and the smooth
+    double pendulum at 5 ms (against its 1 ms export; measured 1.15x)."""
+    coarse, actual = _actual_quadrature_error(bumper_exports, 0.0, 2)
+    assert actual <= coarse.quadrature_error <= 100 * actual
+    smooth = check({k: v[::5] for k, v in kane["tight"].items()}, CASE)
+    actual = float(np.max(np.abs(smooth.C - tight_check.C[::5])))
+    assert actual <= smooth.quadrature_error <= 100 * actual
+
+
 def test_accelerations_from_columns(kane, tight_check):
     """``_ddot`` columns are used when present (here from Kane's equations, independent)."""
     from kane_double_pendulum import _rhs

@@ -391,3 +391,172 @@ def test_an_exact_solution_of_several_coordinates_is_plotted(tmp_path):
     assert abs(float(np.interp(5.0, ex["t"], ex["z"])) - float(np.interp(5.0, good["t"], good["z"]))) < 1.0
     html = Path(path).read_text()
     assert html.count('class="note warning"') == 1 and "--breakpoint-aware" in html
+
+
+# -- issue 32 item 9: the schematic's structure, labels that clear each other, ticks, table wrap -----
+def _captured_figures(monkeypatch):
+    """The matplotlib figures the report's blocks are made of, kept open (``png_b64`` stubbed)."""
+    from harness.report import figures
+
+    figs = []
+
+    def keep(fig):
+        figs.append(fig)
+        return "", 0
+
+    monkeypatch.setattr(figures, "png_b64", keep)
+    return figs
+
+
+def _model_figure(monkeypatch, case):
+    """``(figure, its data)`` of the schematic of ``case`` (the model section's last block)."""
+    figs = _captured_figures(monkeypatch)
+    blocks = sections.model_blocks(sections.CaseContext(None, case))
+    return figs[-1], blocks[-1].data
+
+
+def _text_boxes(fig):
+    """Display boxes of the labels of every axes (their text, not a leader line) and of the
+    titles: ``(labels, titles)``."""
+    from matplotlib.text import Text
+
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    labels = [Text.get_window_extent(t, r) for ax in fig.axes for t in ax.texts
+              if t.get_visible() and t.get_text().strip()]
+    titles = [t.get_window_extent(r) for t in [ax.title for ax in fig.axes] + list(fig.texts)
+              if t.get_text().strip()]
+    return labels, titles
+
+
+def _overlapping(boxes, others=None):
+    """Pairs ``(i, j)`` of intersecting boxes (within ``boxes``, or of ``boxes`` with ``others``)."""
+    pairs = []
+    for i, a in enumerate(boxes):
+        for j, b in enumerate(others if others is not None else boxes[i + 1:]):
+            if min(a.x1, b.x1) > max(a.x0, b.x0) and min(a.y1, b.y1) > max(a.y0, b.y0):
+                pairs.append((i, j))
+    return pairs
+
+
+def test_schematic_draws_a_branched_tree_from_the_model(monkeypatch):
+    """Issue 32 item 9: the bodies of a tree without declared chains are joined parent to child
+    as their positions say: ``right`` (declared after ``left``) hangs on ``arm``, and no line joins
+    ``left`` to ``right`` (declaration order drew arm - left - right)."""
+    import numpy as np
+
+    case = f"{Path(__file__).parent / 'testmodels.py'}:BranchedTree"
+    fig, data = _model_figure(monkeypatch, case)
+    at = {r["name"]: np.array([r["y"], r["z"]]) for _, r in data.iterrows()}
+
+    def name(p):
+        return next((n for n, q in at.items() if np.allclose(p, q)), None)
+
+    drawn = set()
+    for line in fig.axes[0].lines:
+        xy = np.asarray(line.get_xydata(), float)
+        ends = [name(p) for p in xy]
+        if len(xy) > 1 and None not in ends:
+            drawn |= {frozenset(pair) for pair in zip(ends[:-1], ends[1:])}
+    assert drawn == {frozenset(("arm", "left")), frozenset(("arm", "right"))}
+    model = get_case(case).setup(None).problem.model
+    assert sections.body_parents(model) == {"arm": None, "left": "arm", "right": "arm"}
+
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+@pytest.mark.parametrize("case", ["crane", "excavator", "random-tree",
+                                  f"{EXAMPLES / 'cart_pendulum.py'}:CartPendulum"])
+def test_schematic_labels_clear_each_other_and_the_title(monkeypatch, case):
+    """Issue 32 item 9: no two labels of the schematic intersect and none reaches into the title
+    (before: the crane's chassis and superstructure labels lay on each other, two pairs of the
+    excavator's too; the top body's label of the random tree and of the cart pendulum ran into
+    the title)."""
+    fig, _ = _model_figure(monkeypatch, case)
+    labels, titles = _text_boxes(fig)
+    assert len(labels) >= 2
+    assert _overlapping(labels) == []
+    assert _overlapping(labels, titles) == []
+
+
+@pytest.mark.parametrize("lo, hi", [(170, 4000), (350, 4000), (900, 2500), (100, 1e6)])
+def test_work_precision_tick_labels_do_not_collide(lo, hi):
+    """Issue 32 item 9: a work axis spanning little more than a decade labelled its 2, 3, 4, 6 x
+    10^k, which ran into each other (the report's rocket work-precision figure); each axis keeps
+    at least two labels."""
+    import numpy as np
+    import pandas as pd
+    from matplotlib.text import Text
+
+    from harness.report import figures as F
+
+    n = np.geomspace(lo, hi, 4)
+    tab = pd.DataFrame({"solver": ["rk4"] * 2 + ["DOP853"] * 2, "n_rhs": n,
+                        "err_ref": [1e-2, 1e-4, 1e-6, 1e-9], "delta_E": [1e-3, 1e-5, 1e-9, 1e-12]})
+    fig = F.work_precision(tab)
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    for ax in fig.axes:
+        ticks = ax.xaxis.get_major_ticks() + ax.xaxis.get_minor_ticks()
+        x0, x1 = ax.get_xlim()
+        boxes = [Text.get_window_extent(t.label1, r) for t in ticks
+                 if t.label1.get_visible() and t.label1.get_text().strip()
+                 and x0 <= t.get_loc() <= x1]
+        assert len(boxes) >= 2
+        assert _overlapping(boxes) == []
+
+
+#: the crane's switch-timing points at the full report's steps (h [s], landing, switches,
+#: delta_E, err_max): the plain runs crowd in one corner
+SWITCH_TIMING_ROWS = [
+    (0.01, "plain", 10, 5.715e-08, 8.461e-05), (0.01, "land-on-events", 14, 2.043e-09, 3.290e-06),
+    (0.005, "plain", 14, 5.408e-09, 2.695e-05), (0.005, "land-on-events", 14, 7.420e-11, 2.332e-07),
+    (0.0025, "plain", 18, 4.717e-09, 4.731e-05), (0.0025, "land-on-events", 14, 3.459e-12, 1.325e-08),
+    (0.00125, "plain", 14, 9.472e-10, 1.797e-05),
+    (0.00125, "land-on-events", 14, 2.090e-13, 6.629e-10)]
+
+
+def test_switch_timing_point_labels_clear_each_other_and_the_lines():
+    """Issue 32 item 9: the labels of the switch-timing figure's points intersect neither each
+    other, the title, the legend, nor the lines between the points (before: the plain runs'
+    labels lay on each other and on the red line)."""
+    import numpy as np
+    import pandas as pd
+
+    from harness.report.limits import _figure
+
+    df = pd.DataFrame(SWITCH_TIMING_ROWS, columns=["h", "landing", "switches", "delta_E", "err_max"])
+    fig = _figure(df, 14)
+    labels, titles = _text_boxes(fig)
+    ax = fig.axes[0]
+    r = fig.canvas.get_renderer()
+    assert len(labels) == len(df)
+    assert _overlapping(labels) == []
+    assert _overlapping(labels, titles + [ax.get_legend().get_window_extent(r)]) == []
+    s = np.linspace(0.0, 1.0, 400)[:, None]
+    for line in ax.lines:
+        xy = line.get_transform().transform(np.asarray(line.get_xydata(), float))
+        along = np.concatenate([a + s * (b - a) for a, b in zip(xy[:-1], xy[1:])])
+        for box in labels:
+            inside = ((along[:, 0] > box.x0) & (along[:, 0] < box.x1)
+                      & (along[:, 1] > box.y0) & (along[:, 1] < box.y1))
+            assert not inside.any(), line.get_label()
+
+
+def test_table_headers_and_cells_wrap_at_spaces_and_underscores_only():
+    """Issue 32 item 9: the mutation matrix's headers wrapped mid-word ('power_fre|e',
+    'threshol|d': ``overflow-wrap: anywhere``); a header now breaks only at a space or after an
+    underscore (a ``<wbr>``), a text cell only at a space, never inside a word."""
+    import pandas as pd
+
+    from harness.report.blocks import Table
+    from harness.report.html import CSS, table_html
+
+    rules = {sel.strip(): body for sel, body in re.findall(r"([^{}]+)\{([^}]*)\}", CSS)}
+    assert "anywhere" not in rules["th"] + rules["td.text"] + rules.get("th, td.text", "")
+    assert "overflow-wrap: normal" in rules["th, td.text"]
+    df = pd.DataFrame({"mutation": ["drop_mass_rate"], "power_free": ["no"], "threshold": [1e-9]})
+    page = table_html(Table(key="m", title="m", data=df), None)
+    assert "<th>power_<wbr>free</th>" in page and "<th>threshold</th>" in page
+    assert '<td class="text">drop_mass_rate</td>' in page

@@ -96,3 +96,54 @@ class SingularMass(Case):
 
     def initial_state(self, problem, p):
         return [0.1, 0.0], [0.0, 0.0]
+
+
+class BumperCart(Case):
+    """A cart whose mass drains, ``m = m0 - mu t`` [kg], on a rail spring ``k`` [N/m] to ``x = 0``,
+    with a unilateral bumper of stiffness ``c_b`` [N/m] beyond ``x = x_b`` [m] (in contact while
+    ``x > x_b``) and, with ``d_b > 0``, a damper [N s/m] gated by it.  Started at rest at ``x0``
+    [m], the cart hits the bumper once a swing (every 0.41 s at the defaults, 12 contacts in 5 s)
+    for about ``pi sqrt(m / (k + c_b))`` = 31 ms: three samples of a 10 ms export (issue 32 item 8)."""
+
+    name = "bumper-cart"
+    params = {"m0": 4.0, "mu": 0.05, "k": 400.0, "c_b": 4.0e4, "d_b": 0.0, "x_b": 0.1, "x0": -0.3,
+              "t_end": 5.0}
+    state_params = ("x0", "t_end")
+    t_end = 5.0
+    h = 1e-3
+
+    def build_model(self, p):
+        m = Model("bumper-cart")
+        x, = m.coordinates("x")
+        m.add_body("cart", Linear(p["m0"], -p["mu"]), (x, 0))
+        m.add_spring("rail", x, p["k"])
+        m.add_spring("bumper", x - p["x_b"], p["c_b"], unilateral=True)
+        if p["d_b"]:
+            m.add_damper("bumper_d", x - p["x_b"], p["d_b"], gate="bumper")
+        return m
+
+    def initial_state(self, problem, p):
+        return [p["x0"]], [0.0]
+
+
+class BranchedTree(Case):
+    """A branched planar tree of three particles [kg] on massless links 1 m long: ``arm`` (1 kg, at
+    the middle of a link pinned at the origin, angle ``a`` from the downward vertical) and, pinned at
+    that link's tip, ``left`` (2 kg, angle ``b``) and then ``right`` (3 kg, angle ``c``), each at the
+    middle of its link.  Declared in that order, ``right`` hangs on ``arm``, not on ``left``."""
+
+    name = "branched-tree"
+    params = {}
+    t_end, h = 1.0, 0.01
+
+    def build_model(self, p):
+        m = Model("branched-tree")
+        a, b, c = m.coordinates("a b c")
+        tip = (sp.sin(a), -sp.cos(a))
+        m.add_body("arm", 1.0, (0.5 * sp.sin(a), -0.5 * sp.cos(a)))
+        m.add_body("left", 2.0, (tip[0] + 0.5 * sp.sin(b), tip[1] - 0.5 * sp.cos(b)))
+        m.add_body("right", 3.0, (tip[0] + 0.5 * sp.sin(c), tip[1] - 0.5 * sp.cos(c)))
+        return m
+
+    def initial_state(self, problem, p):
+        return [0.3, -0.6, 0.9], [0.0, 0.0, 0.0]

@@ -23,8 +23,9 @@ code, .cmd { font-family: ui-monospace, "DejaVu Sans Mono", monospace; font-size
 table { border-collapse: collapse; font-size: 0.8em; margin: 0.3em 0; }
 th, td { border: 1px solid #d6d6de; padding: 2px 5px; text-align: right; vertical-align: top; }
 td { white-space: nowrap; }
-th { background: #eef0f6; text-align: center; overflow-wrap: anywhere; }
-td.text { text-align: left; white-space: normal; overflow-wrap: anywhere; min-width: 4em; }
+th, td.text { overflow-wrap: normal; word-break: keep-all; hyphens: none; }
+th { background: #eef0f6; text-align: center; }
+td.text { text-align: left; white-space: normal; min-width: 4em; }
 td.pass, span.pass { background: #dff3e1; color: #14561b; }
 td.fail, span.fail { background: #fbe0de; color: #8a1410; font-weight: 600; }
 .note { background: #f6f6fa; border-left: 4px solid #99a; padding: 6px 10px; font-size: 0.9em; }
@@ -41,11 +42,19 @@ def esc(s) -> str:
     return html.escape(str(s), quote=True)
 
 
+def breakable(s) -> str:
+    """``s`` escaped, with a line-break opportunity (``<wbr>``) after each underscore: a table
+    header wraps at its spaces and underscores only (``power_free`` as ``power_`` / ``free``),
+    never inside a word (the CSS's ``overflow-wrap: normal``; a text cell wraps at its spaces)."""
+    return esc(s).replace("_", "_<wbr>")
+
+
 def table_html(t: Table, csv_href: str | None, level: int = 4) -> str:
     shown = t.shown if t.shown is not None else t.data.astype(str)
     out = [f'<section class="table" id="{esc(t.key)}">', f"<h{level}>{esc(t.title)}</h{level}>"]
     out.append('<div class="tablewrap"><table>')
-    out.append("<thead><tr>" + "".join(f"<th>{esc(c)}</th>" for c in shown.columns) + "</tr></thead>")
+    out.append("<thead><tr>" + "".join(f"<th>{breakable(c)}</th>" for c in shown.columns)
+               + "</tr></thead>")
     out.append("<tbody>")
     for i in range(len(shown)):
         cells = []

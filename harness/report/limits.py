@@ -15,22 +15,21 @@ SWITCH_TIMING_HS = ((0.01, 0.005, 0.0025, 0.00125), (0.005, 0.0025))
 def _figure(df, n_ref):
     fig, axs = F.axes_grid(1, 1, height=3.6)
     ax = axs[0, 0]
-    # plain labels to the left of their points, landed ones to the right (the plain points crowd)
-    for landing, col, mk, dx, ha in (("plain", F.COLORS["bad"], "o", -6, "right"),
-                                     ("land-on-events", F.COLORS["good"], "s", 6, "left")):
+    series = (("plain", F.COLORS["bad"], "o"), ("land-on-events", F.COLORS["good"], "s"))
+    for landing, col, mk in series:
         g = df[df["landing"] == landing].sort_values("h")
         ax.loglog(g["err_max"], g["delta_E"], mk + "-", color=col, ms=5, lw=1,
                   label=f"RK4 {landing}")
-        for k, (_, r) in enumerate(g.iterrows()):
-            # alternately above and below: neighbouring plain points sit close together
-            ax.annotate(f"h={r['h']:g}: {int(r['switches'])} sw", (r["err_max"], r["delta_E"]),
-                        textcoords="offset points", xytext=(dx, 4 if k % 2 else -10), ha=ha,
-                        fontsize=7, color=col)
     ax.margins(x=0.08, y=0.2)  # room for the labels at the plot's edges
     ax.set_xlabel("true error: max |q - q_ref| over t = n h [m, rad]")
     ax.set_ylabel("delta_E [-]")
     ax.set_title(f"delta_E against the true error (the reference has {n_ref} switches)")
     ax.legend(loc="lower right")
+    # the labels last, beside their points clear of each other, the lines and the legend
+    for landing, col, _ in series:
+        g = df[df["landing"] == landing].sort_values("h")
+        F.place_labels(ax, [(r["err_max"], r["delta_E"], f"h={r['h']:g}: {int(r['switches'])} sw")
+                            for _, r in g.iterrows()], fontsize=7, color=col)
     return fig
 
 

@@ -44,6 +44,65 @@ def missing(module: str, what: str) -> Note:
 
 
 
+def body_coordinates(model, body) -> frozenset:
+    """The generalized and prescribed coordinates (symbols) that ``body``'s position, angle and
+    rotation depend on: the joints between it and the ground."""
+    motion = set(model.q) | {ls.symbol for ls in model.laws if ls.kind == "prescribed"}
+    exprs = list(body.position) + [body.angle]
+    if body.rotation is not None:
+        exprs += list(sp.Matrix(body.rotation))
+    return frozenset(s for e in exprs for s in sp.sympify(e).free_symbols if s in motion)
+
+
+def body_parents(model) -> dict:
+    """``{body name: parent name or None}``: the model's tree read off its expressions.
+
+    A body hangs on the body whose coordinates (:func:`body_coordinates`) are the largest proper
+    subset of its own: its position is that body's plus the joints it adds.  A body with the same
+    coordinates declared before it (the same rigid link) counts as such a body too; among equals the
+    one declared last before it is taken (the link's bodies then hang on one another in declaration
+    order).  None: a root, hung on the ground as far as the expressions tell.
+    """
+    names = [b.name for b in model.bodies]
+    coords = [body_coordinates(model, b) for b in model.bodies]
+    out = {}
+    for i, name in enumerate(names):
+        cands = [j for j in range(len(names))
+                 if coords[j] < coords[i] or (coords[j] == coords[i] and j < i)]
+        # the largest coordinate set; then a body declared before it, the latest such
+        best = max(cands, key=lambda j: (len(coords[j]), j < i, j if j < i else -j), default=None)
+        out[name] = None if best is None else names[best]
+    return out
+
+
+def tree_chains(parents: dict) -> list:
+    """The paths from each root to each leaf of the tree ``{child: parent or None}``, the longest
+    first (a branched tree: one path per branch, sharing the trunk)."""
+    children = {}
+    for child, parent in parents.items():
+        children.setdefault(parent, []).append(child)
+    paths = []
+
+    def walk(path):
+        kids = children.get(path[-1], [])
+        if not kids:
+            paths.append(path)
+        for k in kids:
+            walk(path + [k])
+
+    for root in children.get(None, []):
+        walk([root])
+    return sorted(paths, key=len, reverse=True)
+
+
+def chains_text(plan) -> str:
+    """How the schematic joins the bodies: the plan's ``chains``, else :func:`body_parents`."""
+    if plan.get("chains"):
+        return "in the kinematic chains of the case's report plan"
+    return ("parent to child, as the positions say (a body hangs on the body whose coordinates its "
+            "own position uses, plus joints of its own)")
+
+
 # ---------------------------------------------------------------------------------------------
 class CaseContext:
     """A case being reported: the plan, the case object, the report context."""
@@ -110,22 +169,17 @@ def model_blocks(cc: CaseContext) -> list:
     points = {}
     for base in cc.plan.get("points", ()):
         points[base] = (num(model.outputs[base + "_y"]), num(model.outputs[base + "_z"]))
-    chains = cc.plan.get("chains") or [[b[0] for b in bodies]]
-    fig = F.schematic([b[:4] for b in bodies], points, chains[0],
+    chains = cc.plan.get("chains") or tree_chains(body_parents(model))
+    fig = F.schematic([b[:4] for b in bodies], points, chains,
                       title=f"{cc.case} at t = 0 ({params_text(p) or 'defaults'})")
-    ax = fig.axes[0]
-    allpts = {b[0]: (b[1], b[2]) for b in bodies} | points
-    for ch in chains[1:]:
-        xy = np.array([allpts[c] for c in ch if c in allpts])
-        if len(xy) > 1:
-            ax.plot(xy[:, 0], xy[:, 1], "-", color="0.5", lw=1.2, zorder=1)
     data = pd.DataFrame([{"name": k, "kind": "body", "y": v[0], "z": v[1]}
                          for k, v in ((b[0], b[1:3]) for b in bodies)]
                         + [{"name": k, "kind": "point", "y": v[0], "z": v[1]} for k, v in points.items()])
     pads = list(cc.plan.get("pads", ()))
     blocks.append(figure(cc, "schematic", "Schematic at t = 0", fig,
-                       "Filled dots: body mass centres (size ~ mass), joined in the kinematic chain; "
-                       "hollow dots: the points the case's report plan names"
+                       "Filled dots: body mass centres (size ~ mass), joined "
+                       + chains_text(cc.plan)
+                       + "; hollow dots: the points the case's report plan names"
                        + (f"; triangles: pads {', '.join(pads)}" if pads else
                           " (the case exposes no pad points)")
                        + "; black line: the ground z = 0, also the potential-energy datum "
@@ -137,7 +191,8 @@ def spatial_model_blocks(cc: CaseContext, model, num) -> list:
     """The bodies table and the schematic of a spatial model (``num``: an expression's value at
     ``t = 0`` and the initial state): mass centres ``x, y, z``, masses, the principal moments of the
     inertia tensors, and three orthogonal views (:func:`harness.report.figures.schematic_spatial`).
-    A point of the plan needs the outputs ``NAME_x``, ``NAME_y``, ``NAME_z``."""
+    A point of the plan needs the outputs ``NAME_x``, ``NAME_y``, ``NAME_z``; ``parents``: the
+    tree's ``{body: parent}`` where the model knows it (else read off its expressions)."""
     p = cc.plan["params"]
     rows, bodies = [], []
     for b in model.bodies:
@@ -180,8 +235,8 @@ def spatial_model_blocks(cc: CaseContext, model, num) -> list:
     blocks.append(figure(cc, "schematic", "Schematic at t = 0 (three views)", fig,
                          f"The spatial model in three orthogonal views at one scale ({views}; each "
                          "view right-handed, its third axis towards the reader). Filled dots: body "
-                         "mass centres (size ~ mass), joined in the kinematic chains (the first "
-                         "bold); hollow dots: the points the case's report plan names"
+                         "mass centres (size ~ mass), joined " + chains_text(cc.plan)
+                         + " (the first bold); hollow dots: the points the case's report plan names"
                          + (f"; triangles: pads {', '.join(pads)}" if pads else "")
                          + "; black line in the elevations: the ground z = 0 (the potential-energy "
                            f"datum is z = {model.datum:g} m). Lengths in m, aspect 1:1.", data))
