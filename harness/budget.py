@@ -65,6 +65,43 @@ def check_fixed_step(h: float, t_end: float, problem):
                   "choose a larger h or a shorter t_end", unit="steps")
 
 
+def _round_up(x: float) -> float:
+    """``x > 0`` rounded up to two significant digits (a suggested bound is accepted as printed)."""
+    unit = 10.0 ** (math.floor(math.log10(x)) - 1)
+    return math.ceil(x / unit * (1 + 1e-9)) * unit
+
+
+def smallest_step(t_end: float, n_values: int) -> float:
+    """The smallest step [s] whose ``t_end / step`` steps of ``n_values`` numbers each
+    :func:`check_samples` accepts (two significant digits, rounded up)."""
+    most = min(2.0 ** 53 - 1, available_memory() * MEMORY_FRACTION / (n_values * _BYTES_PER_VALUE) - 1)
+    return _round_up(t_end / max(most, 1.0))
+
+
+def check_adaptive(solver, t_end: float, problem):
+    """An adaptive solver's step bounds must allow a run that can end.
+
+    ``max_step`` [s] (scipy's family, SUNDIALS) forces at least ``t_end / max_step`` steps: refused as
+    :func:`check_fixed_step` refuses ``h``.  ``h_min`` [s] (``rk4-energy``) lets the step shrink to it,
+    up to ``t_end / h_min`` steps: refused when that count cannot be counted (2^53; an ``h_min``
+    below ~1e-16 ``t_end`` takes steps that no longer advance ``t``, and the run never ends).  Its
+    memory is not checked: the count is a ceiling the controller seldom nears (the default
+    ``h_min = 1e-10`` s allows 1e11 steps over 10 s), where ``max_step``'s is a floor.
+    """
+    settings = getattr(solver, "settings", {})
+    nv = n_values(problem)
+    max_step = settings.get("max_step")
+    if isinstance(max_step, float) and math.isfinite(max_step):
+        check_samples(t_end / max_step, nv, f"{solver.name}:max_step={max_step:g} s over t_end = "
+                      f"{t_end:g} s", f"choose max_step >= {smallest_step(t_end, nv):.2g} s or a "
+                      f"shorter t_end", unit="steps")
+    h_min = settings.get("h_min")
+    if isinstance(h_min, float) and not t_end / h_min < 2 ** 53:
+        raise InputError(f"{solver.name}:h_min={h_min:g} s over t_end = {t_end:g} s allows "
+                         f"{t_end / h_min:.3g} steps, more than can be counted (steps that no longer "
+                         f"advance t); choose h_min >= {_round_up(t_end / 2.0 ** 53):.2g} s")
+
+
 def check_output_grid(output_dt: float, t_end: float, problem):
     """The output grid ``t = k output_dt`` must lie inside ``[0, t_end]`` and fit in memory."""
     if output_dt > t_end:

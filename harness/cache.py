@@ -113,9 +113,37 @@ def model_key_text(model, form: str = "nielsen") -> str | None:
 MAX_ENTRIES = 400
 
 
+def numba_folders(folder: Path) -> list[Path]:
+    """Where numba keeps the cache files of the modules in ``folder``: ``__pycache__`` beside them,
+    or, with ``$NUMBA_CACHE_DIR``, the subfolder numba names after ``folder`` there (its name and
+    the SHA-1 of its absolute path, as numba's ``_CacheLocator.get_suitable_cache_subpath``), so
+    that two code caches sharing one ``$NUMBA_CACHE_DIR`` have a folder each."""
+    found = [folder / "__pycache__"]
+    root = os.environ.get("NUMBA_CACHE_DIR")
+    if root:
+        full = os.path.abspath(folder)
+        found.append(Path(root) / f"{os.path.basename(full)}_{hashlib.sha1(full.encode()).hexdigest()}")
+    return found
+
+
+#: the files a numba module of the code cache has beside it: its digests of numba's cache files
+#: (:mod:`harness.fast.compiled`) and its compile lock
+MODULE_SIDECARS = (".nbsum", ".py.jitlock")
+
+
+def _remove_module(f: Path):
+    """A numba module of the code cache, its sidecars and numba's cache files of it."""
+    f.unlink()
+    for ext in MODULE_SIDECARS:
+        f.with_name(f.stem + ext).unlink(missing_ok=True)
+    for folder in numba_folders(f.parent):
+        for c in folder.glob(f.stem + ".*"):
+            c.unlink(missing_ok=True)
+
+
 def _prune(d: Path, pattern: str, keep: int | None = None):
     """Remove the least recently used files matching ``pattern`` beyond ``keep`` (and, for numba
-    modules, their compiled files in ``__pycache__``)."""
+    modules, their sidecars and compiled files, :func:`_remove_module`)."""
     keep = MAX_ENTRIES if keep is None else keep
     try:
         files = sorted(d.glob(pattern), key=lambda f: f.stat().st_mtime)
@@ -123,10 +151,10 @@ def _prune(d: Path, pattern: str, keep: int | None = None):
         return
     for f in files[:max(0, len(files) - keep)]:
         try:
-            f.unlink()
             if f.suffix == ".py":
-                for c in (d / "__pycache__").glob(f.stem + ".*"):
-                    c.unlink()
+                _remove_module(f)
+            else:
+                f.unlink()
         except OSError:
             pass
 

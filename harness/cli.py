@@ -52,7 +52,8 @@ def _model_lines(case) -> list:
     from .model import coordinate_units
 
     try:
-        m = case.build_model(case.resolve({}))
+        p = case.resolve({})
+        m = case.tree(p) or case.build_model(p)   # a tree is listed as it is, not expanded
     except NotImplementedError:
         return []                   # a case that builds no model (a listing-only stub)
     except InputError as exc:
@@ -64,7 +65,8 @@ def _model_lines(case) -> list:
     out = [f"model at the defaults ({kind}, g = {m.g:g} m/s^2, datum z = {m.datum:g} m):",
            "  coordinates: " + ", ".join(f"{q} [{units[str(q)]}]" for q in m.q)
            + " (velocities <name>_dot)",
-           f"  bodies: {', '.join(b.name for b in m.bodies)} (mass flow: {', '.join(flows)})"]
+           f"  bodies: {', '.join(b.name for b in getattr(m, 'moving_bodies', m.bodies))} "
+           f"(mass flow: {', '.join(flows)})"]
     if m.laws:
         out.append("  laws: " + "; ".join(f"{ls.name} ({ls.kind}) {ls.law.describe()}"
                                           for ls in m.laws))
@@ -190,6 +192,9 @@ def build_parser(prog: str = "python -m harness") -> argparse.ArgumentParser:
 
 
 def main(argv=None, prog: str = "python -m harness") -> int:
+    import contextlib
+    import os
+
     from .processes import exit_code, handle_termination
 
     if threading.current_thread() is threading.main_thread():
@@ -197,19 +202,26 @@ def main(argv=None, prog: str = "python -m harness") -> int:
     try:
         from .outputs import lock_wait_s
 
+        if sys.stdout is None:                 # started with stdout closed (>&-): refused up front,
+            sys.stdout = open(os.devnull, "w")  # and fd 1 taken, so that no output file gets it
+            raise InputError("standard output is closed; give it a file or /dev/null "
+                             "(> /dev/null), not >&-")
         lock_wait_s()                          # a bad $HARNESS_LOCK_WAIT: one line, before any work
         parser = build_parser(prog)
         args = parser.parse_args(argv)
+        generators.apply(args)
+        generators.current()                   # a bad $HARNESS_GENERATOR: one line, before any work
         if args.command is None:
             parser.print_help()
             return 2
         if getattr(args, "_missing", None):
             raise InputError(f"subcommand {args.command!r} is not available in this build")
         if hasattr(args, "_func"):
-            return int(args._func(args) or 0)
-        generators.apply(args)
-        generators.current()                   # a bad $HARNESS_GENERATOR: one line, before any work
-        return {"cases": cmd_cases, "solvers": cmd_solvers, "run": cmd_run}[args.command](args)
+            code = int(args._func(args) or 0)
+        else:
+            code = {"cases": cmd_cases, "solvers": cmd_solvers, "run": cmd_run}[args.command](args)
+        sys.stdout.flush()                     # a stdout that cannot be written fails here, in the try
+        return code
     except BAD_INPUT as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -219,6 +231,31 @@ def main(argv=None, prog: str = "python -m harness") -> int:
     except KeyboardInterrupt as exc:
         print(f"interrupted ({exc or 'SIGINT'}); no partial output left", file=sys.stderr)
         return exit_code(exc)
+    except BrokenPipeError:
+        raise                                  # the reader went away: console_main, exit 141
+    except OSError as exc:
+        try:
+            os.getcwd()
+        except FileNotFoundError:
+            where = os.environ.get("PWD", "")
+            print(f"error: the working directory {where + ' ' if where else ''}no longer exists; "
+                  f"cd to an existing folder (or give absolute paths)", file=sys.stderr)
+            return 2
+        if exc.filename is not None:
+            raise                              # a file's error: not stdout's
+        try:
+            # a failed write of stdout drops its buffer, so only a new write tells whether it was
+            # stdout that failed (it fails again; on a working stdout it is a stray empty line)
+            sys.stdout.write("\n")
+            sys.stdout.flush()
+        except OSError:
+            with contextlib.suppress(OSError, ValueError, AttributeError):
+                # what is still buffered goes nowhere, so that the flush at exit does not fail again
+                os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            print(f"error: cannot write to standard output ({exc.strerror or exc}); what the "
+                  f"command printed there is lost", file=sys.stderr)
+            return 1
+        raise
 
 
 def console_main() -> int:

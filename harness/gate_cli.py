@@ -25,7 +25,8 @@ def main(args) -> int:
     if not getattr(args, "quiet", False):
         print(format_table(results))
         print()
-    for line in gate_output.write(rep, paths):
+    said, unwritten = gate_output.write(rep, paths)
+    for line in said:
         print(line)
     n = len(rep.thresholds)          # a run that did not finish: its row "status" is no threshold
     if failed:
@@ -35,6 +36,8 @@ def main(args) -> int:
         # their own heading (the full table above has every threshold)
         print("the failed thresholds:")
         print(format_table(failed))
-        return 1
-    print(f"gate passed: {n} thresholds in {len(checks)} checks ({rep.wall_s:.1f} s)")
-    return 0
+    else:
+        print(f"gate passed: {n} thresholds in {len(checks)} checks ({rep.wall_s:.1f} s)")
+    if unwritten:
+        raise gate_output.write_failure(rep, unwritten)     # exit 1, one line
+    return 1 if failed else 0

@@ -19,7 +19,8 @@ quantity, kind, bound, measured, ratio, status, verdict, config_key`` as ``<prop
 
 The Markdown table has the text table's rows and cells (:func:`harness.gate.format_table`) and a
 verdict column.  Every file is written atomically (:mod:`harness.io`); a path that is a directory
-or not a regular file is refused before any run.  Without ``--summary-md``, the Markdown is
+or not a regular file, or lies in a folder where no file can be written (read-only, full, no
+permission), is refused before any run; a write that fails after the checks is one line (exit 1).  Without ``--summary-md``, the Markdown is
 appended to ``$GITHUB_STEP_SUMMARY`` when that is set (GitHub Actions' job summary).
 """
 from __future__ import annotations
@@ -37,7 +38,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from .errors import BAD_INPUT, InputError
+from .errors import BAD_INPUT, InputError, OutputError
 from .gate import BOUNDS, Check, Result, setting_label, evaluate, table_cells
 from .io import atomic_write_text, summary_json
 from .verdict import delta_E_message
@@ -370,18 +371,44 @@ def targets(args) -> dict:
             d = d.parent
         if not d.is_dir():
             raise InputError(f"{opt} {v}: {d} is not a directory")
+        why = _unwritable(d)
+        if why:
+            raise InputError(f"{opt} {v}: cannot write in {d} ({why}); give a path in a writable "
+                             f"folder with free space")
         out[attr] = p
     return out
 
 
-def write(rep: GateReport, paths: dict) -> list[str]:
-    """Write the outputs in ``paths`` (:func:`targets`); returns the lines to print."""
+def _unwritable(folder: Path) -> str:
+    """Why a file cannot be written in ``folder`` (the errno's text: read-only file system, no
+    space left, permission denied), or "": a one-byte temporary file is written, synced and
+    removed, as the atomic write will."""
+    import tempfile
+
+    try:
+        with tempfile.TemporaryFile(dir=folder) as fh:
+            fh.write(b"\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+    except OSError as exc:
+        return exc.strerror or type(exc).__name__
+    return ""
+
+
+def write(rep: GateReport, paths: dict) -> tuple[list[str], list[str]]:
+    """Write the outputs in ``paths`` (:func:`targets`); returns the lines to print and the writes
+    that failed (``"PATH: errno text"``, e.g. the disk filled during the checks): every output is
+    tried (:func:`write_failure` is the error line)."""
     writers = {"junit_xml": (junit_xml, "JUnit XML"), "summary_md": (markdown, "Markdown summary"),
                "json": (json_text, "JSON")}
-    said = []
+    said, failed = [], []
     for attr, p in paths.items():
         fn, what = writers[attr]
-        atomic_write_text(p, fn(rep))
+        try:
+            atomic_write_text(p, fn(rep))
+        except OSError as exc:
+            failed.append(f"{p}: {exc.strerror or exc}")
+            continue
         said.append(f"wrote {p} ({what})")
     step = os.environ.get("GITHUB_STEP_SUMMARY")
     if "summary_md" not in paths and step:
@@ -391,4 +418,11 @@ def write(rep: GateReport, paths: dict) -> list[str]:
             said.append("appended the Markdown summary to $GITHUB_STEP_SUMMARY")
         except OSError as exc:
             print(f"warning: cannot append to $GITHUB_STEP_SUMMARY ({exc})", file=sys.stderr)
-    return said
+    return said, failed
+
+
+def write_failure(rep: GateReport, failed: list[str]) -> OutputError:
+    """The one-line error of outputs that could not be written; it says the gate's own verdict."""
+    verdict = "passed" if rep.passed else "FAILED"
+    return OutputError(f"writing {'; '.join(failed)} (the gate itself {verdict}, "
+                       f"{len(rep.thresholds)} thresholds)")

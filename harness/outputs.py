@@ -14,6 +14,12 @@ A command that writes a set of files (``run``'s trajectory/summary/events, ``swe
   then removes the old set; where the exchange is not available the old set is renamed aside first
   and restored by the next writer if a crash left no set.  A kill at any instant leaves the old
   complete set or the new complete set.
+* **Folders that cannot be replaced.** An existing folder that cannot be renamed (a mount point,
+  e.g. a container's volume: ``Device or resource busy``; one whose parent we may not write) is
+  written into instead (:func:`_write_into`): the set is written into a temporary folder inside it,
+  then moved in name by name, the marker last, so a folder with the marker always holds a whole
+  set; a kill in between leaves a partial set without the marker, which the next writer of the
+  same command replaces.  The ownership rule is the same: such a folder must be empty or ours.
 * **One writer at a time.** The swap runs under an advisory lock on the parent folder; a second
   writer waits up to ``$HARNESS_LOCK_WAIT`` seconds (default 30), then stops with one line naming
   the holder's pid.
@@ -133,20 +139,22 @@ def check_target(out, option: str = "--out", files=(), kind: str | None = None) 
     if path == cwd or path in cwd.parents:
         raise InputError(f"{option} {text}: is the working directory or one of its parents; the set "
                          f"replaces its folder as a whole: name a subfolder, e.g. {option} reports")
-    # the nearest existing ancestor must be a folder we can write into
+    # the nearest existing ancestor must be a folder we can write into (or the folder itself, when
+    # it cannot be replaced and is written into)
     anc = path.parent
     while not anc.exists() and not anc.is_symlink():
         anc = anc.parent
     if not anc.is_dir():
         raise InputError(f"{option} {text}: {anc} is a file, not a folder")
-    if not os.access(anc, os.W_OK | os.X_OK):
-        raise InputError(f"{option} {text}: {anc} is not writable")
     limit = _name_max(anc)
     for part in path.relative_to(anc).parts:
         room = limit - len(".harness-tmp-0000000000-00000000..")
         if len(part.encode()) > room:
             raise InputError(f"{option} {text}: the name {part[:24]}... is {len(part.encode())} "
                              f"bytes long; at most {room} here")
+    place = path if fixed_folder(path) else anc
+    if not os.access(place, os.W_OK | os.X_OK):
+        raise InputError(f"{option} {text}: {place} is not writable")
     if path.is_symlink():
         raise InputError(f"{option} {text}: is a symbolic link; name the folder itself "
                          f"({os.path.realpath(path)})")
@@ -165,6 +173,38 @@ def check_target(out, option: str = "--out", files=(), kind: str | None = None) 
     return path
 
 
+def _mount_points() -> set[str]:
+    """The mount points of this process's mount namespace (``/proc/self/mountinfo``; empty where
+    that is unknown): a bind mount of a folder on the same device is one, which ``os.path.ismount``
+    does not see."""
+    try:
+        with open("/proc/self/mountinfo", encoding="utf-8", errors="surrogateescape") as fh:
+            fields = [line.split() for line in fh]
+    except OSError:
+        return set()
+    # field 5 is the mount point, with space, tab, newline and backslash written as octal escapes
+    return {re.sub(r"\\([0-7]{3})", lambda m: chr(int(m.group(1), 8)), f[4])
+            for f in fields if len(f) > 4}
+
+
+def fixed_folder(path: Path) -> bool:
+    """True for an existing folder that cannot be renamed or replaced: a mount point (renaming it
+    fails with EBUSY), or one in a parent we may not write (EACCES) or whose sticky bit keeps
+    another user's folder in place (EPERM).  Such a folder is written into (:func:`_write_into`)."""
+    try:
+        if path.is_symlink() or not path.is_dir():
+            return False
+        if os.path.ismount(path) or str(path) in _mount_points():
+            return True
+        parent = path.parent
+        if not os.access(parent, os.W_OK | os.X_OK):
+            return True
+        sticky = parent.stat().st_mode & 0o1000
+        return bool(sticky) and os.geteuid() not in (0, path.stat().st_uid, parent.stat().st_uid)
+    except (OSError, AttributeError):
+        return False
+
+
 # --- writing --------------------------------------------------------------------------------------
 def lock_wait_s() -> float:
     """``$HARNESS_LOCK_WAIT`` [s] (default 30): how long a writer waits for another's lock; a value
@@ -180,17 +220,19 @@ def lock_wait_s() -> float:
 
 
 class _ParentLock:
-    """An exclusive advisory lock (flock) on the parent folder while a set is swapped in."""
+    """An exclusive advisory lock (flock) on the parent folder while a set is swapped in (on the
+    folder itself, ``folder=target``, while a set is written into a folder that cannot be replaced)."""
 
-    def __init__(self, target: Path):
+    def __init__(self, target: Path, folder: Path | None = None):
         self.target = target
+        self.folder = target.parent if folder is None else folder
         self.fd = None
 
     def __enter__(self):
         import fcntl
 
-        self.target.parent.mkdir(parents=True, exist_ok=True)
-        self.fd = os.open(self.target.parent, os.O_RDONLY)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.fd = os.open(self.folder, os.O_RDONLY)
         wait = lock_wait_s()
         t0 = time.monotonic()
         while True:
@@ -243,10 +285,27 @@ def _siblings(target: Path):
 
 
 def _holder(target: Path) -> int | None:
-    for _, kind, pid in _siblings(target):
+    for _, kind, pid in [*_siblings(target), *_inner_temporaries(target)]:
         if kind == "tmp" and pid != os.getpid() and _pid_alive(pid):
             return pid
     return None
+
+
+#: the temporary folder of a set being written into its folder (:func:`_write_into`); hidden and
+#: ending in ``.tmp``, so that :func:`_foreign` never counts it as someone else's file
+_INNER = re.compile(r"\.harness-tmp-(\d+)-[0-9a-f]+\.tmp$")
+
+
+def _inner_temporaries(target: Path):
+    """``(path, "tmp", pid)`` of the temporary folders inside ``target`` (:data:`_INNER`)."""
+    try:
+        entries = os.listdir(target)
+    except OSError:
+        return
+    for e in entries:
+        m = _INNER.match(e)
+        if m:
+            yield target / e, "tmp", int(m.group(1))
 
 
 def _stale(path: Path, pid: int | None) -> bool:
@@ -333,18 +392,17 @@ def write_set(target, kind: str, write: Callable[[Path], list], files=()) -> Pat
     refused.
     """
     target = check_target(target, files=files, kind=kind)
+    if fixed_folder(target):
+        with _ParentLock(target, folder=target):
+            check_target(target, files=files, kind=kind)
+            return _write_into(target, kind, write)
     with _ParentLock(target):
         check_target(target, files=files, kind=kind)
         remove_stale(target)
         tmp = target.parent / f".{target.name}.harness-tmp-{os.getpid()}-{os.urandom(4).hex()}"
         try:
             os.mkdir(tmp)  # mode 0777 less the umask
-            fault_point("before-write")
-            names = list(write(tmp))
-            manifest = {"written_by": "harness", "command": kind, "pid": os.getpid(),
-                        "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "files": sorted(names)}
-            (tmp / MARKER).write_text(json.dumps(manifest, indent=1) + "\n", encoding="utf-8")
-            fault_point("before-swap")
+            _write_new_set(tmp, kind, write)
             _swap_in(tmp, target)
         except OSError as exc:
             _rmtree(tmp)
@@ -354,6 +412,56 @@ def write_set(target, kind: str, write: Callable[[Path], list], files=()) -> Pat
             _rmtree(tmp)
             raise
     return target
+
+
+def _write_new_set(tmp: Path, kind: str, write: Callable[[Path], list]):
+    """The files (``write(tmp)``) and the marker of a new set, in its temporary folder ``tmp``."""
+    fault_point("before-write")
+    names = list(write(tmp))
+    manifest = {"written_by": "harness", "command": kind, "pid": os.getpid(),
+                "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "files": sorted(names)}
+    (tmp / MARKER).write_text(json.dumps(manifest, indent=1) + "\n", encoding="utf-8")
+    fault_point("before-swap")
+
+
+def _write_into(target: Path, kind: str, write: Callable[[Path], list]) -> Path:
+    """Write a set into ``target`` itself, a folder that cannot be replaced (:func:`fixed_folder`),
+    checked empty or ours (:func:`check_target`): the set is written into a temporary folder
+    inside it (:data:`_INNER`); then the old marker is removed first, the old set's entries next,
+    and the new entries are renamed in (same file system: each rename is atomic), the marker last."""
+    for path, _, pid in list(_inner_temporaries(target)):
+        if _stale(path, pid):
+            _rmtree(path)
+    tmp = target / f".harness-tmp-{os.getpid()}-{os.urandom(4).hex()}.tmp"
+    try:
+        os.mkdir(tmp)
+        _write_new_set(tmp, kind, write)
+    except OSError as exc:
+        _rmtree(tmp)
+        raise OutputError(f"writing {target}: {exc.strerror or exc}; the previous output is "
+                          f"intact") from None
+    except BaseException:
+        _rmtree(tmp)
+        raise
+    try:
+        _move_in(tmp, target)
+    except OSError as exc:
+        raise OutputError(f"writing {target}: {exc.strerror or exc}; it holds part of the new "
+                          f"set (no marker): run again") from None
+    finally:
+        _rmtree(tmp)
+    fault_point("after-swap")
+    return target
+
+
+def _move_in(tmp: Path, target: Path):
+    """Replace the entries of ``target`` by those of ``tmp`` (a folder inside it)."""
+    (target / MARKER).unlink(missing_ok=True)     # from here on the folder claims no whole set
+    for e in os.listdir(target):
+        if e != tmp.name:
+            _rmtree(target / e)
+    for e in sorted(os.listdir(tmp), key=lambda name: name == MARKER):
+        os.rename(tmp / e, target / e)
 
 
 def write_text_files(folder: Path, files: dict) -> list:

@@ -498,6 +498,8 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
         budget.check_fixed_step(h, t_end, problem)
     elif h is not None:
         raise InputError(f"{slv.name} is adaptive: give --rtol/--atol (or a solver setting), not --h")
+    else:
+        budget.check_adaptive(slv, t_end, problem)
     if output_dt is not None:
         _check_positive("output_dt", output_dt)
         budget.check_output_grid(output_dt, t_end, problem)

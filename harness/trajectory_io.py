@@ -92,9 +92,35 @@ def expected_columns(names, velocities=True) -> str:
     return ", ".join(cols) + ", optional " + ", ".join(f"{n}_ddot" for n in names)
 
 
+#: numpy's kinds of data that are not real numbers, and what a column of each holds
+_NOT_REAL = {"c": "complex numbers", "b": "booleans", "M": "dates/times (datetime64)",
+             "m": "time spans (timedelta64)", "U": "text", "S": "bytes", "V": "records"}
+
+
+def _not_real(a: np.ndarray) -> str:
+    """What a column holds instead of real numbers ("" if it holds them): numpy would take a complex
+    column's real part (with a mere warning), booleans as 0/1 and dates as nanoseconds since 1970."""
+    kind = _NOT_REAL.get(a.dtype.kind, "")
+    if kind or a.dtype.kind != "O":
+        return kind
+    for v in a.ravel():         # an object column (pandas' for mixed cells): the first odd cell
+        if isinstance(v, (bool, np.bool_)):
+            return "booleans"
+        if isinstance(v, (complex, np.complexfloating)):
+            return "complex numbers"
+        if isinstance(v, (np.datetime64, np.timedelta64)) or hasattr(v, "isoformat"):
+            return "dates/times"
+    return ""
+
+
 def _as_float(cols, name, what):
+    raw = np.asarray(cols[name])
+    held = _not_real(raw)
+    if held:
+        fix = "t in seconds from the start, as floats" if name == "t" else "real numbers (floats)"
+        raise InputError(f"{what}: column {name!r} holds {held}, not real numbers; give {fix}")
     try:
-        a = np.asarray(cols[name], dtype=float)
+        a = np.asarray(raw, dtype=float)
     except (TypeError, ValueError):
         raise InputError(f"{what}: column {name!r} is not numeric") from None
     if a.ndim != 1:

@@ -91,13 +91,41 @@ def _module_path(problem, src) -> Path:
     text = problem.cache_key_text or problem.model.name
     path = cache.module_file(text, src) if problem.cache_key_text else None
     if path is None:
-        global _TMP
-        if _TMP is None:
-            _TMP = Path(tempfile.mkdtemp(prefix="harness-nb-"))
-        path = _TMP / f"nb_{cache.key_of(text + src)}.py"
+        path = _temporary_folder() / f"nb_{cache.key_of(text + src)}.py"
         if not path.exists():
             path.write_text(src, encoding="utf-8")
     return path
+
+
+def _temporary_folder() -> Path:
+    """The folder of this process's numba modules when the code cache is off or not writable
+    (``harness-nb-*`` in the temporary directory): made on first use and removed when the process
+    exits, with the cache files numba wrote for its modules (:func:`_remove_temporary`)."""
+    global _TMP
+    if _TMP is None:
+        from multiprocessing import util
+
+        _TMP = Path(tempfile.mkdtemp(prefix="harness-nb-"))
+        # a multiprocessing finalizer, not atexit: it also runs when a pool's worker ends (which
+        # leaves by os._exit); a forked child does not inherit it
+        util.Finalize(None, _remove_temporary, args=(_TMP, os.getpid()), exitpriority=0)
+    return _TMP
+
+
+def _remove_temporary(folder: Path, owner: int):
+    """Remove ``folder`` (:func:`_temporary_folder`) and numba's cache folders of its modules (under
+    ``$NUMBA_CACHE_DIR`` they lie elsewhere, in a subfolder named after ``folder``); only in the
+    process that made it."""
+    import shutil
+
+    if os.getpid() != owner:
+        return
+    numba = {_numba_folder(m) for m in _loaded.values()
+             if Path(getattr(m, "__file__", "") or "").parent == folder}
+    for d in numba - {None, folder / "__pycache__"}:
+        if d.name.startswith(folder.name + "_"):   # numba's subfolder of this folder alone
+            shutil.rmtree(d, ignore_errors=True)
+    shutil.rmtree(folder, ignore_errors=True)
 
 
 def is_compiled(problem, kernel) -> bool:
@@ -114,8 +142,9 @@ def is_compiled(problem, kernel) -> bool:
             return False
     src = module_source(problem, kernel)
     path = cache.cache_dir() / f"nb_{cache.key_of(problem.cache_key_text + src)}.py"
-    pyc = path.parent / "__pycache__"
-    return path.exists() and pyc.is_dir() and any(pyc.glob(f"{path.stem}.loop_{kernel.name}-*.nbi"))
+    # the folder numba uses: $NUMBA_CACHE_DIR's subfolder where that is set, else __pycache__
+    folder = cache.numba_folders(path.parent)[-1]
+    return path.exists() and folder.is_dir() and any(folder.glob(f"{path.stem}.loop_{kernel.name}-*.nbi"))
 
 
 def load(problem, kernel=None):
@@ -203,6 +232,7 @@ def warm(mod, problem, kernel, par):
     t0 = time.perf_counter()
     with _jit_lock(mod):
         _verify_numba_cache(mod)
+        _guard_saves(mod)
         try:
             _warm_calls(mod, problem, kernel, par)
         except Exception as exc:  # noqa: BLE001  (numba raises pickle/EOF errors on damaged files)
@@ -215,26 +245,74 @@ def warm(mod, problem, kernel, par):
     return mod.jit_s
 
 
+def _guard_saves(mod):
+    """numba writes a function's cache files right after compiling it, and an OSError there (a full
+    or read-only folder) went up through the call, where it looked like a damaged file: the
+    module's files were removed and every later run compiled again.  Each cached function's save
+    is wrapped here: a failed write is one warning line with the errno's text, the function just
+    compiled is used, and the files on disk (those that load) are kept."""
+    from .. import cache
+
+    for obj in list(vars(mod).values()):
+        store = getattr(obj, "_cache", None)
+        save = getattr(store, "save_overload", None)
+        if getattr(store, "cache_path", None) is None or getattr(save, "guarded", False):
+            continue
+
+        def guarded(sig, data, save=save, folder=store.cache_path):
+            try:
+                save(sig, data)
+            except OSError as exc:
+                cache.warn(f"numba cache {folder} is not writable ({exc.strerror or exc}); "
+                           f"continuing without caching the compiled code")
+
+        guarded.guarded = True
+        store.save_overload = guarded
+
+
 def _sums_path(mod) -> Path:
     return Path(mod.__file__).with_suffix(".nbsum")
 
 
 def _digests(files) -> dict:
-    return {f.name: hashlib.sha256(f.read_bytes()).hexdigest() for f in files}
+    """``{file name: SHA-256}``; a file that cannot be read is left out (numba cannot load it either,
+    and :func:`warm` removes it as unreadable)."""
+    out = {}
+    for f in files:
+        try:
+            out[f.name] = hashlib.sha256(f.read_bytes()).hexdigest()
+        except OSError:
+            pass
+    return out
+
+
+def _records(mod) -> dict | None:
+    """The digest records of ``mod``: ``{numba folder: {file name: SHA-256}}``, one per folder
+    numba kept the module's files in (``__pycache__``, one ``$NUMBA_CACHE_DIR`` or another), so
+    that a run with another ``$NUMBA_CACHE_DIR`` does not judge these files by those ones; ``{}``
+    without a record (or with an earlier version's, one flat mapping), None if it is damaged."""
+    try:
+        recorded = json.loads(_sums_path(mod).read_text())
+    except FileNotFoundError:
+        return {}
+    except (OSError, ValueError):
+        return None
+    if not isinstance(recorded, dict):
+        return None
+    folders = recorded.get("numba_folders", {})
+    return folders if isinstance(folders, dict) else None
 
 
 def _recorded_digests(mod) -> dict | None:
-    try:
-        recorded = json.loads(_sums_path(mod).read_text())
-    except (OSError, ValueError):
-        return None
+    """The recorded digests of the files in the folder numba uses now (None: no record)."""
+    recorded = (_records(mod) or {}).get(str(_cache_folder(mod)))
     return recorded if isinstance(recorded, dict) else None
 
 
 def _record_numba_cache(mod):
     """The SHA-256 of numba's cache files of ``mod``, as they are after a good load or compile
-    (``<module>.nbsum`` beside the module; rewritten only when they changed), so that an edited
-    file is never loaded."""
+    (``<module>.nbsum`` beside the module, keyed by numba's folder, :func:`_records`; rewritten
+    only when they changed), so that an edited file is never loaded."""
     from ..io import atomic_write_text
 
     files = _numba_cache_files(mod)
@@ -243,8 +321,9 @@ def _record_numba_cache(mod):
     current = _digests(files)
     if _recorded_digests(mod) == current:
         return
+    records = {**(_records(mod) or {}), str(_cache_folder(mod)): current}
     try:
-        atomic_write_text(_sums_path(mod), json.dumps(current, sort_keys=True))
+        atomic_write_text(_sums_path(mod), json.dumps({"numba_folders": records}, sort_keys=True))
     except OSError:
         pass  # no record: the files are still checked by numba's own index
 
@@ -256,14 +335,18 @@ def _verify_numba_cache(mod):
     signatures, are not judged here.)"""
     if not getattr(mod, "__file__", None) or not _sums_path(mod).exists():
         return
-    recorded = _recorded_digests(mod)
+    records = _records(mod)
+    recorded = None if records is None else records.get(str(_cache_folder(mod)))
+    if records is not None and not isinstance(recorded, dict):
+        return  # no record for the folder numba uses in this run: judged by numba, then recorded
     current = _digests(_numba_cache_files(mod))
     if recorded is None or any(n in recorded and recorded[n] != d for n, d in current.items()):
         _discard_numba_cache(mod, "does not match its digest (edited or damaged)")
 
 
 def _discard_numba_cache(mod, why: str):
-    """Remove numba's cache files of ``mod`` and their digests, with one warning line."""
+    """Remove numba's cache files of ``mod`` (in the folder numba uses now) and their digests, with
+    one warning line."""
     from .. import cache
 
     cache.warn(f"cache entry {_sums_path(mod).with_suffix('')}.* (numba) {why}; recomputed")
@@ -300,16 +383,31 @@ class _jit_lock:
         return False
 
 
+def _numba_folder(mod) -> Path | None:
+    """The folder numba keeps the cache files of ``mod`` in, as numba's locator chose it when the
+    module's functions were decorated (``__pycache__`` beside it, the subfolder of
+    ``$NUMBA_CACHE_DIR`` named after the module's folder, or numba's user-wide folder); None when
+    no function of the module is cached."""
+    for obj in vars(mod).values():
+        path = getattr(getattr(obj, "_cache", None), "cache_path", None)
+        if isinstance(path, str) and path:
+            return Path(path)
+    return None
+
+
 def _numba_cache_files(mod) -> list:
-    """numba's index and data files of module ``mod``: in ``__pycache__`` beside it, or under
-    ``$NUMBA_CACHE_DIR`` where that is set."""
+    """numba's index and data files of module ``mod``, in the one folder numba uses for it
+    (:func:`_numba_folder`): never the files of a module of the same name in another code cache
+    that shares ``$NUMBA_CACHE_DIR``."""
     path = Path(getattr(mod, "__file__", "") or "")
     if not path.name:
         return []
-    found = list((path.parent / "__pycache__").glob(f"{path.stem}.*"))
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        found += Path(os.environ["NUMBA_CACHE_DIR"]).rglob(f"{path.stem}.*")
-    return sorted(f for f in found if f.suffix in (".nbi", ".nbc"))
+    return sorted(f for f in _cache_folder(mod).glob(f"{path.stem}.*") if f.suffix in (".nbi", ".nbc"))
+
+
+def _cache_folder(mod) -> Path:
+    """:func:`_numba_folder`, else ``__pycache__`` beside the module."""
+    return _numba_folder(mod) or Path(mod.__file__).parent / "__pycache__"
 
 
 def _warm_calls(mod, problem, kernel, par):

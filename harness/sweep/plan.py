@@ -197,6 +197,8 @@ def plan_sweep(case, solvers=None, hs=None, params: dict | None = None, tols=Non
         if h > t_end:
             raise InputError(f"--h {h:g} is larger than t_end = {t_end:g} s")
         budget.check_fixed_step(h, t_end, setup.problem)
+    for o in adaptive:
+        budget.check_adaptive(o, t_end, setup.problem)
     jobs = jobs or os.cpu_count() or 1
     damp = dflt.damping_for(p)
     if damp is not None and damp.coordinate not in setup.problem.names:
