@@ -512,7 +512,9 @@ def _check_rotation(b: Body, known) -> None:
 def coordinate_units(model) -> dict:
     """``{coordinate: "rad" | "m"}``: a coordinate is an angle when it occurs in a body's absolute
     angle, in a rotation matrix or inside a trigonometric function of a mass-centre position, else a
-    length."""
+    length (a joint tree, :class:`harness.tree.Tree`, knows them from its joints)."""
+    if hasattr(model, "coordinate_units"):
+        return model.coordinate_units()
     angles = set()
     for b in model.bodies:
         angles |= sp.sympify(b.angle).free_symbols

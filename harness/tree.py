@@ -250,6 +250,7 @@ class Tree:
         body.mass = self._entry(mass, f"m_{name}", f"{w}: mass")
         body.com = [self._entry(c, f"c_{name}_{a}", f"{w}: com") for c, a in zip(_vec3_any(com, w), _AXES)]
         body.inertia = self._tensor(name, inertia)
+        _check_constant_mass(body)
         self._check_flow(body)
         self.bodies.append(body)
         return body
@@ -338,10 +339,26 @@ class Tree:
     def breakpoints(self, t0: float, t1: float) -> list[float]:
         return law_breakpoints(self.laws, t0, t1)
 
+    def coordinate_units(self) -> dict:
+        """``{coordinate: "rad" | "m"}`` from the joints (a slide's coordinate is a length)."""
+        return {c: ("m" if b.joint.kind == "prismatic" else "rad")
+                for b in self.bodies for c in b.coordinates}
+
+    # what a listing reads of a model (harness cases): the coordinates, dimension, bodies with mass
+    @property
+    def q(self) -> list:
+        return [sp.Symbol(c, real=True) for c in self.coordinates]
+
+    dimension = 3
+
+    @property
+    def moving_bodies(self) -> list:
+        return [b for b in self.bodies if not _massless(b)]
+
     @property
     def n_moving(self) -> int:
         """Bodies with mass (the size ``--generator auto`` looks at)."""
-        return sum(1 for b in self.bodies if not _massless(b))
+        return len(self.moving_bodies)
 
     def validate(self):
         if not self.coordinates:
@@ -428,6 +445,19 @@ class Tree:
             model.add_spring(c.name, _num(c.side) * (sym[c.coordinate] - _num(c.at)), c.stiffness,
                              unilateral=True)
         return model
+
+
+def _check_constant_mass(b: TreeBody):
+    """Refuse a negative constant mass and a constant tensor that is not positive definite (or
+    zero: a particle); law-valued ones are checked over the run's interval."""
+    if not isinstance(b.mass, str) and b.mass < 0.0:
+        raise ModelError(f"body {b.name!r}: mass {b.mass} kg is negative")
+    if any(isinstance(e, str) for r in b.inertia for e in r):
+        return
+    I = np.array(b.inertia, float)
+    if np.any(I != 0.0) and (np.linalg.eigvalsh(I).min() <= 0.0):
+        raise ModelError(f"body {b.name!r}: the inertia tensor {I.tolist()} is not positive "
+                         f"definite (a physical tensor has positive principal moments)")
 
 
 def _vec3_any(v, w) -> list:

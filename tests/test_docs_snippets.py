@@ -32,7 +32,7 @@ import pytest
 import shown_numbers
 
 ROOT = Path(__file__).resolve().parents[1]
-PAGES = ("docs/extending.md", "docs/method.md", "docs/engines.md")
+PAGES = ("docs/extending.md", "docs/method.md", "docs/engines.md", "docs/recursive.md")
 _MARK = re.compile(r"<!--\s*(file:\s*(?P<file>\S+)|(?P<run>run))\s*-->")
 _FENCE = re.compile(r"^```(\w*)\s*$")
 
@@ -130,7 +130,7 @@ def execute(page: str, workdir: Path, monkeypatch, only=None):
 def fresh_modules():
     """Forget the modules the docs' files define (each test imports its own copies)."""
     yield
-    for name in ("cart_bucket", "my_solvers"):
+    for name in ("cart_bucket", "my_solvers", "my_chain"):
         sys.modules.pop(name, None)
 
 

@@ -95,6 +95,22 @@ def law_lines(model, S, sel: str = "sel", memo: dict | None = None) -> list[str]
     return lines
 
 
+def law_function(laws):
+    """``fn(t, sel) -> [L..., L'..., L''...]`` generated for the :class:`harness.model.LawSymbol`
+    list ``laws`` (the same statements as a model's ``laws``); ``Unsupported`` if a law has no
+    generated form."""
+    from types import SimpleNamespace
+
+    from ..codegen import compile_source
+
+    S = SimpleNamespace(law=[ls.symbol for ls in laws],
+                        law_d=[sp.Symbol(ls.name + "_dot", real=True) for ls in laws],
+                        law_dd=[sp.Symbol(ls.name + "_ddot", real=True) for ls in laws])
+    names = [pyname(s) for s in S.law + S.law_d + S.law_dd]
+    body = law_lines(SimpleNamespace(laws=laws), S) + [f"return [{', '.join(names)}]"]
+    return compile_source("def laws(t, sel):\n" + _body(body), "laws", "laws")
+
+
 def folded_laws(model, S) -> dict:
     """Law symbols with a known value for every t: a Constant's value and its zero rates, the zero
     second derivative of piecewise-linear laws (and the zero rates of piecewise-constant ones).

@@ -11,7 +11,7 @@ from ..tree import JOINT_CODES, Tree, flow_code
 
 
 def pack(tree: Tree) -> tuple:
-    """The data tuple of ``tree``, in the order of the index names of :mod:`.kernels`."""
+    """The data tuple ``(fb, ib, fc, cf, ci, sz, sc)`` of ``tree`` (columns: :mod:`.kernels`)."""
     nb, n = len(tree.bodies), len(tree.coordinates)
     laws = {ls.name: k for k, ls in enumerate(tree.laws)}
     coord = {c: k for k, c in enumerate(tree.coordinates)}
@@ -53,5 +53,11 @@ def pack(tree: Tree) -> tuple:
     cside = np.array([c.side for c in cs], float)
     sizes = np.array([n, len(tree.laws)], np.int64)
     scal = np.array([tree.g, tree.datum], float)
-    return (parent, jtype, jq, jlaw, axis, anchor, R0, r0, ref, mass, mlaw, com, claw, iner, ilaw,
-            flow, ej, ks, kref, cd, cq, ck, cat, cside, sizes, scal, arm)
+    fb = np.hstack([axis, anchor, R0.reshape(nb, 9), r0, ref[:, None], mass[:, None], com,
+                    iner.reshape(nb, 9), ej])
+    ib = np.hstack([parent[:, None], jtype[:, None], jq[:, None], jlaw[:, None], mlaw[:, None], claw,
+                    ilaw.reshape(nb, 9), flow[:, None]]).astype(np.int64)
+    fc = np.stack([ks, kref, cd, arm], axis=1).reshape(n, 4)
+    cf = np.stack([ck, cat, cside], axis=1).reshape(len(cs), 3)
+    return (np.ascontiguousarray(fb), np.ascontiguousarray(ib), np.ascontiguousarray(fc),
+            np.ascontiguousarray(cf), cq, sizes, scal)

@@ -22,17 +22,21 @@ from numba import njit
 #: the complex step [1]: far below round-off of any value, so ``Re`` is the value itself
 H = 1e-30
 
-# data tuple indices (harness.recursive.data.pack)
-PARENT, JTYPE, JQ, JLAW, AXIS, ANCHOR, R0, RR0, REF, MASS, MLAW, COM, CLAW, INER, ILAW, FLOW, EJ, \
-    KS, KREF, CD, CQ, CK, CAT, CSIDE, SIZES, SCAL, ARM = range(27)
+# the data tuple (harness.recursive.data.pack): per-body floats ``fb`` and integers ``ib``, per
+# coordinate floats ``fc``, per contact floats ``cf`` and coordinates ``ci``, sizes ``sz = (n,
+# nl)``, scalars ``sc = (g, datum)``; the column offsets of ``fb``, ``ib``, ``fc``, ``cf``:
+AX, AN, R0, RR0, REF, MASS, COM, INER, EJ, FB_WIDTH = 0, 3, 6, 15, 18, 19, 20, 23, 32, 38
+PAR, JT, JQ, JL, ML, CL, IL, FL, IB_WIDTH = 0, 1, 2, 3, 4, 5, 8, 17, 18
+KS, KREF, CD, ARM = 0, 1, 2, 3
+CK, CAT, CSIDE = 0, 1, 2
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _entry(lv, nl, idx, const, order, zero):
     """A number-or-law entry: its value (order 0), rate (1) or second rate (2)."""
     if idx < 0:
@@ -40,74 +44,78 @@ def _entry(lv, nl, idx, const, order, zero):
     return lv[order * nl + idx] + zero
 
 
-@njit(cache=True)
-def body_params(data, i, lv, zero, out_c, out_I):
+@njit(cache=True, inline='always')
+def body_params(fb, ib, sz, i, lv, zero, out_c, out_I):
     """Mass and rates of body ``i``: returns ``(m, m')``; writes ``c, c', c''`` into ``out_c``
     (3x3, rows) and ``I, I'`` into ``out_I`` (2x3x3)."""
-    nl = data[SIZES][1]
-    m = _entry(lv, nl, data[MLAW][i], data[MASS][i], 0, zero)
-    md = _entry(lv, nl, data[MLAW][i], data[MASS][i], 1, zero)
+    nl = sz[1]
+    m = _entry(lv, nl, ib[i, ML], fb[i, MASS], 0, zero)
+    md = _entry(lv, nl, ib[i, ML], fb[i, MASS], 1, zero)
     for k in range(3):
         for o in range(3):
-            out_c[o, k] = _entry(lv, nl, data[CLAW][i, k], data[COM][i, k], o, zero)
+            out_c[o, k] = _entry(lv, nl, ib[i, CL + k], fb[i, COM + k], o, zero)
         for l in range(3):
             for o in range(2):
-                out_I[o, k, l] = _entry(lv, nl, data[ILAW][i, k, l], data[INER][i, k, l], o, zero)
+                out_I[o, k, l] = _entry(lv, nl, ib[i, IL + 3 * k + l], fb[i, INER + 3 * k + l], o, zero)
     return m, md
 
 
-@njit(cache=True)
-def joint(data, i, q, qd, lv, zero, Rrel, rrel, S, cJ):
-    """Joint ``i`` at ``q, q'``: writes ``Rrel`` (body -> parent axes), ``rrel``, the motion
+@njit(cache=True, inline='always')
+def joint(fb, ib, sz, i, q, qd, lv, zero, Rrel, rrel, S, cJ, Rj):
+    """Joint ``i`` at ``q, q'``: writes ``Rrel[i]`` (body -> parent axes), ``rrel[i]``, the motion
     subspace ``S`` (6 x dof, body axes) and ``cJ = S' s'`` (plus ``S s''`` of a prescribed joint);
-    returns ``(dof, s'_0, s'_1, s'_2)`` (the joint rates; a prescribed joint has dof 0)."""
-    nl = data[SIZES][1]
-    typ = data[JTYPE][i]
-    jq, jl = data[JQ][i], data[JLAW][i]
-    Rm = data[R0][i]
-    r0 = data[RR0][i]
-    ax = data[AXIS][i]
-    an = data[ANCHOR][i]
+    returns ``(dof, s'_0, s'_1, s'_2)`` (the joint rates; a prescribed joint has dof -1, a fixed
+    one 0).  ``Rj``: 3x3 work space (the joint's own rotation)."""
+    nl = sz[1]
+    typ = ib[i, JT]
+    jq, jl = ib[i, JQ], ib[i, JL]
+    r0 = (fb[i, RR0], fb[i, RR0 + 1], fb[i, RR0 + 2])
+    ax = (fb[i, AX], fb[i, AX + 1], fb[i, AX + 2])
+    an = (fb[i, AN], fb[i, AN + 1], fb[i, AN + 2])
     for k in range(6):
         cJ[k] = zero
         for l in range(3):
-            S[k, l] = zero
-    Rj = np.zeros((3, 3), Rrel.dtype)
+            S[i, k, l] = zero
     s0 = zero
     s1 = zero
     s2 = zero
     dof = 0
     if typ == 0:
         for k in range(3):
-            Rj[k, k] = 1.0
+            for l in range(3):
+                Rj[k, l] = 1.0 if k == l else 0.0
     elif typ == 1 or typ == 2:
         if jq >= 0:
             s, sd, sdd = q[jq], qd[jq], zero
             dof = 1
         else:
             s, sd, sdd = lv[jl] + zero, lv[nl + jl] + zero, lv[2 * nl + jl] + zero
-        s = s - data[REF][i]
+        s = s - fb[i, REF]
         s0 = sd
         if typ == 1:
+            # Rodrigues: R = cos 1 + sin [n]x + (1 - cos) n n^T
             c, sn = np.cos(s), np.sin(s)
-            K = np.zeros((3, 3), Rrel.dtype)
-            K[0, 1], K[0, 2], K[1, 2] = -ax[2], ax[1], -ax[0]
-            K[1, 0], K[2, 0], K[2, 1] = ax[2], -ax[1], ax[0]
             for k in range(3):
                 for l in range(3):
-                    K2 = K[k, 0] * K[0, l] + K[k, 1] * K[1, l] + K[k, 2] * K[2, l]
-                    Rj[k, l] = (1.0 if k == l else 0.0) + sn * K[k, l] + (1.0 - c) * K2
+                    Rj[k, l] = (c if k == l else zero) + (1.0 - c) * ax[k] * ax[l]
+            Rj[0, 1] -= sn * ax[2]
+            Rj[0, 2] += sn * ax[1]
+            Rj[1, 2] -= sn * ax[0]
+            Rj[1, 0] += sn * ax[2]
+            Rj[2, 0] -= sn * ax[1]
+            Rj[2, 1] += sn * ax[0]
             lin = _cross(an[0], an[1], an[2], ax[0], ax[1], ax[2])
             for k in range(3):
-                S[k, 0] = zero + ax[k]
-                S[3 + k, 0] = zero + lin[k]
+                S[i, k, 0] = zero + ax[k]
+                S[i, 3 + k, 0] = zero + lin[k]
         else:
             for k in range(3):
-                Rj[k, k] = 1.0
-                S[3 + k, 0] = zero + ax[k]
+                for l in range(3):
+                    Rj[k, l] = 1.0 if k == l else 0.0
+                S[i, 3 + k, 0] = zero + ax[k]
         if jq < 0:  # a prescribed joint: its velocity and acceleration are known
             for k in range(6):
-                cJ[k] = S[k, 0] * sdd
+                cJ[k] = S[i, k, 0] * sdd
             dof = -1
     else:  # spherical: R = rot_z(a) rot_y(b) rot_x(c)
         a, b, cc = q[jq], q[jq + 1], q[jq + 2]
@@ -119,85 +127,87 @@ def joint(data, i, q, qd, lv, zero, Rrel, rrel, S, cJ):
         Rj[1, 0], Rj[1, 1], Rj[1, 2] = sa * cb, sa * sb * sx + ca * cx, sa * sb * cx - ca * sx
         Rj[2, 0], Rj[2, 1], Rj[2, 2] = -sb, cb * sx, cb * cx
         # body angular velocity w = E (a', b', c'), and E' (a', b', c')
-        S[0, 0], S[1, 0], S[2, 0] = -sb, sx * cb, cx * cb
-        S[0, 1], S[1, 1], S[2, 1] = zero, cx, -sx
-        S[0, 2], S[1, 2], S[2, 2] = zero + 1.0, zero, zero
+        S[i, 0, 0], S[i, 1, 0], S[i, 2, 0] = -sb, sx * cb, cx * cb
+        S[i, 0, 1], S[i, 1, 1], S[i, 2, 1] = zero, cx, -sx
+        S[i, 0, 2], S[i, 1, 2], S[i, 2, 2] = zero + 1.0, zero, zero
         cJ[0] = -cb * bd * ad
         cJ[1] = -sx * cd * bd + (cx * cd * cb - sx * sb * bd) * ad
         cJ[2] = -cx * cd * bd + (-sx * cd * cb - cx * sb * bd) * ad
         for l in range(3):
-            lin = _cross(an[0], an[1], an[2], S[0, l], S[1, l], S[2, l])
-            S[3, l], S[4, l], S[5, l] = lin
+            lin = _cross(an[0], an[1], an[2], S[i, 0, l], S[i, 1, l], S[i, 2, l])
+            S[i, 3, l] = lin[0]
+            S[i, 4, l] = lin[1]
+            S[i, 5, l] = lin[2]
         lin = _cross(an[0], an[1], an[2], cJ[0], cJ[1], cJ[2])
         cJ[3], cJ[4], cJ[5] = lin
     for k in range(3):
         for l in range(3):
-            Rrel[k, l] = Rm[k, 0] * Rj[0, l] + Rm[k, 1] * Rj[1, l] + Rm[k, 2] * Rj[2, l]
+            Rrel[i, k, l] = fb[i, R0 + 3 * k + 0] * Rj[0, l] + fb[i, R0 + 3 * k + 1] * Rj[1, l] + fb[i, R0 + 3 * k + 2] * Rj[2, l]
     if typ == 2:
         for k in range(3):
-            d = Rm[k, 0] * ax[0] + Rm[k, 1] * ax[1] + Rm[k, 2] * ax[2]
-            rrel[k] = r0[k] + d * s
+            d = fb[i, R0 + 3 * k + 0] * ax[0] + fb[i, R0 + 3 * k + 1] * ax[1] + fb[i, R0 + 3 * k + 2] * ax[2]
+            rrel[i, k] = r0[k] + d * s
     else:
         # origin = r0 + R0 (a - Rj a)
         ra = (an[0] - (Rj[0, 0] * an[0] + Rj[0, 1] * an[1] + Rj[0, 2] * an[2]),
               an[1] - (Rj[1, 0] * an[0] + Rj[1, 1] * an[1] + Rj[1, 2] * an[2]),
               an[2] - (Rj[2, 0] * an[0] + Rj[2, 1] * an[1] + Rj[2, 2] * an[2]))
         for k in range(3):
-            rrel[k] = r0[k] + Rm[k, 0] * ra[0] + Rm[k, 1] * ra[1] + Rm[k, 2] * ra[2]
+            rrel[i, k] = r0[k] + fb[i, R0 + 3 * k + 0] * ra[0] + fb[i, R0 + 3 * k + 1] * ra[1] + fb[i, R0 + 3 * k + 2] * ra[2]
     return dof, s0, s1, s2
 
 
-@njit(cache=True)
-def _joint_velocity(S, dof, s0, s1, s2, vJ):
+@njit(cache=True, inline='always')
+def _joint_velocity(S, i, dof, s0, s1, s2, vJ):
     """``vJ = S s'`` (a prescribed joint: its law's rate along ``S``'s single column)."""
     for k in range(6):
         if dof == 3:
-            vJ[k] = S[k, 0] * s0 + S[k, 1] * s1 + S[k, 2] * s2
+            vJ[k] = S[i, k, 0] * s0 + S[i, k, 1] * s1 + S[i, k, 2] * s2
         else:
-            vJ[k] = S[k, 0] * s0
+            vJ[k] = S[i, k, 0] * s0
 
 
 @njit(cache=True)
-def kinematics(data, q, qd, qdd, lv, zero, Rabs, pabs, Rrel, rrel, S, dof, vel, acc):
+def kinematics(fb, ib, sz, q, qd, qdd, lv, zero, Rabs, pabs, Rrel, rrel, S, dof, vel, acc, cb):
     """Every body's pose (``Rabs`` body -> ground, origin ``pabs``), velocity ``vel`` and
     acceleration ``acc`` (6 per body, body axes) at ``q, q', q''``; the joints' ``Rrel, rrel, S``
-    and ``dof`` kept for the passes that follow."""
-    nb = data[PARENT].shape[0]
+    and ``dof`` kept for the passes that follow, and in ``cb`` the velocity-product (bias)
+    accelerations ``S' s' + v x (S s')`` (plus a prescribed joint's ``S s''``) of each joint."""
+    nb = ib.shape[0]
     cJ = np.zeros(6, vel.dtype)
     vJ = np.zeros(6, vel.dtype)
+    Rj = np.zeros((3, 3), vel.dtype)
     for i in range(nb):
-        d, s0, s1, s2 = joint(data, i, q, qd, lv, zero, Rrel[i], rrel[i], S[i], cJ)
+        d, s0, s1, s2 = joint(fb, ib, sz, i, q, qd, lv, zero, Rrel, rrel, S, cJ, Rj)
         dof[i] = d
-        _joint_velocity(S[i], d, s0, s1, s2, vJ)
-        p = data[PARENT][i]
-        R = Rrel[i]
-        r = rrel[i]
+        _joint_velocity(S, i, d, s0, s1, s2, vJ)
+        p = ib[i, PAR]
         if p < 0:
             wp = (zero, zero, zero)
             vp = (zero, zero, zero)
             alp = (zero, zero, zero)
             avp = (zero, zero, zero)
             for k in range(3):
-                pabs[i, k] = r[k]
+                pabs[i, k] = rrel[i, k]
                 for l in range(3):
-                    Rabs[i, k, l] = R[k, l]
+                    Rabs[i, k, l] = Rrel[i, k, l]
         else:
             wp = (vel[p, 0], vel[p, 1], vel[p, 2])
             vp = (vel[p, 3], vel[p, 4], vel[p, 5])
             alp = (acc[p, 0], acc[p, 1], acc[p, 2])
             avp = (acc[p, 3], acc[p, 4], acc[p, 5])
             for k in range(3):
-                pabs[i, k] = pabs[p, k] + Rabs[p, k, 0] * r[0] + Rabs[p, k, 1] * r[1] + Rabs[p, k, 2] * r[2]
+                pabs[i, k] = pabs[p, k] + Rabs[p, k, 0] * rrel[i, 0] + Rabs[p, k, 1] * rrel[i, 1] + Rabs[p, k, 2] * rrel[i, 2]
                 for l in range(3):
-                    Rabs[i, k, l] = Rabs[p, k, 0] * R[0, l] + Rabs[p, k, 1] * R[1, l] + Rabs[p, k, 2] * R[2, l]
+                    Rabs[i, k, l] = Rabs[p, k, 0] * Rrel[i, 0, l] + Rabs[p, k, 1] * Rrel[i, 1, l] + Rabs[p, k, 2] * Rrel[i, 2, l]
         # X v_p, X a_p (Rrel^T, the origin moved by rrel)
-        wr = _cross(wp[0], wp[1], wp[2], r[0], r[1], r[2])
-        ar = _cross(alp[0], alp[1], alp[2], r[0], r[1], r[2])
+        wr = _cross(wp[0], wp[1], wp[2], rrel[i, 0], rrel[i, 1], rrel[i, 2])
+        ar = _cross(alp[0], alp[1], alp[2], rrel[i, 0], rrel[i, 1], rrel[i, 2])
         for k in range(3):
-            vel[i, k] = R[0, k] * wp[0] + R[1, k] * wp[1] + R[2, k] * wp[2]
-            vel[i, 3 + k] = R[0, k] * (vp[0] + wr[0]) + R[1, k] * (vp[1] + wr[1]) + R[2, k] * (vp[2] + wr[2])
-            acc[i, k] = R[0, k] * alp[0] + R[1, k] * alp[1] + R[2, k] * alp[2]
-            acc[i, 3 + k] = R[0, k] * (avp[0] + ar[0]) + R[1, k] * (avp[1] + ar[1]) + R[2, k] * (avp[2] + ar[2])
+            vel[i, k] = Rrel[i, 0, k] * wp[0] + Rrel[i, 1, k] * wp[1] + Rrel[i, 2, k] * wp[2]
+            vel[i, 3 + k] = Rrel[i, 0, k] * (vp[0] + wr[0]) + Rrel[i, 1, k] * (vp[1] + wr[1]) + Rrel[i, 2, k] * (vp[2] + wr[2])
+            acc[i, k] = Rrel[i, 0, k] * alp[0] + Rrel[i, 1, k] * alp[1] + Rrel[i, 2, k] * alp[2]
+            acc[i, 3 + k] = Rrel[i, 0, k] * (avp[0] + ar[0]) + Rrel[i, 1, k] * (avp[1] + ar[1]) + Rrel[i, 2, k] * (avp[2] + ar[2])
         for k in range(6):
             vel[i, k] += vJ[k]
             acc[i, k] += cJ[k]
@@ -207,24 +217,26 @@ def kinematics(data, q, qd, qdd, lv, zero, Rabs, pabs, Rrel, rrel, S, dof, vel, 
         c2 = _cross(w0, w1, w2, vJ[3], vJ[4], vJ[5])
         c3 = _cross(v0, v1, v2, vJ[0], vJ[1], vJ[2])
         for k in range(3):
+            cb[i, k] = cJ[k] + c1[k]
+            cb[i, 3 + k] = cJ[3 + k] + c2[k] + c3[k]
             acc[i, k] += c1[k]
             acc[i, 3 + k] += c2[k] + c3[k]
         if d > 0:
-            jq = data[JQ][i]
+            jq = ib[i, JQ]
             for l in range(d):
                 for k in range(6):
                     acc[i, k] += S[i, k, l] * qdd[jq + l]
 
 
-@njit(cache=True)
-def body_wrench(data, i, lv, zero, Rabs, vel, acc, inertial, cbuf, Ibuf, W, Wflow, gravity=True):
+@njit(cache=True, inline='always')
+def body_wrench(fb, ib, sz, sc, i, lv, zero, Rabs, vel, acc, inertial, cbuf, Ibuf, W, Wflow, gravity=True):
     """The wrench ``W`` (about the body origin, body axes) that body ``i`` needs from its joint
     beyond gravity: ``d(m v_c)/dt`` at the mass centre and ``d(I w)/dt + w x I w`` about it under
     the body's mass-flow law, minus its weight; ``inertial=False`` leaves the accelerations out
     (the bias of the articulated-body algorithm).  ``Wflow``: the flow wrench the law adds to the
     ``paper`` equations (comoving, Ejection), the ``f_flow`` of docs/method.md."""
-    m, md = body_params(data, i, lv, zero, cbuf, Ibuf)
-    g = data[SCAL][0] if gravity else 0.0
+    m, md = body_params(fb, ib, sz, i, lv, zero, cbuf, Ibuf)
+    g = sc[0] if gravity else 0.0
     w = (vel[i, 0], vel[i, 1], vel[i, 2])
     v = (vel[i, 3], vel[i, 4], vel[i, 5])
     if inertial:
@@ -260,13 +272,13 @@ def body_wrench(data, i, lv, zero, Rabs, vel, acc, inertial, cbuf, Ibuf, W, Wflo
     N0 = Ia[0] + Idw[0] + wIw[0]
     N1 = Ia[1] + Idw[1] + wIw[1]
     N2 = Ia[2] + Idw[2] + wIw[2]
-    fl = data[FLOW][i]
+    fl = ib[i, FL]
     fF0, fF1, fF2, fN0, fN1, fN2 = zero, zero, zero, zero, zero, zero
     if fl == 1:   # comoving: the shed mass takes m' v_c and (dI/dt) w with it
         fF0, fF1, fF2 = md * vc[0], md * vc[1], md * vc[2]
         fN0, fN1, fN2 = Idw[0], Idw[1], Idw[2]
     elif fl == 2:  # Ejection: it leaves at p with u relative to the body there
-        ej = data[EJ][i]
+        ej = fb[i, EJ:EJ + 6]
         wp = _cross(w[0], w[1], w[2], ej[3], ej[4], ej[5])
         rel = (ej[0] + wp[0], ej[1] + wp[1], ej[2] + wp[2])
         fF0, fF1, fF2 = md * (vc[0] + rel[0]), md * (vc[1] + rel[1]), md * (vc[2] + rel[2])
@@ -284,7 +296,7 @@ def body_wrench(data, i, lv, zero, Rabs, vel, acc, inertial, cbuf, Ibuf, W, Wflo
     Wflow[3], Wflow[4], Wflow[5] = fF0, fF1, fF2
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def to_parent(Rrel, rrel, f, out):
     """Add the wrench ``f`` (child origin, child axes) to ``out`` (parent origin, parent axes)."""
     F = (Rrel[0, 0] * f[3] + Rrel[0, 1] * f[4] + Rrel[0, 2] * f[5],
@@ -296,23 +308,24 @@ def to_parent(Rrel, rrel, f, out):
         out[3 + k] += F[k]
 
 
-@njit(cache=True)
-def applied(data, q, qd, J, tau):
+@njit(cache=True, inline='always')
+def applied(fc, cf, ci, sz, q, qd, J, tau):
     """The joint forces of the springs, dampers and contacts [N or N m], per coordinate."""
-    n = data[SIZES][0]
+    n = sz[0]
     for j in range(n):
-        tau[j] = -data[KS][j] * (q[j] - data[KREF][j]) - data[CD][j] * qd[j]
-    for k in range(data[CQ].shape[0]):
-        j = data[CQ][k]
-        u = data[CSIDE][k] * (q[j] - data[CAT][k])
-        tau[j] -= J[k] * data[CK][k] * u * data[CSIDE][k]
+        tau[j] = -fc[j, KS] * (q[j] - fc[j, KREF]) - fc[j, CD] * qd[j]
+    for k in range(ci.shape[0]):
+        j = ci[k]
+        u = cf[k, CSIDE] * (q[j] - cf[k, CAT])
+        tau[j] -= J[k] * cf[k, CK] * u * cf[k, CSIDE]
 
 
 @njit(cache=True)
 def gaps(data, q, out):
     """The contacts' deformations ``u = side (q - at)`` (compression positive)."""
-    for k in range(data[CQ].shape[0]):
-        out[k] = data[CSIDE][k] * (q[data[CQ][k]] - data[CAT][k])
+    fb, ib, fc, cf, ci, sz, sc = data
+    for k in range(ci.shape[0]):
+        out[k] = cf[k, CSIDE] * (q[ci[k]] - cf[k, CAT])
 
 
 @njit(cache=True)
@@ -321,48 +334,49 @@ def _alloc(nb, like):
     t = like.dtype
     return (np.zeros((nb, 3, 3), t), np.zeros((nb, 3), t), np.zeros((nb, 3, 3), t),
             np.zeros((nb, 3), t), np.zeros((nb, 6, 3), t), np.zeros(nb, np.int64),
-            np.zeros((nb, 6), t), np.zeros((nb, 6), t))
+            np.zeros((nb, 6), t), np.zeros((nb, 6), t), np.zeros((nb, 6), t))
 
 
 @njit(cache=True)
 def rnea(data, q, qd, qdd, lv, J, zero, inertia_only, out):
     """``out = M q'' + bias - tau`` (Newton-Euler): the residual of the equations at ``q''``.
     ``inertia_only``: velocities, law rates, gravity and loads left out, so ``out = M q''``."""
-    nb = data[PARENT].shape[0]
-    n = data[SIZES][0]
-    Rabs, pabs, Rrel, rrel, S, dof, vel, acc = _alloc(nb, q)
+    fb, ib, fc, cf, ci, sz, sc = data
+    nb = ib.shape[0]
+    n = sz[0]
+    Rabs, pabs, Rrel, rrel, S, dof, vel, acc, cb = _alloc(nb, q)
     lvw = lv.copy()
     qdw = qd.copy()
-    nl = data[SIZES][1]
+    nl = sz[1]
     if inertia_only:
         for k in range(nl, lvw.shape[0]):
             lvw[k] = zero
         for k in range(n):
             qdw[k] = zero
-    kinematics(data, q, qdw, qdd, lvw, zero, Rabs, pabs, Rrel, rrel, S, dof, vel, acc)
+    kinematics(fb, ib, sz, q, qdw, qdd, lvw, zero, Rabs, pabs, Rrel, rrel, S, dof, vel, acc, cb)
     f = np.zeros((nb, 6), vel.dtype)
     cbuf = np.zeros((3, 3), vel.dtype)
     Ibuf = np.zeros((2, 3, 3), vel.dtype)
     Wf = np.zeros(6, vel.dtype)
     for i in range(nb):
-        body_wrench(data, i, lvw, zero, Rabs, vel, acc, True, cbuf, Ibuf, f[i], Wf, not inertia_only)
+        body_wrench(fb, ib, sz, sc, i, lvw, zero, Rabs, vel, acc, True, cbuf, Ibuf, f[i], Wf, not inertia_only)
     for k in range(n):
         out[k] = zero
     for i in range(nb - 1, -1, -1):
         d = dof[i]
         if d > 0:
-            jq = data[JQ][i]
+            jq = ib[i, JQ]
             for l in range(d):
                 s = zero
                 for k in range(6):
                     s += S[i, k, l] * f[i, k]
-                out[jq + l] = s + data[ARM][jq + l] * qdd[jq + l]
-        p = data[PARENT][i]
+                out[jq + l] = s + fc[jq + l, ARM] * qdd[jq + l]
+        p = ib[i, PAR]
         if p >= 0:
             to_parent(Rrel[i], rrel[i], f[i], f[p])
     if not inertia_only:
         tau = np.zeros(n, out.dtype)
-        applied(data, q, qd, J, tau)
+        applied(fc, cf, ci, sz, q, qd, J, tau)
         for k in range(n):
             out[k] -= tau[k]
 
@@ -370,7 +384,8 @@ def rnea(data, q, qd, qdd, lv, J, zero, inertia_only, out):
 @njit(cache=True)
 def mass_matrix(data, q, lv, J, M):
     """``M`` (n x n) column by column, ``M e_j`` by the inertia-only Newton-Euler pass."""
-    n = data[SIZES][0]
+    fb, ib, fc, cf, ci, sz, sc = data
+    n = sz[0]
     e = np.zeros(n)
     col = np.zeros(n)
     zd = np.zeros(n)
@@ -382,7 +397,7 @@ def mass_matrix(data, q, lv, J, M):
         e[j] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _spatial_inertia(m, c, I, out):
     """The 6x6 spatial inertia about the body origin, body axes, ``(w, v)`` order."""
     cc = c[0] * c[0] + c[1] * c[1] + c[2] * c[2]
@@ -399,7 +414,7 @@ def _spatial_inertia(m, c, I, out):
             out[3 + l, k] = out[k, 3 + l]
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _plucker(Rrel, rrel, X):
     """Motion transform parent -> child: ``[[E, 0], [-E [r]x, E]]`` with ``E = Rrel^T``."""
     for k in range(3):
@@ -422,40 +437,29 @@ def aba(data, q, qd, lv, J, qdd):
     """``q''`` by the articulated-body algorithm (Featherstone), extended to time-varying mass: a
     body's bias wrench is its :func:`body_wrench` at zero acceleration.  Returns False where an
     articulated inertia ``S^T I^A S`` is not positive definite (a singular mass matrix)."""
-    nb = data[PARENT].shape[0]
-    n = data[SIZES][0]
-    Rabs, pabs, Rrel, rrel, S, dof, vel, acc = _alloc(nb, q)
+    fb, ib, fc, cf, ci, sz, sc = data
+    nb = ib.shape[0]
+    n = sz[0]
+    Rabs, pabs, Rrel, rrel, S, dof, vel, acc, cb = _alloc(nb, q)
     zq = np.zeros(n)
-    kinematics(data, q, qd, zq, lv, 0.0, Rabs, pabs, Rrel, rrel, S, dof, vel, acc)
-    # acc now holds c_i + X a_p with a_p from the same convention: rebuild the bias accelerations
-    cbias = np.zeros((nb, 6))
-    for i in range(nb):
-        p = data[PARENT][i]
-        for k in range(6):
-            cbias[i, k] = acc[i, k]
-        if p >= 0:
-            X = np.zeros((6, 6))
-            _plucker(Rrel[i], rrel[i], X)
-            for k in range(6):
-                s = 0.0
-                for l in range(6):
-                    s += X[k, l] * acc[p, l]
-                cbias[i, k] -= s
+    kinematics(fb, ib, sz, q, qd, zq, lv, 0.0, Rabs, pabs, Rrel, rrel, S, dof, vel, acc, cb)
+    cbias = cb
+    X = np.zeros((6, 6))
+    D = np.zeros((3, 3))
     IA = np.zeros((nb, 6, 6))
     pA = np.zeros((nb, 6))
     cbuf = np.zeros((3, 3))
     Ibuf = np.zeros((2, 3, 3))
     Wf = np.zeros(6)
     for i in range(nb):
-        m, md = body_params(data, i, lv, 0.0, cbuf, Ibuf)
+        m, md = body_params(fb, ib, sz, i, lv, 0.0, cbuf, Ibuf)
         _spatial_inertia(m, cbuf[0], Ibuf[0], IA[i])
-        body_wrench(data, i, lv, 0.0, Rabs, vel, acc, False, cbuf, Ibuf, pA[i], Wf)
+        body_wrench(fb, ib, sz, sc, i, lv, 0.0, Rabs, vel, acc, False, cbuf, Ibuf, pA[i], Wf)
     tau = np.zeros(n)
-    applied(data, q, qd, J, tau)
+    applied(fc, cf, ci, sz, q, qd, J, tau)
     U = np.zeros((nb, 6, 3))
     Dinv = np.zeros((nb, 3, 3))
     u = np.zeros((nb, 3))
-    X = np.zeros((6, 6))
     Ia = np.zeros((6, 6))
     pa = np.zeros(6)
     XtI = np.zeros((6, 6))
@@ -465,14 +469,13 @@ def aba(data, q, qd, lv, J, qdd):
             for l in range(6):
                 Ia[k, l] = IA[i, k, l]
         if d > 0:
-            jq = data[JQ][i]
+            jq = ib[i, JQ]
             for l in range(d):
                 for k in range(6):
                     s = 0.0
                     for r in range(6):
                         s += IA[i, k, r] * S[i, r, l]
                     U[i, k, l] = s
-            D = np.zeros((3, 3))
             for a in range(d):
                 s2 = tau[jq + a]
                 for k in range(6):
@@ -483,7 +486,7 @@ def aba(data, q, qd, lv, J, qdd):
                     for k in range(6):
                         s += S[i, k, a] * U[i, k, b]
                     D[a, b] = s
-                D[a, a] += data[ARM][jq + a]
+                D[a, a] += fc[jq + a, ARM]
             if not _inverse(D, d, Dinv[i]):
                 return False
             for k in range(6):
@@ -493,7 +496,7 @@ def aba(data, q, qd, lv, J, qdd):
                         for b in range(d):
                             s += U[i, k, a] * Dinv[i, a, b] * U[i, l, b]
                     Ia[k, l] -= s
-        p = data[PARENT][i]
+        p = ib[i, PAR]
         if p < 0:
             continue
         for k in range(6):
@@ -526,7 +529,7 @@ def aba(data, q, qd, lv, J, qdd):
     a = np.zeros((nb, 6))
     ap = np.zeros(6)
     for i in range(nb):
-        p = data[PARENT][i]
+        p = ib[i, PAR]
         if p >= 0:
             _plucker(Rrel[i], rrel[i], X)
             for k in range(6):
@@ -539,7 +542,7 @@ def aba(data, q, qd, lv, J, qdd):
                 ap[k] = cbias[i, k]
         d = dof[i]
         if d > 0:
-            jq = data[JQ][i]
+            jq = ib[i, JQ]
             for a_ in range(d):
                 s = u[i, a_]
                 for k in range(6):
@@ -558,7 +561,7 @@ def aba(data, q, qd, lv, J, qdd):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _inverse(D, d, out):
     """``out = D^-1`` of a 1x1 or 3x3 symmetric matrix; False unless it is positive definite."""
     if d == 1:
@@ -588,11 +591,12 @@ def energies(data, q, qd, qdd, lv, J, zero, out):
     wrenches' power on the generalized velocities' part of the body velocities, ``sum Wflow .
     (v - v|q'=0)``, read from the imaginary part (so ``P_flow`` is meaningful only in the
     ``q' -> (1 + i h) q'`` pass, divided by ``h``)."""
-    nb = data[PARENT].shape[0]
-    n = data[SIZES][0]
-    g, datum = data[SCAL][0], data[SCAL][1]
-    Rabs, pabs, Rrel, rrel, S, dof, vel, acc = _alloc(nb, q)
-    kinematics(data, q, qd, qdd, lv, zero, Rabs, pabs, Rrel, rrel, S, dof, vel, acc)
+    fb, ib, fc, cf, ci, sz, sc = data
+    nb = ib.shape[0]
+    n = sz[0]
+    g, datum = sc[0], sc[1]
+    Rabs, pabs, Rrel, rrel, S, dof, vel, acc, cb = _alloc(nb, q)
+    kinematics(fb, ib, sz, q, qd, qdd, lv, zero, Rabs, pabs, Rrel, rrel, S, dof, vel, acc, cb)
     cbuf = np.zeros((3, 3), vel.dtype)
     Ibuf = np.zeros((2, 3, 3), vel.dtype)
     W = np.zeros(6, vel.dtype)
@@ -602,7 +606,7 @@ def energies(data, q, qd, qdd, lv, J, zero, out):
     Vg = zero
     Pf = 0.0
     for i in range(nb):
-        m, md = body_params(data, i, lv, zero, cbuf, Ibuf)
+        m, md = body_params(fb, ib, sz, i, lv, zero, cbuf, Ibuf)
         w = (vel[i, 0], vel[i, 1], vel[i, 2])
         v = (vel[i, 3], vel[i, 4], vel[i, 5])
         al = (acc[i, 0], acc[i, 1], acc[i, 2])
@@ -631,18 +635,18 @@ def energies(data, q, qd, qdd, lv, J, zero, out):
         Td += m * acv + 0.5 * md * vv + wIa + 0.5 * wIdw
         zc = pabs[i, 2] + Rabs[i, 2, 0] * c[0] + Rabs[i, 2, 1] * c[1] + Rabs[i, 2, 2] * c[2]
         Vg += m * g * (zc - datum)
-        if data[FLOW][i] != 0:
-            body_wrench(data, i, lv, zero, Rabs, vel, acc, True, cbuf, Ibuf, W, Wf)
+        if ib[i, FL] != 0:
+            body_wrench(fb, ib, sz, sc, i, lv, zero, Rabs, vel, acc, True, cbuf, Ibuf, W, Wf)
             for k in range(6):
                 Pf += Wf[k].real * vel[i, k].imag
     Vs = zero
     for j in range(n):
-        Vs += 0.5 * data[KS][j] * (q[j] - data[KREF][j]) ** 2
-        T += 0.5 * data[ARM][j] * qd[j] * qd[j]
-        Td += data[ARM][j] * qd[j] * qdd[j]
-    for k in range(data[CQ].shape[0]):
-        u = data[CSIDE][k] * (q[data[CQ][k]] - data[CAT][k])
-        Vs += 0.5 * J[k] * data[CK][k] * u * u
+        Vs += 0.5 * fc[j, KS] * (q[j] - fc[j, KREF]) ** 2
+        T += 0.5 * fc[j, ARM] * qd[j] * qd[j]
+        Td += fc[j, ARM] * qd[j] * qdd[j]
+    for k in range(ci.shape[0]):
+        u = cf[k, CSIDE] * (q[ci[k]] - cf[k, CAT])
+        Vs += 0.5 * J[k] * cf[k, CK] * u * u
     out[0], out[1], out[2], out[3] = T, Td, Vg, Vs
     out[4] = Pf
 
@@ -651,16 +655,17 @@ def energies(data, q, qd, qdd, lv, J, zero, out):
 def momentum_b(data, q, lv, b):
     """``b = dT/dq'`` at ``q' = 0`` (the coefficients of ``T1``): the bodies' momentum wrenches of
     the prescribed motion alone, projected on the joints."""
-    nb = data[PARENT].shape[0]
-    n = data[SIZES][0]
-    Rabs, pabs, Rrel, rrel, S, dof, vel, acc = _alloc(nb, q)
+    fb, ib, fc, cf, ci, sz, sc = data
+    nb = ib.shape[0]
+    n = sz[0]
+    Rabs, pabs, Rrel, rrel, S, dof, vel, acc, cb = _alloc(nb, q)
     z = np.zeros(n)
-    kinematics(data, q, z, z, lv, 0.0, Rabs, pabs, Rrel, rrel, S, dof, vel, acc)
+    kinematics(fb, ib, sz, q, z, z, lv, 0.0, Rabs, pabs, Rrel, rrel, S, dof, vel, acc, cb)
     f = np.zeros((nb, 6))
     cbuf = np.zeros((3, 3))
     Ibuf = np.zeros((2, 3, 3))
     for i in range(nb):
-        m, md = body_params(data, i, lv, 0.0, cbuf, Ibuf)
+        m, md = body_params(fb, ib, sz, i, lv, 0.0, cbuf, Ibuf)
         w = (vel[i, 0], vel[i, 1], vel[i, 2])
         c = (cbuf[0, 0], cbuf[0, 1], cbuf[0, 2])
         wc = _cross(w[0], w[1], w[2], c[0], c[1], c[2])
@@ -675,13 +680,13 @@ def momentum_b(data, q, lv, b):
     for i in range(nb - 1, -1, -1):
         d = dof[i]
         if d > 0:
-            jq = data[JQ][i]
+            jq = ib[i, JQ]
             for l in range(d):
                 s = 0.0
                 for k in range(6):
                     s += S[i, k, l] * f[i, k]
                 b[jq + l] = s
-        p = data[PARENT][i]
+        p = ib[i, PAR]
         if p >= 0:
             to_parent(Rrel[i], rrel[i], f[i], f[p])
 
@@ -692,8 +697,9 @@ def rates(data, q, qd, qdd, lv, J, out):
     ``Z_T' = q'^T dTdot/dq' - Tdot`` and ``Z' = -q'^T f - dV/dt|q - 2 q'^T dT/dq``, each derivative
     a complex step: ``q' -> (1 + i h) q'`` for ``dTdot/dq'`` (and the flow power), ``q -> q + i h
     q'`` for ``dT/dq``, the laws ``L -> L + i h L'`` for ``dV/dt|q``."""
-    n = data[SIZES][0]
-    nl = data[SIZES][1]
+    fb, ib, fc, cf, ci, sz, sc = data
+    n = sz[0]
+    nl = sz[1]
     zc = 0.0 + 0.0j
     e = np.zeros(5, np.complex128)
     qc = q.astype(np.complex128)
@@ -706,19 +712,60 @@ def rates(data, q, qd, qdd, lv, J, out):
     Pflow = e[4].real / H
     damp = 0.0
     for j in range(n):
-        damp -= data[CD][j] * qd[j] * qd[j]
+        damp -= fc[j, CD] * qd[j] * qd[j]
     qc2 = q + 1j * H * qd
     energies(data, qc2, qd.astype(np.complex128), qddc, lvc, Jc, zc, e)
     qdTdq = e[0].imag / H
     T = e[0].real
-    lvt = lv.astype(np.complex128)
-    for k in range(nl):
-        lvt[k] += 1j * H * lv[nl + k]
-        lvt[nl + k] += 1j * H * lv[2 * nl + k]
-    energies(data, qc, qd.astype(np.complex128), qddc, lvt, Jc, zc, e)
-    dVdt = e[2].imag / H
+    Vg, Vs = e[2].real, e[3].real
+    dVdt = 0.0
+    if nl:  # the potential depends on time through the laws only
+        lvt = lv.astype(np.complex128)
+        for k in range(nl):
+            lvt[k] += 1j * H * lv[nl + k]
+            lvt[nl + k] += 1j * H * lv[2 * nl + k]
+        energies(data, qc, qd.astype(np.complex128), qddc, lvt, Jc, zc, e)
+        dVdt = e[2].imag / H
     out[0] = dTd - Td
     out[1] = -(Pflow + damp) - dVdt - 2.0 * qdTdq
     out[2] = T
-    out[3] = e[2].real
-    out[4] = e[3].real
+    out[3] = Vg
+    out[4] = Vs
+
+
+@njit(cache=True)
+def rhs(data, y, lv, J, jfree, out):
+    """``out = y' = [q', q'', Z_T', Z']`` at ``y = [q, q', Z_T, Z]``; contacts ``J``, or from the
+    state if ``jfree``; returns 1 where the mass matrix is not positive definite (``out`` nan)."""
+    fb, ib, fc, cf, ci, sz, sc = data
+    n = sz[0]
+    q = y[:n].copy()
+    v = y[n:2 * n].copy()
+    Jw = J
+    if jfree:
+        Jw = np.empty(ci.shape[0])
+        for k in range(ci.shape[0]):
+            Jw[k] = 1.0 if cf[k, CSIDE] * (q[ci[k]] - cf[k, CAT]) > 0.0 else 0.0
+    qdd = np.empty(n)
+    if not aba(data, q, v, lv, Jw, qdd):
+        for k in range(out.shape[0]):
+            out[k] = np.nan
+        return 1
+    r = np.empty(5)
+    rates(data, q, v, qdd, lv, Jw, r)
+    for k in range(n):
+        out[k] = v[k]
+        out[n + k] = qdd[k]
+    out[2 * n] = r[0]
+    out[2 * n + 1] = r[1]
+    return 0
+
+
+@njit(cache=True)
+def poses(data, q, lv, Rabs, pabs):
+    """Every body's rotation ``Rabs`` (body -> ground) and origin ``pabs`` [m] at ``q``."""
+    fb, ib, fc, cf, ci, sz, sc = data
+    nb = ib.shape[0]
+    _, _, Rrel, rrel, S, dof, vel, acc, cb = _alloc(nb, q)
+    z = np.zeros(q.shape[0])
+    kinematics(fb, ib, sz, q, z, z, lv, 0.0, Rabs, pabs, Rrel, rrel, S, dof, vel, acc, cb)

@@ -44,6 +44,13 @@ class RecursiveProblem:
         #: seeded error puts another tree's arrays here: EOM wrong, rates right)
         self.data_equations = self.data
         self.nl = len(tree.laws)
+        self._no_laws = np.zeros(0)
+        from ..fast.source import Unsupported, law_function
+
+        try:
+            self._laws = law_function(tree.laws) if self.nl else None
+        except Unsupported:
+            self._laws = None
         self.cache_hit = False
         self._J0 = np.zeros(len(self.contact_names))
         self._fast = None  # no generated module: harness.problem._step_functions' interpreted path
@@ -61,10 +68,16 @@ class RecursiveProblem:
 
     # -- laws, contacts, stops ------------------------------------------------------------------
     def law_values(self, t: float, select: float | None = None):
+        """``[L..., L'..., L''...]`` at ``t`` (pieces chosen at ``select``): the generated law
+        function of :func:`harness.fast.source.law_function` where every law has a form."""
+        if self._laws is not None:
+            return self._laws(t, t if select is None else select)
         vals = [ls.law.evaluate(t, select) for ls in self.tree.laws]
         return [v[0] for v in vals] + [v[1] for v in vals] + [v[2] for v in vals]
 
     def _lv(self, t, lv, select=None):
+        if lv is None and not self.nl:
+            return self._no_laws
         return np.asarray(self.law_values(t, select) if lv is None else lv, float)
 
     def breakpoints(self, t0: float, t1: float) -> list:
@@ -95,25 +108,54 @@ class RecursiveProblem:
         return first_nonpositive(fn, labels, self.law_values, self.breakpoints(t0, t1), t0, t1)
 
     def _masses(self):
-        """``(fn(t, lv), labels)``: each body's mass and its tensor's leading principal minors."""
+        """``(fn(t, lv), labels)``: each law-valued mass and the leading principal minors of each
+        tensor with a law entry (constant ones are checked when the tree is built)."""
         rows, labels = [], []
         for i, b in enumerate(self.tree.bodies):
-            if b.mass != 0.0:
-                rows.append(("m", i))
+            if isinstance(b.mass, str):
+                rows.append((i, 0))
                 labels.append(f"mass of body {b.name!r}")
-            if any(e != 0.0 for r in b.inertia for e in r):
-                rows += [("I", i, k) for k in (1, 2, 3)]
+            if any(isinstance(e, str) for r in b.inertia for e in r):
+                rows += [(i, k) for k in (1, 2, 3)]
                 labels += [f"inertia tensor of body {b.name!r} (not positive definite)"] * 3
+        fb, ib, _, _, _, sz, _ = self.data
         cbuf, Ibuf = np.zeros((3, 3)), np.zeros((2, 3, 3))
 
         def fn(t, lv):
             lv = np.asarray(lv, float)
             out = []
-            for r in rows:
-                m, _ = K.body_params(self.data, r[1], lv, 0.0, cbuf, Ibuf)
-                out.append(m if r[0] == "m" else float(np.linalg.det(Ibuf[0, :r[2], :r[2]])))
+            for i, k in rows:
+                m, _ = K.body_params(fb, ib, sz, i, lv, 0.0, cbuf, Ibuf)
+                out.append(m if k == 0 else float(np.linalg.det(Ibuf[0, :k, :k])))
             return out
         return fn, labels
+
+    def body_view(self, t: float, q):
+        """``(bodies, parents)`` at ``(t, q)`` for a listing or a schematic: each body with mass as
+        a namespace ``name, position`` (its mass centre, ground axes [m]), ``mass`` [kg],
+        ``inertia`` (3x3 about the mass centre, body axes [kg m^2]), ``mass_flow``; ``parents``
+        ``{body: the nearest ancestor with mass, or None}``."""
+        from types import SimpleNamespace
+
+        fb, ib, _, _, _, sz, _ = self.data
+        nb = len(self.tree.bodies)
+        lv = self._lv(t, None)
+        Rabs, pabs = np.empty((nb, 3, 3)), np.empty((nb, 3))
+        K.poses(self.data, np.asarray(q, float), lv, Rabs, pabs)
+        cbuf, Ibuf = np.zeros((3, 3)), np.zeros((2, 3, 3))
+        bodies, parents, moving = [], {}, set()
+        for i, b in enumerate(self.tree.bodies):
+            m, _ = K.body_params(fb, ib, sz, i, lv, 0.0, cbuf, Ibuf)
+            if b in self.tree.moving_bodies:
+                moving.add(i)
+                bodies.append(SimpleNamespace(name=b.name, position=tuple(pabs[i] + Rabs[i] @ cbuf[0]),
+                                              mass=float(m), inertia=Ibuf[0].copy(),
+                                              mass_flow=b.mass_flow))
+                k = b.parent
+                while k >= 0 and k not in moving:
+                    k = self.tree.bodies[k].parent
+                parents[b.name] = self.tree.bodies[k].name if k >= 0 else None
+        return bodies, parents
 
     def describe_state(self, y) -> str:
         from ..problem import Problem
@@ -138,14 +180,26 @@ class RecursiveProblem:
         return qdd.tolist(), float(zt), float(z)
 
     def rhs(self, t: float, y, J=None, select=None) -> np.ndarray:
-        n = self.n
+        """``F(t, y)``: one call of the compiled :func:`.kernels.rhs` (the articulated-body
+        algorithm and the oracle's rates)."""
         lv = self._lv(t, None, select)
-        qdd, zt, z = self._accel(t, y, lv, self._J(t, y, J))
-        out = np.empty(2 * n + 2)
-        out[:n] = y[n:2 * n]
-        out[n:2 * n] = qdd
-        out[2 * n], out[2 * n + 1] = zt, z
+        out = np.empty(2 * self.n + 2)
+        jfree = J is None
+        Jw = self._J0 if jfree or not len(J) else np.asarray(J, float)
+        if self.data_equations is not self.data:
+            err = self._seeded_rhs(t, y, lv, J, out)
+        else:
+            err = K.rhs(self.data, np.asarray(y, float), lv, Jw, jfree, out)
+        if err:
+            raise SingularMassMatrix(f"mass matrix not positive definite at t = {t:.6g} s")
         return out
+
+    def _seeded_rhs(self, t, y, lv, J, out) -> int:
+        """:meth:`rhs` with the equations of ``data_equations`` and the rates of ``data``."""
+        n = self.n
+        qdd, zt, z = self._accel(t, y, lv, self._J(t, y, J))
+        out[:n], out[n:2 * n], out[2 * n], out[2 * n + 1] = y[n:2 * n], qdd, zt, z
+        return 0
 
     def jacobian(self, t, y, J=None, select=None) -> np.ndarray:
         from ..problem import Problem

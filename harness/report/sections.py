@@ -156,6 +156,12 @@ def model_blocks(cc: CaseContext) -> list:
     def num(e):
         return float(sp.sympify(e).subs(subs))
 
+    if hasattr(setup.problem, "body_view"):   # the recursive generator: the tree's own numbers
+        from types import SimpleNamespace
+
+        view, parents = setup.problem.body_view(0.0, setup.q0)
+        numeric = SimpleNamespace(bodies=view, mass_flow=model.mass_flow, outputs={}, datum=model.datum)
+        return blocks + spatial_model_blocks(cc, numeric, num, parents)
     if model.dimension == 3:
         return blocks + spatial_model_blocks(cc, model, num)
     bodies = [(b.name, num(b.position[0]), num(b.position[1]), num(b.mass), num(b.inertia),
@@ -187,7 +193,7 @@ def model_blocks(cc: CaseContext) -> list:
     return blocks
 
 
-def spatial_model_blocks(cc: CaseContext, model, num) -> list:
+def spatial_model_blocks(cc: CaseContext, model, num, parents: dict | None = None) -> list:
     """The bodies table and the schematic of a spatial model (``num``: an expression's value at
     ``t = 0`` and the initial state): mass centres ``x, y, z``, masses, the principal moments of the
     inertia tensors, and three orthogonal views (:func:`harness.report.figures.schematic_spatial`).
@@ -223,7 +229,7 @@ def spatial_model_blocks(cc: CaseContext, model, num) -> list:
             raise InputError(f"{cc.case}: report plan point {base!r} of a spatial model needs the "
                              f"outputs {', '.join(names)} (missing: {', '.join(absent)})")
         points[base] = tuple(num(model.outputs[n]) for n in names)
-    chains = cc.plan.get("chains") or [[b[0] for b in bodies]]
+    chains = cc.plan.get("chains") or tree_chains(parents if parents is not None else body_parents(model))
     pads = list(cc.plan.get("pads", ()))
     fig = F.schematic_spatial(bodies, points, chains, pads,
                               title=f"{cc.case} at t = 0 ({params_text(p) or 'defaults'})")
