@@ -4,8 +4,9 @@ algorithm, the mass matrix and the checking function's rates.
 One set of functions serves every tree: a model is data (:func:`harness.recursive.data.pack`), so
 numba compiles these once per machine (``cache=True``, beside this module or in
 ``NUMBA_CACHE_DIR``) and a new tree costs no compilation.  The kinematic passes are written for any
-number type: the same code runs on complex numbers for the complex-step derivatives of the oracle
-(``Im f(x + i h dx) / h`` is the derivative along ``dx`` to round-off, with no difference quotient).
+number type: the same Newton-Euler code runs on complex numbers for the complex-step Jacobians of
+the implicit solvers (``Im f(x + i h dx) / h`` is the derivative along ``dx`` to round-off, with
+no difference quotient).  The oracle's rates come from one real pass (:func:`rates`).
 
 Conventions: body ``i``'s spatial vectors are ``(w, v)`` in its body axes, ``w`` its angular
 velocity and ``v`` the velocity of its frame's origin [rad/s, m/s]; its accelerations ``(al, av)``
@@ -19,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-#: the complex step [1]: far below round-off of any value, so ``Re`` is the value itself
+#: the complex step [1] of the Jacobians: far below round-off of any value, so ``Re`` is the value
 H = 1e-30
 
 # the data tuple (harness.recursive.data.pack): per-body floats ``fb`` and integers ``ib``, per
@@ -415,21 +416,20 @@ def _spatial_inertia(m, c, I, out):
 
 
 @njit(cache=True, inline='always')
-def _plucker(Rrel, rrel, X):
-    """Motion transform parent -> child: ``[[E, 0], [-E [r]x, E]]`` with ``E = Rrel^T``."""
+def _plucker(Rrel, rrel, i, X):
+    """Motion transform parent -> child of joint ``i``: ``[[E, 0], [-E [r]x, E]]``, ``E = Rrel^T``."""
     for k in range(3):
         for l in range(3):
-            E = Rrel[l, k]
+            E = Rrel[i, l, k]
             X[k, l] = E
             X[3 + k, 3 + l] = E
             X[k, 3 + l] = 0.0
-    r = rrel
-    # -E [r]x
+    r0, r1, r2 = rrel[i, 0], rrel[i, 1], rrel[i, 2]
     for k in range(3):
-        e0, e1, e2 = Rrel[0, k], Rrel[1, k], Rrel[2, k]
-        X[3 + k, 0] = -(e1 * r[2] - e2 * r[1])
-        X[3 + k, 1] = -(e2 * r[0] - e0 * r[2])
-        X[3 + k, 2] = -(e0 * r[1] - e1 * r[0])
+        e0, e1, e2 = Rrel[i, 0, k], Rrel[i, 1, k], Rrel[i, 2, k]
+        X[3 + k, 0] = -(e1 * r2 - e2 * r1)
+        X[3 + k, 1] = -(e2 * r0 - e0 * r2)
+        X[3 + k, 2] = -(e0 * r1 - e1 * r0)
 
 
 @njit(cache=True)
@@ -508,7 +508,7 @@ def aba(data, q, qd, lv, J, qdd):
                     for b in range(d):
                         s += U[i, k, a] * Dinv[i, a, b] * u[i, b]
             pa[k] = s
-        _plucker(Rrel[i], rrel[i], X)
+        _plucker(Rrel, rrel, i, X)
         # IA_p += X^T Ia X, pA_p += X^T pa
         for k in range(6):
             for l in range(6):
@@ -531,7 +531,7 @@ def aba(data, q, qd, lv, J, qdd):
     for i in range(nb):
         p = ib[i, PAR]
         if p >= 0:
-            _plucker(Rrel[i], rrel[i], X)
+            _plucker(Rrel, rrel, i, X)
             for k in range(6):
                 s = 0.0
                 for l in range(6):
@@ -585,73 +585,6 @@ def _inverse(D, d, out):
 
 
 @njit(cache=True)
-def energies(data, q, qd, qdd, lv, J, zero, out):
-    """``out = (T, Tdot, V_g, V_s, P_flow)`` at one state: the kinetic energy [J], its total rate
-    along the motion at ``q''`` [W], the weight's and the springs' potentials [J], and the flow
-    wrenches' power on the generalized velocities' part of the body velocities, ``sum Wflow .
-    (v - v|q'=0)``, read from the imaginary part (so ``P_flow`` is meaningful only in the
-    ``q' -> (1 + i h) q'`` pass, divided by ``h``)."""
-    fb, ib, fc, cf, ci, sz, sc = data
-    nb = ib.shape[0]
-    n = sz[0]
-    g, datum = sc[0], sc[1]
-    Rabs, pabs, Rrel, rrel, S, dof, vel, acc, cb = _alloc(nb, q)
-    kinematics(fb, ib, sz, q, qd, qdd, lv, zero, Rabs, pabs, Rrel, rrel, S, dof, vel, acc, cb)
-    cbuf = np.zeros((3, 3), vel.dtype)
-    Ibuf = np.zeros((2, 3, 3), vel.dtype)
-    W = np.zeros(6, vel.dtype)
-    Wf = np.zeros(6, vel.dtype)
-    T = zero
-    Td = zero
-    Vg = zero
-    Pf = 0.0
-    for i in range(nb):
-        m, md = body_params(fb, ib, sz, i, lv, zero, cbuf, Ibuf)
-        w = (vel[i, 0], vel[i, 1], vel[i, 2])
-        v = (vel[i, 3], vel[i, 4], vel[i, 5])
-        al = (acc[i, 0], acc[i, 1], acc[i, 2])
-        av = (acc[i, 3], acc[i, 4], acc[i, 5])
-        c = (cbuf[0, 0], cbuf[0, 1], cbuf[0, 2])
-        cd = (cbuf[1, 0], cbuf[1, 1], cbuf[1, 2])
-        cdd = (cbuf[2, 0], cbuf[2, 1], cbuf[2, 2])
-        wc = _cross(w[0], w[1], w[2], c[0], c[1], c[2])
-        vc = (v[0] + wc[0] + cd[0], v[1] + wc[1] + cd[1], v[2] + wc[2] + cd[2])
-        alc = _cross(al[0], al[1], al[2], c[0], c[1], c[2])
-        wcd = _cross(w[0], w[1], w[2], cd[0], cd[1], cd[2])
-        wvc = _cross(w[0], w[1], w[2], vc[0], vc[1], vc[2])
-        vv = vc[0] * vc[0] + vc[1] * vc[1] + vc[2] * vc[2]
-        acv = zero
-        wIw = zero
-        wIa = zero
-        wIdw = zero
-        for k in range(3):
-            ack = av[k] + alc[k] + wcd[k] + cdd[k] + wvc[k]
-            acv += ack * vc[k]
-            for l in range(3):
-                wIw += w[k] * Ibuf[0, k, l] * w[l]
-                wIa += w[k] * Ibuf[0, k, l] * al[l]
-                wIdw += w[k] * Ibuf[1, k, l] * w[l]
-        T += 0.5 * m * vv + 0.5 * wIw
-        Td += m * acv + 0.5 * md * vv + wIa + 0.5 * wIdw
-        zc = pabs[i, 2] + Rabs[i, 2, 0] * c[0] + Rabs[i, 2, 1] * c[1] + Rabs[i, 2, 2] * c[2]
-        Vg += m * g * (zc - datum)
-        if ib[i, FL] != 0:
-            body_wrench(fb, ib, sz, sc, i, lv, zero, Rabs, vel, acc, True, cbuf, Ibuf, W, Wf)
-            for k in range(6):
-                Pf += Wf[k].real * vel[i, k].imag
-    Vs = zero
-    for j in range(n):
-        Vs += 0.5 * fc[j, KS] * (q[j] - fc[j, KREF]) ** 2
-        T += 0.5 * fc[j, ARM] * qd[j] * qd[j]
-        Td += fc[j, ARM] * qd[j] * qdd[j]
-    for k in range(ci.shape[0]):
-        u = cf[k, CSIDE] * (q[ci[k]] - cf[k, CAT])
-        Vs += 0.5 * J[k] * cf[k, CK] * u * u
-    out[0], out[1], out[2], out[3] = T, Td, Vg, Vs
-    out[4] = Pf
-
-
-@njit(cache=True)
 def momentum_b(data, q, lv, b):
     """``b = dT/dq'`` at ``q' = 0`` (the coefficients of ``T1``): the bodies' momentum wrenches of
     the prescribed motion alone, projected on the joints."""
@@ -691,46 +624,195 @@ def momentum_b(data, q, lv, b):
             to_parent(Rrel[i], rrel[i], f[i], f[p])
 
 
+@njit(cache=True, inline='always')
+def _crm(a, b, out, sign):
+    """``out += sign * (a x b)``, the spatial cross product of motions ``a`` and ``b``."""
+    c1 = _cross(a[0], a[1], a[2], b[0], b[1], b[2])
+    c2 = _cross(a[0], a[1], a[2], b[3], b[4], b[5])
+    c3 = _cross(a[3], a[4], a[5], b[0], b[1], b[2])
+    for k in range(3):
+        out[k] += sign * c1[k]
+        out[3 + k] += sign * (c2[k] + c3[k])
+
+
+@njit(cache=True, inline='always')
+def _dot3(a0, a1, a2, b0, b1, b2):
+    return a0 * b0 + a1 * b1 + a2 * b2
+
+
 @njit(cache=True)
 def rates(data, q, qd, qdd, lv, J, out):
-    """``out = (Z_T', Z', T, V_g, V_s)`` at ``q, q', q''`` (docs/method.md, section 4):
-    ``Z_T' = q'^T dTdot/dq' - Tdot`` and ``Z' = -q'^T f - dV/dt|q - 2 q'^T dT/dq``, each derivative
-    a complex step: ``q' -> (1 + i h) q'`` for ``dTdot/dq'`` (and the flow power), ``q -> q + i h
-    q'`` for ``dT/dq``, the laws ``L -> L + i h L'`` for ``dV/dt|q``."""
+    """``out = (Z_T', Z', T, V_g, V_s, T_rel)`` at ``q, q', q''`` (docs/method.md, section 4) from
+    one pass of the kinematics that keeps apart what the oracle's definitions take apart.
+
+    With ``q'`` scaled by ``s``, a body's velocity is ``v0 + s v1`` (``v0``: the prescribed motion
+    alone) and its acceleration ``a0 + s a1 + s^2 a2``, so ``Tdot(s) = F0 + F1 s + F2 s^2 + F3 s^3``
+    with ``F_k = T_k'`` and ``Z_T' = q'^T dTdot/dq' - Tdot = -F0 + F2 + 2 F3``; the derivative of
+    the velocities along ``q'`` at fixed ``q'`` (``dv``: the transform of each joint turned by its
+    own rate, ``X dv_p + (X v_p) x S s'``) gives ``q'^T dT/dq``; ``dV/dt|q = sum m' g (z_c -
+    datum) + m g z_c'`` with ``z_c'`` from ``v0``; the flow forces' power is their wrench on ``v1``.
+    ``T_rel = 1/2 q'^T M q'`` is the kinetic energy of ``v1``."""
     fb, ib, fc, cf, ci, sz, sc = data
     n = sz[0]
-    nl = sz[1]
-    zc = 0.0 + 0.0j
-    e = np.zeros(5, np.complex128)
-    qc = q.astype(np.complex128)
-    qdc = qd * (1.0 + 1j * H)
-    qddc = qdd.astype(np.complex128)
-    lvc = lv.astype(np.complex128)
-    Jc = J.astype(np.complex128)
-    energies(data, qc, qdc, qddc, lvc, Jc, zc, e)
-    Td, dTd = e[1].real, e[1].imag / H
-    Pflow = e[4].real / H
+    g, datum = sc[0], sc[1]
+    nb = ib.shape[0]
+    Rabs, pabs, Rrel, rrel, S, dof, vel, acc, cb = _alloc(nb, q)
+    v0, v1, a0, a1, a2, dv = (np.zeros((nb, 6)), np.zeros((nb, 6)), np.zeros((nb, 6)),
+                              np.zeros((nb, 6)), np.zeros((nb, 6)), np.zeros((nb, 6)))
+    cJ = np.zeros(6)
+    vJ = np.zeros(6)
+    Rj = np.zeros((3, 3))
+    X = np.zeros((6, 6))
+    tmp = np.zeros((6, 6))
+    cbuf = np.zeros((3, 3))
+    Ibuf = np.zeros((2, 3, 3))
+    W = np.zeros(6)
+    Wf = np.zeros(6)
+    F0 = F2 = F3 = 0.0
+    T = Trel = Vg = qdTdq = dVdt = Pflow = 0.0
+    for i in range(nb):
+        d, s0, s1, s2 = joint(fb, ib, sz, i, q, qd, lv, 0.0, Rrel, rrel, S, cJ, Rj)
+        dof[i] = d
+        _joint_velocity(S, i, d, s0, s1, s2, vJ)
+        p = ib[i, PAR]
+        for k in range(3):
+            if p < 0:
+                pabs[i, k] = rrel[i, k]
+                for l in range(3):
+                    Rabs[i, k, l] = Rrel[i, k, l]
+            else:
+                pabs[i, k] = pabs[p, k] + Rabs[p, k, 0] * rrel[i, 0] + Rabs[p, k, 1] * rrel[i, 1] \
+                    + Rabs[p, k, 2] * rrel[i, 2]
+                for l in range(3):
+                    Rabs[i, k, l] = Rabs[p, k, 0] * Rrel[i, 0, l] + Rabs[p, k, 1] * Rrel[i, 1, l] \
+                        + Rabs[p, k, 2] * Rrel[i, 2, l]
+        # the parent's quantities moved into this body: tmp rows 0..5 = X v0, X v1, X a0, X a1, X a2, X dv
+        if p >= 0:
+            _plucker(Rrel, rrel, i, X)
+            for r in range(6):
+                for k in range(6):
+                    x = 0.0
+                    src = v0 if r == 0 else v1 if r == 1 else a0 if r == 2 else a1 if r == 3 \
+                        else a2 if r == 4 else dv
+                    for l in range(6):
+                        x += X[k, l] * src[p, l]
+                    tmp[r, k] = x
+        else:
+            for r in range(6):
+                for k in range(6):
+                    tmp[r, k] = 0.0
+        free = d > 0
+        for k in range(6):
+            v0[i, k] = tmp[0, k] + (0.0 if free else vJ[k])
+            v1[i, k] = tmp[1, k] + (vJ[k] if free else 0.0)
+            a0[i, k] = tmp[2, k] + (0.0 if free else cJ[k])
+            a1[i, k] = tmp[3, k]
+            a2[i, k] = tmp[4, k] + (cJ[k] if free else 0.0)
+            dv[i, k] = tmp[5, k] + (cJ[k] if free else 0.0)
+        # (X v_p) x vJ split by powers of the scale of q'; dv takes the free part
+        if free:
+            _crm(tmp[0], vJ, a1[i], 1.0)
+            _crm(tmp[1], vJ, a2[i], 1.0)
+            _crm(tmp[0], vJ, dv[i], 1.0)
+            _crm(tmp[1], vJ, dv[i], 1.0)
+            jq = ib[i, JQ]
+            for l in range(d):
+                for k in range(6):
+                    a0[i, k] += S[i, k, l] * qdd[jq + l]
+        else:
+            _crm(tmp[0], vJ, a0[i], 1.0)
+            _crm(tmp[1], vJ, a1[i], 1.0)
+        for k in range(6):
+            vel[i, k] = v0[i, k] + v1[i, k]
+        # the body's share
+        m, md = body_params(fb, ib, sz, i, lv, 0.0, cbuf, Ibuf)
+        c = (cbuf[0, 0], cbuf[0, 1], cbuf[0, 2])
+        cd = (cbuf[1, 0], cbuf[1, 1], cbuf[1, 2])
+        cdd = (cbuf[2, 0], cbuf[2, 1], cbuf[2, 2])
+        w0 = (v0[i, 0], v0[i, 1], v0[i, 2])
+        w1 = (v1[i, 0], v1[i, 1], v1[i, 2])
+        x0 = _cross(w0[0], w0[1], w0[2], c[0], c[1], c[2])
+        x1 = _cross(w1[0], w1[1], w1[2], c[0], c[1], c[2])
+        vc0 = (v0[i, 3] + x0[0] + cd[0], v0[i, 4] + x0[1] + cd[1], v0[i, 5] + x0[2] + cd[2])
+        vc1 = (v1[i, 3] + x1[0], v1[i, 4] + x1[1], v1[i, 5] + x1[2])
+        al0 = (a0[i, 0], a0[i, 1], a0[i, 2])
+        al1 = (a1[i, 0], a1[i, 1], a1[i, 2])
+        al2 = (a2[i, 0], a2[i, 1], a2[i, 2])
+        t0 = _cross(al0[0], al0[1], al0[2], c[0], c[1], c[2])
+        t1 = _cross(w0[0], w0[1], w0[2], cd[0], cd[1], cd[2])
+        t2 = _cross(w0[0], w0[1], w0[2], vc0[0], vc0[1], vc0[2])
+        ac0 = (a0[i, 3] + t0[0] + t1[0] + cdd[0] + t2[0], a0[i, 4] + t0[1] + t1[1] + cdd[1] + t2[1],
+               a0[i, 5] + t0[2] + t1[2] + cdd[2] + t2[2])
+        t0 = _cross(al1[0], al1[1], al1[2], c[0], c[1], c[2])
+        t1 = _cross(w1[0], w1[1], w1[2], cd[0], cd[1], cd[2])
+        t2 = _cross(w0[0], w0[1], w0[2], vc1[0], vc1[1], vc1[2])
+        t3 = _cross(w1[0], w1[1], w1[2], vc0[0], vc0[1], vc0[2])
+        ac1 = (a1[i, 3] + t0[0] + t1[0] + t2[0] + t3[0], a1[i, 4] + t0[1] + t1[1] + t2[1] + t3[1],
+               a1[i, 5] + t0[2] + t1[2] + t2[2] + t3[2])
+        t0 = _cross(al2[0], al2[1], al2[2], c[0], c[1], c[2])
+        t2 = _cross(w1[0], w1[1], w1[2], vc1[0], vc1[1], vc1[2])
+        ac2 = (a2[i, 3] + t0[0] + t2[0], a2[i, 4] + t0[1] + t2[1], a2[i, 5] + t0[2] + t2[2])
+        I = Ibuf[0]
+        Id = Ibuf[1]
+        Iw0 = (_dot3(I[0, 0], I[0, 1], I[0, 2], w0[0], w0[1], w0[2]),
+               _dot3(I[1, 0], I[1, 1], I[1, 2], w0[0], w0[1], w0[2]),
+               _dot3(I[2, 0], I[2, 1], I[2, 2], w0[0], w0[1], w0[2]))
+        Iw1 = (_dot3(I[0, 0], I[0, 1], I[0, 2], w1[0], w1[1], w1[2]),
+               _dot3(I[1, 0], I[1, 1], I[1, 2], w1[0], w1[1], w1[2]),
+               _dot3(I[2, 0], I[2, 1], I[2, 2], w1[0], w1[1], w1[2]))
+        Idw0 = (_dot3(Id[0, 0], Id[0, 1], Id[0, 2], w0[0], w0[1], w0[2]),
+                _dot3(Id[1, 0], Id[1, 1], Id[1, 2], w0[0], w0[1], w0[2]),
+                _dot3(Id[2, 0], Id[2, 1], Id[2, 2], w0[0], w0[1], w0[2]))
+        Idw1 = (_dot3(Id[0, 0], Id[0, 1], Id[0, 2], w1[0], w1[1], w1[2]),
+                _dot3(Id[1, 0], Id[1, 1], Id[1, 2], w1[0], w1[1], w1[2]),
+                _dot3(Id[2, 0], Id[2, 1], Id[2, 2], w1[0], w1[1], w1[2]))
+        # Tdot's coefficients (I symmetric: w.I a = a.I w)
+        P0 = _dot3(vc0[0], vc0[1], vc0[2], ac0[0], ac0[1], ac0[2])
+        P2 = _dot3(vc0[0], vc0[1], vc0[2], ac2[0], ac2[1], ac2[2]) + _dot3(vc1[0], vc1[1], vc1[2], ac1[0], ac1[1], ac1[2])
+        P3 = _dot3(vc1[0], vc1[1], vc1[2], ac2[0], ac2[1], ac2[2])
+        Q0 = _dot3(vc0[0], vc0[1], vc0[2], vc0[0], vc0[1], vc0[2])
+        Q2 = _dot3(vc1[0], vc1[1], vc1[2], vc1[0], vc1[1], vc1[2])
+        R0_ = _dot3(Iw0[0], Iw0[1], Iw0[2], al0[0], al0[1], al0[2])
+        R2 = _dot3(Iw0[0], Iw0[1], Iw0[2], al2[0], al2[1], al2[2]) + _dot3(Iw1[0], Iw1[1], Iw1[2], al1[0], al1[1], al1[2])
+        R3 = _dot3(Iw1[0], Iw1[1], Iw1[2], al2[0], al2[1], al2[2])
+        S0 = _dot3(w0[0], w0[1], w0[2], Idw0[0], Idw0[1], Idw0[2])
+        S2 = _dot3(w1[0], w1[1], w1[2], Idw1[0], Idw1[1], Idw1[2])
+        F0 += m * P0 + 0.5 * md * Q0 + R0_ + 0.5 * S0
+        F2 += m * P2 + 0.5 * md * Q2 + R2 + 0.5 * S2
+        F3 += m * P3 + R3
+        vc = (vc0[0] + vc1[0], vc0[1] + vc1[1], vc0[2] + vc1[2])
+        w = (w0[0] + w1[0], w0[1] + w1[1], w0[2] + w1[2])
+        Iw = (Iw0[0] + Iw1[0], Iw0[1] + Iw1[1], Iw0[2] + Iw1[2])
+        T += 0.5 * m * _dot3(vc[0], vc[1], vc[2], vc[0], vc[1], vc[2]) + 0.5 * _dot3(w[0], w[1], w[2], Iw[0], Iw[1], Iw[2])
+        Trel += 0.5 * m * Q2 + 0.5 * _dot3(w1[0], w1[1], w1[2], Iw1[0], Iw1[1], Iw1[2])
+        # q'^T dT/dq: dv_c = dv + dw x c
+        dwc = _cross(dv[i, 0], dv[i, 1], dv[i, 2], c[0], c[1], c[2])
+        qdTdq += m * _dot3(vc[0], vc[1], vc[2], dv[i, 3] + dwc[0], dv[i, 4] + dwc[1], dv[i, 5] + dwc[2]) \
+            + _dot3(Iw[0], Iw[1], Iw[2], dv[i, 0], dv[i, 1], dv[i, 2])
+        zc = pabs[i, 2] + Rabs[i, 2, 0] * c[0] + Rabs[i, 2, 1] * c[1] + Rabs[i, 2, 2] * c[2]
+        Vg += m * g * (zc - datum)
+        dVdt += md * g * (zc - datum) + m * g * _dot3(Rabs[i, 2, 0], Rabs[i, 2, 1], Rabs[i, 2, 2],
+                                                         vc0[0], vc0[1], vc0[2])
+        if ib[i, FL] != 0:
+            body_wrench(fb, ib, sz, sc, i, lv, 0.0, Rabs, vel, acc, False, cbuf, Ibuf, W, Wf)
+            for k in range(6):
+                Pflow += Wf[k] * v1[i, k]
+    Vs = 0.0
     damp = 0.0
     for j in range(n):
+        Vs += 0.5 * fc[j, KS] * (q[j] - fc[j, KREF]) ** 2
         damp -= fc[j, CD] * qd[j] * qd[j]
-    qc2 = q + 1j * H * qd
-    energies(data, qc2, qd.astype(np.complex128), qddc, lvc, Jc, zc, e)
-    qdTdq = e[0].imag / H
-    T = e[0].real
-    Vg, Vs = e[2].real, e[3].real
-    dVdt = 0.0
-    if nl:  # the potential depends on time through the laws only
-        lvt = lv.astype(np.complex128)
-        for k in range(nl):
-            lvt[k] += 1j * H * lv[nl + k]
-            lvt[nl + k] += 1j * H * lv[2 * nl + k]
-        energies(data, qc, qd.astype(np.complex128), qddc, lvt, Jc, zc, e)
-        dVdt = e[2].imag / H
-    out[0] = dTd - Td
+        T += 0.5 * fc[j, ARM] * qd[j] * qd[j]
+        Trel += 0.5 * fc[j, ARM] * qd[j] * qd[j]
+    for k in range(ci.shape[0]):
+        u = cf[k, CSIDE] * (q[ci[k]] - cf[k, CAT])
+        Vs += 0.5 * J[k] * cf[k, CK] * u * u
+    out[0] = -F0 + F2 + 2.0 * F3
     out[1] = -(Pflow + damp) - dVdt - 2.0 * qdTdq
     out[2] = T
     out[3] = Vg
     out[4] = Vs
+    out[5] = Trel
 
 
 @njit(cache=True)
@@ -751,7 +833,7 @@ def rhs(data, y, lv, J, jfree, out):
         for k in range(out.shape[0]):
             out[k] = np.nan
         return 1
-    r = np.empty(5)
+    r = np.empty(6)
     rates(data, q, v, qdd, lv, Jw, r)
     for k in range(n):
         out[k] = v[k]

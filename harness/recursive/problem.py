@@ -170,7 +170,7 @@ class RecursiveProblem:
         qdd = np.empty(n)
         if not K.aba(self.data_equations, q, v, lv, J, qdd):
             raise SingularMassMatrix(f"mass matrix not positive definite at t = {t:.6g} s")
-        out = np.empty(5)
+        out = np.empty(6)
         K.rates(self.data, q, v, qdd, lv, J, out)
         return qdd, out[0], out[1]
 
@@ -218,7 +218,7 @@ class RecursiveProblem:
         K.rnea(self.data_equations, q, v, np.zeros(n), lv, J, 0.0, False, res)
         b = np.empty(n)
         K.momentum_b(self.data, q, lv, b)
-        rt = np.empty(5)
+        rt = np.empty(6)
         K.rates(self.data, q, v, np.zeros(n), lv, J, rt)
         return [*M.ravel().tolist(), *(-res).tolist(), float(rt[0]), *(-b).tolist(), float(rt[1])]
 
@@ -281,23 +281,18 @@ class RecursiveProblem:
     def post(self, t, y, qdd, lv, J):
         """``(T, V, V_g, V_s)`` at one state."""
         n = self.n
-        lv, J = self._lv(t, lv), self._J(t, y, J)
-        out = np.empty(5)
-        K.rates(self.data, np.asarray(y[:n], float), np.asarray(y[n:2 * n], float),
-                np.asarray(qdd, float), lv, J, out)
+        out = self._rates(t, np.asarray(y[:n], float), np.asarray(y[n:2 * n], float),
+                          np.asarray(qdd, float), self._lv(t, lv), self._J(t, y, J))
         return (float(out[2]), float(out[3] + out[4]), float(out[3]), float(out[4]))
 
+    def _rates(self, t, q, v, qdd, lv, J):
+        out = np.empty(6)
+        K.rates(self.data, q, v, qdd, lv, J, out)
+        return out
+
     def _post_row(self, t, y):
-        """``[T, V, V_g, V_s, T_rel]`` at one sample (laws at ``t``, contacts from the state);
-        ``T_rel = 1/2 q'^T M q'`` is ``T`` with the law rates set to zero (no prescribed motion)."""
+        """``[T, V, V_g, V_s, T_rel]`` at one sample (laws at ``t``, contacts from the state)."""
         n = self.n
-        lv = self._lv(t, None)
-        J = self._J(t, y, None)
-        q, v = np.asarray(y[:n], float), np.asarray(y[n:2 * n], float)
-        out = np.empty(5)
-        K.rates(self.data, q, v, np.zeros(n), lv, J, out)
-        frozen = lv.copy()
-        frozen[self.nl:] = 0.0
-        e = np.empty(5)
-        K.energies(self.data, q, v, np.zeros(n), frozen, J, 0.0, e)
-        return [float(out[2]), float(out[3] + out[4]), float(out[3]), float(out[4]), float(e[0])]
+        out = self._rates(t, np.asarray(y[:n], float), np.asarray(y[n:2 * n], float), np.zeros(n),
+                          self._lv(t, None), self._J(t, y, None))
+        return [float(out[2]), float(out[3] + out[4]), float(out[3]), float(out[4]), float(out[5])]
