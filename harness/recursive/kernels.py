@@ -416,20 +416,48 @@ def _spatial_inertia(m, c, I, out):
 
 
 @njit(cache=True, inline='always')
-def _plucker(Rrel, rrel, i, X):
-    """Motion transform parent -> child of joint ``i``: ``[[E, 0], [-E [r]x, E]]``, ``E = Rrel^T``."""
+def _to_child(Rrel, rrel, i, src, p, dst, r_):
+    """``dst[r_] = X src[p]``: the motion vector ``(w, v)`` of body ``p`` (its axes, about its
+    origin) in the axes of child ``i``, about the child's origin: ``(E w, E (v + w x r))`` with
+    ``E = Rrel^T``, ``r = rrel``."""
+    w0, w1, w2 = src[p, 0], src[p, 1], src[p, 2]
+    wr = _cross(w0, w1, w2, rrel[i, 0], rrel[i, 1], rrel[i, 2])
+    u0, u1, u2 = src[p, 3] + wr[0], src[p, 4] + wr[1], src[p, 5] + wr[2]
+    for k in range(3):
+        dst[r_, k] = Rrel[i, 0, k] * w0 + Rrel[i, 1, k] * w1 + Rrel[i, 2, k] * w2
+        dst[r_, 3 + k] = Rrel[i, 0, k] * u0 + Rrel[i, 1, k] * u1 + Rrel[i, 2, k] * u2
+
+
+@njit(cache=True, inline='always')
+def _inertia_to_parent(R, r, Ia, IA, p, M, W):
+    """``IA[p] += X^T Ia X`` for the joint of rotation ``R`` (child -> parent axes) and origin ``r``
+    (parent axes), by 3x3 blocks: with ``Ia = [[A, B], [B^T, C]]``, ``A' = R A R^T`` (so ``B'``,
+    ``C'``) and ``S = [r]x``, it is ``[[A' - B'S - (B'S)^T - S C' S, B' + S C'], [., C']]``.
+    ``M`` (3x3x3), ``W`` (3x3): work space."""
+    for b in range(3):
+        ro, co = (0, 0) if b == 0 else (0, 3) if b == 1 else (3, 3)
+        for k in range(3):
+            for l in range(3):
+                W[k, l] = R[k, 0] * Ia[ro, co + l] + R[k, 1] * Ia[ro + 1, co + l] + R[k, 2] * Ia[ro + 2, co + l]
+        for k in range(3):
+            for l in range(3):
+                M[b, k, l] = W[k, 0] * R[l, 0] + W[k, 1] * R[l, 1] + W[k, 2] * R[l, 2]
+    # S C' (columns r x C'_l) into W
+    for l in range(3):
+        c = _cross(r[0], r[1], r[2], M[2, 0, l], M[2, 1, l], M[2, 2, l])
+        W[0, l], W[1, l], W[2, l] = c[0], c[1], c[2]
     for k in range(3):
         for l in range(3):
-            E = Rrel[i, l, k]
-            X[k, l] = E
-            X[3 + k, 3 + l] = E
-            X[k, 3 + l] = 0.0
-    r0, r1, r2 = rrel[i, 0], rrel[i, 1], rrel[i, 2]
+            IA[p, k, 3 + l] += M[1, k, l] + W[k, l]
+            IA[p, 3 + l, k] += M[1, k, l] + W[k, l]
+            IA[p, 3 + k, 3 + l] += M[2, k, l]
+    # A' - B'S - (B'S)^T - S C' S; rows of B'S and of (S C') S are rows crossed with r
     for k in range(3):
-        e0, e1, e2 = Rrel[i, 0, k], Rrel[i, 1, k], Rrel[i, 2, k]
-        X[3 + k, 0] = -(e1 * r2 - e2 * r1)
-        X[3 + k, 1] = -(e2 * r0 - e0 * r2)
-        X[3 + k, 2] = -(e0 * r1 - e1 * r0)
+        bs = _cross(M[1, k, 0], M[1, k, 1], M[1, k, 2], r[0], r[1], r[2])
+        scs = _cross(W[k, 0], W[k, 1], W[k, 2], r[0], r[1], r[2])
+        for l in range(3):
+            IA[p, k, l] += M[0, k, l] - bs[l] - scs[l]
+            IA[p, l, k] -= bs[l]
 
 
 @njit(cache=True)
@@ -444,7 +472,6 @@ def aba(data, q, qd, lv, J, qdd):
     zq = np.zeros(n)
     kinematics(fb, ib, sz, q, qd, zq, lv, 0.0, Rabs, pabs, Rrel, rrel, S, dof, vel, acc, cb)
     cbias = cb
-    X = np.zeros((6, 6))
     D = np.zeros((3, 3))
     IA = np.zeros((nb, 6, 6))
     pA = np.zeros((nb, 6))
@@ -462,7 +489,8 @@ def aba(data, q, qd, lv, J, qdd):
     u = np.zeros((nb, 3))
     Ia = np.zeros((6, 6))
     pa = np.zeros(6)
-    XtI = np.zeros((6, 6))
+    Mw = np.zeros((3, 3, 3))
+    Ww = np.zeros((3, 3))
     for i in range(nb - 1, -1, -1):
         d = dof[i]
         for k in range(6):
@@ -508,45 +536,26 @@ def aba(data, q, qd, lv, J, qdd):
                     for b in range(d):
                         s += U[i, k, a] * Dinv[i, a, b] * u[i, b]
             pa[k] = s
-        _plucker(Rrel, rrel, i, X)
-        # IA_p += X^T Ia X, pA_p += X^T pa
-        for k in range(6):
-            for l in range(6):
-                s = 0.0
-                for r in range(6):
-                    s += X[r, k] * Ia[r, l]
-                XtI[k, l] = s
-        for k in range(6):
-            for l in range(6):
-                s = 0.0
-                for r in range(6):
-                    s += XtI[k, r] * X[r, l]
-                IA[p, k, l] += s
-            s = 0.0
-            for r in range(6):
-                s += X[r, k] * pa[r]
-            pA[p, k] += s
+        _inertia_to_parent(Rrel[i], rrel[i], Ia, IA, p, Mw, Ww)
+        to_parent(Rrel[i], rrel[i], pa, pA[p])
     a = np.zeros((nb, 6))
-    ap = np.zeros(6)
+    ap = np.zeros((1, 6))
     for i in range(nb):
         p = ib[i, PAR]
         if p >= 0:
-            _plucker(Rrel, rrel, i, X)
-            for k in range(6):
-                s = 0.0
-                for l in range(6):
-                    s += X[k, l] * a[p, l]
-                ap[k] = s + cbias[i, k]
+            _to_child(Rrel, rrel, i, a, p, ap, 0)
         else:
             for k in range(6):
-                ap[k] = cbias[i, k]
+                ap[0, k] = 0.0
+        for k in range(6):
+            ap[0, k] += cbias[i, k]
         d = dof[i]
         if d > 0:
             jq = ib[i, JQ]
             for a_ in range(d):
                 s = u[i, a_]
                 for k in range(6):
-                    s -= U[i, k, a_] * ap[k]
+                    s -= U[i, k, a_] * ap[0, k]
                 pa[a_] = s
             for a_ in range(d):
                 s = 0.0
@@ -555,9 +564,9 @@ def aba(data, q, qd, lv, J, qdd):
                 qdd[jq + a_] = s
             for k in range(6):
                 for a_ in range(d):
-                    ap[k] += S[i, k, a_] * qdd[jq + a_]
+                    ap[0, k] += S[i, k, a_] * qdd[jq + a_]
         for k in range(6):
-            a[i, k] = ap[k]
+            a[i, k] = ap[0, k]
     return True
 
 
@@ -662,7 +671,6 @@ def rates(data, q, qd, qdd, lv, J, out):
     cJ = np.zeros(6)
     vJ = np.zeros(6)
     Rj = np.zeros((3, 3))
-    X = np.zeros((6, 6))
     tmp = np.zeros((6, 6))
     cbuf = np.zeros((3, 3))
     Ibuf = np.zeros((2, 3, 3))
@@ -688,15 +696,12 @@ def rates(data, q, qd, qdd, lv, J, out):
                         + Rabs[p, k, 2] * Rrel[i, 2, l]
         # the parent's quantities moved into this body: tmp rows 0..5 = X v0, X v1, X a0, X a1, X a2, X dv
         if p >= 0:
-            _plucker(Rrel, rrel, i, X)
-            for r in range(6):
-                for k in range(6):
-                    x = 0.0
-                    src = v0 if r == 0 else v1 if r == 1 else a0 if r == 2 else a1 if r == 3 \
-                        else a2 if r == 4 else dv
-                    for l in range(6):
-                        x += X[k, l] * src[p, l]
-                    tmp[r, k] = x
+            _to_child(Rrel, rrel, i, v0, p, tmp, 0)
+            _to_child(Rrel, rrel, i, v1, p, tmp, 1)
+            _to_child(Rrel, rrel, i, a0, p, tmp, 2)
+            _to_child(Rrel, rrel, i, a1, p, tmp, 3)
+            _to_child(Rrel, rrel, i, a2, p, tmp, 4)
+            _to_child(Rrel, rrel, i, dv, p, tmp, 5)
         else:
             for r in range(6):
                 for k in range(6):
