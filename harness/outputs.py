@@ -400,18 +400,25 @@ def write_set(target, kind: str, write: Callable[[Path], list], files=()) -> Pat
         check_target(target, files=files, kind=kind)
         remove_stale(target)
         tmp = target.parent / f".{target.name}.harness-tmp-{os.getpid()}-{os.urandom(4).hex()}"
-        try:
-            os.mkdir(tmp)  # mode 0777 less the umask
-            _write_new_set(tmp, kind, write)
-            _swap_in(tmp, target)
-        except OSError as exc:
-            _rmtree(tmp)
-            raise OutputError(f"writing {target}: {exc.strerror or exc}; the previous output is "
-                              f"intact") from None
-        except BaseException:
-            _rmtree(tmp)
-            raise
+        _fill_temporary(tmp, target, kind, write, then=_swap_in)
     return target
+
+
+def _fill_temporary(tmp: Path, target: Path, kind: str, write: Callable[[Path], list], then=None):
+    """Make ``tmp``, write the new set into it (:func:`_write_new_set`) and, if given, ``then(tmp,
+    target)``; on any failure ``tmp`` is removed and the old set of ``target`` is left as it was."""
+    try:
+        os.mkdir(tmp)  # mode 0777 less the umask
+        _write_new_set(tmp, kind, write)
+        if then is not None:
+            then(tmp, target)
+    except OSError as exc:
+        _rmtree(tmp)
+        raise OutputError(f"writing {target}: {exc.strerror or exc}; the previous output is "
+                          f"intact") from None
+    except BaseException:
+        _rmtree(tmp)
+        raise
 
 
 def _write_new_set(tmp: Path, kind: str, write: Callable[[Path], list]):
@@ -433,16 +440,7 @@ def _write_into(target: Path, kind: str, write: Callable[[Path], list]) -> Path:
         if _stale(path, pid):
             _rmtree(path)
     tmp = target / f".harness-tmp-{os.getpid()}-{os.urandom(4).hex()}.tmp"
-    try:
-        os.mkdir(tmp)
-        _write_new_set(tmp, kind, write)
-    except OSError as exc:
-        _rmtree(tmp)
-        raise OutputError(f"writing {target}: {exc.strerror or exc}; the previous output is "
-                          f"intact") from None
-    except BaseException:
-        _rmtree(tmp)
-        raise
+    _fill_temporary(tmp, target, kind, write)
     try:
         _move_in(tmp, target)
     except OSError as exc:
