@@ -17,6 +17,7 @@ table or a plain file whose top level is the table.  Each check is one ``[[...ch
     breakpoint_aware = false     # fixed-step options of harness.simulate.run (optional)
     land_on_events = false
     status = "ok"                # expected run status (optional)
+    generator = "recursive"      # nielsen | recursive | auto (optional; default --generator's)
     delta_E_max = 1e-4           # bounds: measured <= bound (dimensionless) ...
     delta_K_max = 1e-4
     err_ref_max = 1e-6           # ... max error against the sweep's reference [m, rad]
@@ -37,6 +38,7 @@ from pathlib import Path
 
 import tomllib
 
+from . import generators
 from .case import get_case
 from .errors import InputError
 from .runspec import RunSpec
@@ -47,7 +49,7 @@ BOUNDS = {"delta_E_max": ("delta_E", "max"), "delta_K_max": ("delta_K", "max"),
           "err_est_max": ("err_est", "max")}
 #: keys of a check: the fields of its runs (:class:`harness.runspec.RunSpec`; the gate judges the
 #: solver's own steps, so no output grid), the expected status and a label
-OPTION_KEYS = {f.name for f in fields(RunSpec)} - {"output_dt"} | {"status", "name"}
+OPTION_KEYS = {f.name for f in fields(RunSpec)} - {"output_dt"} | {"status", "name", "generator"}
 
 
 @dataclass
@@ -68,6 +70,8 @@ class Check:
     #: the case as the configuration wrote it (``case`` is resolved: a relative file path is
     #: relative to the configuration file's folder)
     case_text: str = ""
+    #: the equations' generator of this check (None: the process's, ``--generator``)
+    generator: str | None = None
 
     @property
     def label(self) -> str:
@@ -76,6 +80,7 @@ class Check:
         ps = " ".join(f"{k}={v}" for k, v in self.params.items())
         opts = " aware" if self.breakpoint_aware else ""
         opts += " land" if self.land_on_events else ""
+        opts += f" {self.generator}" if self.generator else ""
         return f"{self.case_text or self.case} {ps} {self.solver}{opts}".replace("  ", " ").strip()
 
     def run_spec(self, h) -> RunSpec:
@@ -256,6 +261,14 @@ def _parse_check(key: str, e, base: Path) -> Check:
     for opt in ("breakpoint_aware", "land_on_events"):
         if not isinstance(e.get(opt, False), bool):
             raise InputError(f"{key}.{opt}: must be true or false")
+    gen = e.get("generator")
+    if gen is not None:
+        if gen not in generators.GENERATORS:
+            raise InputError(f"{key}.generator: {gen!r} is not one of {', '.join(generators.GENERATORS)}")
+        try:
+            generators.resolve(case, case.resolve(params), gen, "nielsen")
+        except InputError as exc:
+            raise InputError(f"{key}.generator: {exc}") from None
     t_end = e.get("t_end")
     if t_end is not None and (not _is_number(t_end) or t_end <= 0):
         raise InputError(f"{key}.t_end: {t_end!r} is not a time > 0 [s]")
@@ -281,7 +294,7 @@ def _parse_check(key: str, e, base: Path) -> Check:
     chk = Check(key=key, case=spec, solver=e["solver"], hs=hs, params=dict(params),
                 t_end=t_end, breakpoint_aware=e.get("breakpoint_aware", False),
                 land_on_events=e.get("land_on_events", False), status=status,
-                name=str(e.get("name", "")), bounds=bounds, case_text=case_text)
+                name=str(e.get("name", "")), bounds=bounds, case_text=case_text, generator=gen)
     if chk.needs_sweep:
         if _sweep_module() is None:
             raise InputError(f"{key}: err_ref_max/order_min need harness.sweep, which is not in this build")
@@ -326,51 +339,59 @@ def evaluate(checks: list[Check], progress=None, on_run=None) -> list[Result]:
     for i, c in enumerate(checks):
         if progress:
             progress(f"gate {i + 1}/{len(checks)}: {c.label}")
-        rows = []          # (h, status, {quantity: value})
-        if c.needs_sweep:
-            params = dict(c.params)
-            if c.t_end is not None:
-                params["t_end"] = c.t_end
-            sw = _sweep_module().sweep(c.case, [c.solver], [h for h in c.hs if h is not None] or None,
-                                       params=params or None, jobs=1, progress=False,
-                                       breakpoint_aware=c.breakpoint_aware,
-                                       land_on_events=c.land_on_events)
-            for _, r in sw.table.iterrows():
-                rows.append((float(r["h"]) if r["h"] == r["h"] else None, str(r["status"]),
-                             {q: float(r[q]) for q in ("delta_E", "delta_K", "err_ref", "order")
-                              if q in r}))
-        else:
-            for h in c.hs:
-                spec = c.run_spec(h)
-                r = spec.run()
-                if on_run:
-                    on_run(c, h, r)
-                vals = {"delta_E": r.delta_E, "delta_K": r.delta_K}
-                if "err_est" in c.bounds:
-                    from .error_estimate import estimate
+        with generators.using(c.generator):
+            out += _evaluate_check(c, on_run)
+    return out
 
-                    vals["err_est"] = estimate(spec.case, spec.solver, params=spec.param_dict or None,
-                                               **spec.options, coarse=r).err_est
-                rows.append((h, r.status, vals))
-        # a run without an expected status must end as the case intends (ok, or a declared stop)
-        finished = get_case(c.case).setup(c.params or None).problem.finished_statuses
-        for h, status, vals in rows:
-            base = dict(check=c.label, case=c.case, solver=c.solver, setting=setting_label(h), status=status)
-            if c.status is not None:
-                ok = status == c.status
-                out.append(Result(**base, quantity="status", kind="eq", bound=math.nan,
-                                  measured=math.nan, passed=ok,
-                                  note="" if ok else f"status {status!r}, expected {c.status!r}"))
-            elif status not in finished:
-                out.append(Result(**base, quantity="status", kind="eq", bound=math.nan,
-                                  measured=math.nan, passed=False, note=f"run {status}"))
-            for qty, (kind, bound) in c.bounds.items():
-                v = vals.get(qty, math.nan)
-                if qty == "order" and not math.isfinite(v):
-                    continue                      # the coarsest h has no order
-                ok = math.isfinite(v) and (v <= bound if kind == "max" else v >= bound)
-                out.append(Result(**base, quantity=qty, kind=kind, bound=bound, measured=v,
-                                  passed=bool(ok)))
+
+def _evaluate_check(c: Check, on_run=None) -> list[Result]:
+    """The results of one check (:func:`evaluate`)."""
+    out: list[Result] = []
+    rows = []          # (h, status, {quantity: value})
+    if c.needs_sweep:
+        params = dict(c.params)
+        if c.t_end is not None:
+            params["t_end"] = c.t_end
+        sw = _sweep_module().sweep(c.case, [c.solver], [h for h in c.hs if h is not None] or None,
+                                   params=params or None, jobs=1, progress=False,
+                                   breakpoint_aware=c.breakpoint_aware,
+                                   land_on_events=c.land_on_events)
+        for _, r in sw.table.iterrows():
+            rows.append((float(r["h"]) if r["h"] == r["h"] else None, str(r["status"]),
+                         {q: float(r[q]) for q in ("delta_E", "delta_K", "err_ref", "order")
+                          if q in r}))
+    else:
+        for h in c.hs:
+            spec = c.run_spec(h)
+            r = spec.run()
+            if on_run:
+                on_run(c, h, r)
+            vals = {"delta_E": r.delta_E, "delta_K": r.delta_K}
+            if "err_est" in c.bounds:
+                from .error_estimate import estimate
+
+                vals["err_est"] = estimate(spec.case, spec.solver, params=spec.param_dict or None,
+                                           **spec.options, coarse=r).err_est
+            rows.append((h, r.status, vals))
+    # a run without an expected status must end as the case intends (ok, or a declared stop)
+    finished = get_case(c.case).setup(c.params or None).problem.finished_statuses
+    for h, status, vals in rows:
+        base = dict(check=c.label, case=c.case, solver=c.solver, setting=setting_label(h), status=status)
+        if c.status is not None:
+            ok = status == c.status
+            out.append(Result(**base, quantity="status", kind="eq", bound=math.nan,
+                              measured=math.nan, passed=ok,
+                              note="" if ok else f"status {status!r}, expected {c.status!r}"))
+        elif status not in finished:
+            out.append(Result(**base, quantity="status", kind="eq", bound=math.nan,
+                              measured=math.nan, passed=False, note=f"run {status}"))
+        for qty, (kind, bound) in c.bounds.items():
+            v = vals.get(qty, math.nan)
+            if qty == "order" and not math.isfinite(v):
+                continue                      # the coarsest h has no order
+            ok = math.isfinite(v) and (v <= bound if kind == "max" else v >= bound)
+            out.append(Result(**base, quantity=qty, kind=kind, bound=bound, measured=v,
+                              passed=bool(ok)))
     return out
 
 

@@ -14,6 +14,7 @@ The choice is a process setting: ``--generator`` on ``run``, ``sweep``, ``check`
 """
 from __future__ import annotations
 
+import contextlib
 import os
 
 from .errors import InputError
@@ -38,6 +39,24 @@ def apply(args) -> None:
     g = getattr(args, "generator", None)
     if g is not None:
         os.environ[ENV] = g
+
+
+@contextlib.contextmanager
+def using(generator: str | None):
+    """The process's choice set to ``generator`` inside the block (None: left as it is), restored
+    after it; worker processes started inside inherit it (a gate check's ``generator`` key)."""
+    if generator is None:
+        yield
+        return
+    old = os.environ.get(ENV)
+    os.environ[ENV] = generator
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop(ENV, None)
+        else:
+            os.environ[ENV] = old
 
 
 def current() -> str:

@@ -183,3 +183,40 @@ def test_the_recursive_generator_is_refused_on_a_case_that_is_not_a_tree():
     out = subprocess.run([sys.executable, "-m", "harness", "run", "oscillator"], capture_output=True,
                          text=True, cwd=ROOT, env=env)
     assert out.returncode == 2 and "HARNESS_GENERATOR='fast'" in out.stderr and out.stderr.count("\n") == 1
+
+
+def test_a_gate_check_names_its_generator_and_a_non_tree_is_refused(tmp_path):
+    """``generator = "recursive"`` in a gate check runs that check on the recursive generator (its
+    label says so); on a case that is not a tree the configuration is refused with one line."""
+    chain = os.path.join(ROOT, "examples", "long_chain.py") + ":LongChain"
+    good = tmp_path / "g.toml"
+    good.write_text(f'[[check]]\ncase = "{chain}"\nsolver = "rk4"\nh = 0.001\nt_end = 0.5\n'
+                    f'params = {{links = 12}}\ngenerator = "recursive"\ndelta_E_max = 1e-6\n')
+    out = subprocess.run([sys.executable, "-m", "harness", "gate", "--config", str(good)],
+                         capture_output=True, text=True, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert "links=12 rk4 recursive" in out.stdout
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[[check]]\ncase = "oscillator"\nsolver = "rk4"\ngenerator = "recursive"\n'
+                   'delta_E_max = 1e-6\n')
+    out = subprocess.run([sys.executable, "-m", "harness", "gate", "--config", str(bad)],
+                         capture_output=True, text=True, cwd=tmp_path)
+    assert out.returncode == 2 and out.stderr.count("\n") == 1
+    assert "check[0].generator" in out.stderr and "not a joint tree" in out.stderr
+
+
+def test_auto_takes_the_recursive_generator_above_its_size_and_listings_read_the_tree():
+    from harness import generators
+    from harness.case import get_case
+
+    case = get_case(os.path.join(ROOT, "examples", "long_chain.py") + ":LongChain")
+    small = case.setup({"links": generators.AUTO_BODIES}, generator="auto").problem
+    large = case.setup({"links": generators.AUTO_BODIES + 1}, generator="auto").problem
+    assert not isinstance(small, RecursiveProblem) and isinstance(large, RecursiveProblem)
+    with generators.using("nielsen"):
+        assert not isinstance(case.setup({"links": 12}).problem, RecursiveProblem)
+    assert os.environ.get(generators.ENV) != "nielsen"
+    out = subprocess.run([sys.executable, "-m", "harness", "cases",
+                          os.path.join(ROOT, "examples", "long_chain.py") + ":LongChain"],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 0 and "q15 [rad]" in out.stdout and "rod15" in out.stdout
