@@ -384,18 +384,66 @@ def rnea(data, q, qd, qdd, lv, J, zero, inertia_only, out):
 
 @njit(cache=True)
 def mass_matrix(data, q, lv, J, M):
-    """``M`` (n x n) column by column, ``M e_j`` by the inertia-only Newton-Euler pass."""
+    """``M`` (n x n) by the composite-rigid-body algorithm: each body's composite inertia (its own
+    and its subtree's, moved in by :func:`_inertia_to_parent`) times a joint's motion subspace,
+    carried down to the root, projected on every joint on the way; plus the armatures."""
     fb, ib, fc, cf, ci, sz, sc = data
     n = sz[0]
-    e = np.zeros(n)
-    col = np.zeros(n)
-    zd = np.zeros(n)
+    nb = ib.shape[0]
+    Rabs, pabs, Rrel, rrel, S, dof, vel, acc, cb = _alloc(nb, q)
+    z = np.zeros(n)
+    kinematics(fb, ib, sz, q, z, z, lv, 0.0, Rabs, pabs, Rrel, rrel, S, dof, vel, acc, cb)
+    IC = np.zeros((nb, 6, 6))
+    cbuf = np.zeros((3, 3))
+    Ibuf = np.zeros((2, 3, 3))
+    Mw = np.zeros((3, 3, 3))
+    Ww = np.zeros((3, 3))
+    for i in range(nb):
+        m, md = body_params(fb, ib, sz, i, lv, 0.0, cbuf, Ibuf)
+        _spatial_inertia(m, cbuf[0], Ibuf[0], IC[i])
+    for i in range(nb - 1, -1, -1):
+        p = ib[i, PAR]
+        if p >= 0:
+            _inertia_to_parent(Rrel[i], rrel[i], IC[i], IC, p, Mw, Ww)
+    for a in range(n):
+        for b in range(n):
+            M[a, b] = 0.0
+    F = np.zeros(6)
+    Fp = np.zeros(6)
+    for i in range(nb):
+        d = dof[i]
+        if d <= 0:
+            continue
+        jq = ib[i, JQ]
+        for a in range(d):
+            for k in range(6):
+                x = 0.0
+                for l in range(6):
+                    x += IC[i, k, l] * S[i, l, a]
+                F[k] = x
+            for b in range(d):
+                x = 0.0
+                for k in range(6):
+                    x += S[i, k, b] * F[k]
+                M[jq + b, jq + a] = x
+            j = i
+            while ib[j, PAR] >= 0:
+                for k in range(6):
+                    Fp[k] = 0.0
+                to_parent(Rrel[j], rrel[j], F, Fp)
+                for k in range(6):
+                    F[k] = Fp[k]
+                j = ib[j, PAR]
+                if dof[j] > 0:
+                    jq2 = ib[j, JQ]
+                    for b in range(dof[j]):
+                        x = 0.0
+                        for k in range(6):
+                            x += S[j, k, b] * F[k]
+                        M[jq2 + b, jq + a] = x
+                        M[jq + a, jq2 + b] = x
     for j in range(n):
-        e[j] = 1.0
-        rnea(data, q, zd, e, lv, J, 0.0, True, col)
-        for i in range(n):
-            M[i, j] = col[i]
-        e[j] = 0.0
+        M[j, j] += fc[j, ARM]
 
 
 @njit(cache=True, inline='always')

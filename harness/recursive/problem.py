@@ -4,11 +4,11 @@ It implements :class:`harness.protocol.NumericProblem`, so every solver, the dri
 and ``harness check`` run on it as on Nielsen's :class:`harness.problem.Problem`:
 
 * ``q''`` by the articulated-body algorithm, O(n) per evaluation;
-* ``M`` (Newmark, the implicit solvers, ``T_rel``) column by column by an inertia-only Newton-Euler
-  pass, O(n^2); ``r = -(Newton-Euler residual at q'' = 0)``;
+* ``M`` (Newmark, the implicit solvers, ``harness check``) by the composite-rigid-body algorithm,
+  O(n d) for a tree of depth d; ``r = -(Newton-Euler residual at q'' = 0)``;
 * the Jacobians ``dr/dq``, ``dr/dq'``, ``d(M a)/dq`` by complex steps of the Newton-Euler
   residual, one pass per column: O(n^2), exact to round-off;
-* the oracle's ``T, V`` and rates ``Z_T', Z'`` from three complex-step passes of the kinematics
+* the oracle's ``T, V``, ``T_rel`` and rates ``Z_T', Z'`` from one more pass of the kinematics
   (:func:`.kernels.rates`), so ``C(t)`` is there for every run.
 
 Nothing is generated per model: the kernels are compiled once per machine (numba's disk cache).
