@@ -220,3 +220,19 @@ def test_auto_takes_the_recursive_generator_above_its_size_and_listings_read_the
                           os.path.join(ROOT, "examples", "long_chain.py") + ":LongChain"],
                          capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 0 and "q15 [rad]" in out.stdout and "rod15" in out.stdout
+
+
+@pytest.mark.parametrize("solver,h,tol", [("newmark", 2e-3, TRAJ_TOL), ("hht:alpha=-0.1", 2e-3, TRAJ_TOL),
+                                          ("Radau:rtol=1e-8", None, 1e-7)])
+def test_implicit_solvers_run_on_the_recursive_generator_as_on_nielsen(solver, h, tol):
+    """The Newmark family (M, r and the second-order Jacobians) and Radau (the first-order
+    Jacobian) on both generators (a planar tree: sympy's Jacobians of a spatial one take minutes):
+    the fixed-step trajectories equal to 1e-9, Radau's to 10 rtol (its Newton iterations stop at
+    the tolerance), delta_E equal to 1e-3 relative."""
+    case = TreeCase(7, 3, True, "paper")
+    runs = {g: run(case, solver, h=h, t_end=0.5, setup=case.setup({}, generator=g))
+            for g in ("nielsen", "recursive")}
+    a, b = runs["recursive"], runs["nielsen"]
+    assert a.status == b.status == "ok"
+    assert max(float(np.max(np.abs(a.q - b.q))), float(np.max(np.abs(a.qd - b.qd)))) <= tol
+    assert abs(a.delta_E - b.delta_E) <= 1e-3 * b.delta_E
