@@ -195,7 +195,7 @@ def main(argv=None, prog: str = "python -m harness") -> int:
     import contextlib
     import os
 
-    from .processes import exit_code, handle_termination
+    from .processes import exit_code, handle_termination, raise_if_interrupted
 
     if threading.current_thread() is threading.main_thread():
         handle_termination()
@@ -221,6 +221,7 @@ def main(argv=None, prog: str = "python -m harness") -> int:
         else:
             code = {"cases": cmd_cases, "solvers": cmd_solvers, "run": cmd_run}[args.command](args)
         sys.stdout.flush()                     # a stdout that cannot be written fails here, in the try
+        raise_if_interrupted()
         return code
     except BAD_INPUT as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -229,7 +230,7 @@ def main(argv=None, prog: str = "python -m harness") -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt as exc:
-        print(f"interrupted ({exc or 'SIGINT'}); no partial output left", file=sys.stderr)
+        print(f"interrupted ({str(exc) or 'SIGINT'}); no partial output left", file=sys.stderr)
         return exit_code(exc)
     except BrokenPipeError:
         raise                                  # the reader went away: console_main, exit 141

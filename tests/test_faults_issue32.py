@@ -498,3 +498,17 @@ def test_a_closed_stdout_is_refused_up_front(tmp_path, args):
     assert one_line(r) == ("error: standard output is closed; give it a file or /dev/null "
                            "(> /dev/null), not >&-")
     assert not (tmp_path / "o").exists()
+
+
+# -- 19: a Ctrl-C that a ctypes callback swallows --------------------------------------------------
+def test_a_ctrl_c_swallowed_in_a_ctypes_callback_still_stops_the_command(tmp_path):
+    """A real SIGINT delivered while C code calls back into Python (llvmlite does so while numba
+    compiles; here libc's qsort during build_model, tests/user_models/swallowed_interrupt.py):
+    ctypes prints the KeyboardInterrupt and drops it.  The command still stops, before writing
+    anything: exit 130, the one line ``interrupted (SIGINT); ...`` (the reason was empty), no
+    output folder.  Without the mend the run completed and exited 0."""
+    model = ROOT / "tests" / "user_models" / "swallowed_interrupt.py"
+    r = harness(["run", f"{model}:Swallow", "--out", "out"], tmp_path, tmp_path)
+    assert r.returncode == 130, r.stderr
+    assert r.stderr.strip().splitlines()[-1] == "interrupted (SIGINT); no partial output left"
+    assert not (tmp_path / "out").exists()
