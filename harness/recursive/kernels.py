@@ -697,6 +697,13 @@ def _dot3(a0, a1, a2, b0, b1, b2):
     return a0 * b0 + a1 * b1 + a2 * b2
 
 
+@njit(cache=True, inline='always')
+def _mv(M, w):
+    """``M w`` of a 3x3 matrix and a 3-tuple, as a tuple."""
+    return (M[0, 0] * w[0] + M[0, 1] * w[1] + M[0, 2] * w[2], M[1, 0] * w[0] + M[1, 1] * w[1] + M[1, 2] * w[2],
+            M[2, 0] * w[0] + M[2, 1] * w[1] + M[2, 2] * w[2])
+
+
 @njit(cache=True)
 def rates(data, q, qd, qdd, lv, J, out):
     """``out = (Z_T', Z', T, V_g, V_s, T_rel)`` at ``q, q', q''`` (docs/method.md, section 4) from
@@ -807,18 +814,7 @@ def rates(data, q, qd, qdd, lv, J, out):
         ac2 = (a2[i, 3] + t0[0] + t2[0], a2[i, 4] + t0[1] + t2[1], a2[i, 5] + t0[2] + t2[2])
         I = Ibuf[0]
         Id = Ibuf[1]
-        Iw0 = (_dot3(I[0, 0], I[0, 1], I[0, 2], w0[0], w0[1], w0[2]),
-               _dot3(I[1, 0], I[1, 1], I[1, 2], w0[0], w0[1], w0[2]),
-               _dot3(I[2, 0], I[2, 1], I[2, 2], w0[0], w0[1], w0[2]))
-        Iw1 = (_dot3(I[0, 0], I[0, 1], I[0, 2], w1[0], w1[1], w1[2]),
-               _dot3(I[1, 0], I[1, 1], I[1, 2], w1[0], w1[1], w1[2]),
-               _dot3(I[2, 0], I[2, 1], I[2, 2], w1[0], w1[1], w1[2]))
-        Idw0 = (_dot3(Id[0, 0], Id[0, 1], Id[0, 2], w0[0], w0[1], w0[2]),
-                _dot3(Id[1, 0], Id[1, 1], Id[1, 2], w0[0], w0[1], w0[2]),
-                _dot3(Id[2, 0], Id[2, 1], Id[2, 2], w0[0], w0[1], w0[2]))
-        Idw1 = (_dot3(Id[0, 0], Id[0, 1], Id[0, 2], w1[0], w1[1], w1[2]),
-                _dot3(Id[1, 0], Id[1, 1], Id[1, 2], w1[0], w1[1], w1[2]),
-                _dot3(Id[2, 0], Id[2, 1], Id[2, 2], w1[0], w1[1], w1[2]))
+        Iw0, Iw1, Idw0, Idw1 = _mv(I, w0), _mv(I, w1), _mv(Id, w0), _mv(Id, w1)
         # Tdot's coefficients (I symmetric: w.I a = a.I w)
         P0 = _dot3(vc0[0], vc0[1], vc0[2], ac0[0], ac0[1], ac0[2])
         P2 = _dot3(vc0[0], vc0[1], vc0[2], ac2[0], ac2[1], ac2[2]) + _dot3(vc1[0], vc1[1], vc1[2], ac1[0], ac1[1], ac1[2])
