@@ -144,9 +144,10 @@ class RecursiveProblem:
         K.poses(self.data, np.asarray(q, float), lv, Rabs, pabs)
         cbuf, Ibuf = np.zeros((3, 3)), np.zeros((2, 3, 3))
         bodies, parents, moving = [], {}, set()
+        with_mass = {id(b) for b in self.tree.moving_bodies}
         for i, b in enumerate(self.tree.bodies):
             m, _ = K.body_params(fb, ib, sz, i, lv, 0.0, cbuf, Ibuf)
-            if b in self.tree.moving_bodies:
+            if id(b) in with_mass:
                 moving.add(i)
                 bodies.append(SimpleNamespace(name=b.name, position=tuple(pabs[i] + Rabs[i] @ cbuf[0]),
                                               mass=float(m), inertia=Ibuf[0].copy(),
