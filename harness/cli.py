@@ -209,17 +209,18 @@ def main(argv=None, prog: str = "python -m harness") -> int:
         lock_wait_s()                          # a bad $HARNESS_LOCK_WAIT: one line, before any work
         parser = build_parser(prog)
         args = parser.parse_args(argv)
-        generators.apply(args)
-        generators.current()                   # a bad $HARNESS_GENERATOR: one line, before any work
         if args.command is None:
             parser.print_help()
             return 2
         if getattr(args, "_missing", None):
             raise InputError(f"subcommand {args.command!r} is not available in this build")
-        if hasattr(args, "_func"):
-            code = int(args._func(args) or 0)
-        else:
-            code = {"cases": cmd_cases, "solvers": cmd_solvers, "run": cmd_run}[args.command](args)
+        # --generator holds for this command only (main may be called again in one process)
+        with generators.using(getattr(args, "generator", None)):
+            generators.current()               # a bad $HARNESS_GENERATOR: one line, before any work
+            if hasattr(args, "_func"):
+                code = int(args._func(args) or 0)
+            else:
+                code = {"cases": cmd_cases, "solvers": cmd_solvers, "run": cmd_run}[args.command](args)
         sys.stdout.flush()                     # a stdout that cannot be written fails here, in the try
         raise_if_interrupted()
         return code

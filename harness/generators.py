@@ -9,8 +9,8 @@
   mass, ``nielsen`` otherwise.
 
 The choice is a process setting: ``--generator`` on ``run``, ``sweep``, ``check``, ``report`` and
-``gate`` puts it in ``$HARNESS_GENERATOR`` (so that worker processes inherit it), and
-:meth:`harness.case.Case.setup` reads it unless given ``generator=`` itself.
+``gate`` puts it in ``$HARNESS_GENERATOR`` for the command (:func:`using`; worker processes
+inherit it), and :meth:`harness.case.Case.setup` reads it unless given ``generator=`` itself.
 """
 from __future__ import annotations
 
@@ -24,6 +24,9 @@ ENV = "HARNESS_GENERATOR"
 #: ``auto`` takes the recursive generator above this many bodies with mass: there Nielsen's
 #: generated code takes longer to compile than a run (docs/performance.md, bench_recursive.py)
 AUTO_BODIES = 8
+#: the deepest chain of a tree that Nielsen's generator is given (its sympy expressions of the
+#: chained rotations: 16 levels expand in 0.9 s, 32 in more than 120 s)
+NIELSEN_DEPTH = 20
 
 
 def add_argument(parser) -> None:
@@ -32,13 +35,6 @@ def add_argument(parser) -> None:
                         help=f"equations: nielsen (sympy, every case), recursive (joint trees: "
                              f"MJCF/URDF files, harness.tree) or auto (recursive above "
                              f"{AUTO_BODIES} bodies; the default, or ${ENV})")
-
-
-def apply(args) -> None:
-    """Make ``args.generator`` (when given) the process's choice."""
-    g = getattr(args, "generator", None)
-    if g is not None:
-        os.environ[ENV] = g
 
 
 @contextlib.contextmanager
@@ -73,9 +69,14 @@ def resolve(case, p: dict, generator: str | None, form: str) -> tuple[str, objec
     g = current() if generator is None else generator
     if g not in GENERATORS:
         raise InputError(f"generator {g!r} is not one of {', '.join(GENERATORS)}")
-    if g == "nielsen":
-        return g, None
     tree = case.tree(p)
+    if g == "nielsen":
+        if tree is not None and tree.depth > NIELSEN_DEPTH:
+            raise InputError(f"case {case.name!r}: a chain of {tree.depth} bodies is beyond Nielsen's "
+                             f"generator (its expressions of chained rotations grow with each "
+                             f"level: 16 take a second, 32 more than minutes); use --generator "
+                             f"recursive or auto")
+        return g, None
     if tree is None:
         if g == "recursive":
             raise InputError(f"case {case.name!r} is not a joint tree (it has no build_tree); the "

@@ -356,6 +356,14 @@ class Tree:
         return [b for b in self.bodies if not _massless(b)]
 
     @property
+    def depth(self) -> int:
+        """The most bodies on one path from the ground (massless frames included)."""
+        level = []
+        for b in self.bodies:
+            level.append(1 + (level[b.parent] if b.parent >= 0 else 0))
+        return max(level, default=0)
+
+    @property
     def n_moving(self) -> int:
         """Bodies with mass (the size ``--generator auto`` looks at)."""
         return len(self.moving_bodies)

@@ -175,10 +175,16 @@ def test_model_files_on_the_recursive_generator_equal_nielsen(path):
 
 
 def test_the_recursive_generator_is_refused_on_a_case_that_is_not_a_tree():
+    """... and Nielsen's on a chain deeper than generators.NIELSEN_DEPTH (its expansion would take
+    hours), and a bad $HARNESS_GENERATOR: one line each, exit 2."""
     out = subprocess.run([sys.executable, "-m", "harness", "run", "oscillator", "--generator",
                           "recursive"], capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 2
     assert out.stderr.count("\n") == 1 and "not a joint tree" in out.stderr, out.stderr
+    chain = os.path.join(ROOT, "examples", "long_chain.py") + ":LongChain"
+    out = subprocess.run([sys.executable, "-m", "harness", "run", chain, "--set", "links=40",
+                          "--generator", "nielsen"], capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 2 and out.stderr.count("\n") == 1 and "beyond Nielsen" in out.stderr
     env = dict(os.environ, HARNESS_GENERATOR="fast")
     out = subprocess.run([sys.executable, "-m", "harness", "run", "oscillator"], capture_output=True,
                          text=True, cwd=ROOT, env=env)
