@@ -195,7 +195,8 @@ def main(argv=None, prog: str = "python -m harness") -> int:
     import contextlib
     import os
 
-    from .processes import exit_code, handle_termination, raise_if_interrupted
+    from .interrupts import raise_if_interrupted
+    from .processes import exit_code, handle_termination
 
     if threading.current_thread() is threading.main_thread():
         handle_termination()

@@ -391,7 +391,7 @@ def write_set(target, kind: str, write: Callable[[Path], list], files=()) -> Pat
     again (:func:`check_target`) under the lock, so a foreign folder that appeared meanwhile is still
     refused.
     """
-    from .processes import raise_if_interrupted
+    from .interrupts import raise_if_interrupted
 
     raise_if_interrupted()      # a Ctrl-C swallowed on its way (in a ctypes callback) still stops here
     target = check_target(target, files=files, kind=kind)

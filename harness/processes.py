@@ -36,35 +36,14 @@ def _raise_terminated(signum, frame):
     raise Terminated(signum)
 
 
-#: the signal number of a Ctrl-C received since :func:`handle_termination` (0: none)
-_interrupted = 0
-
-
-def _raise_interrupt(signum, frame):
-    """SIGINT: remembered, then raised as usual.  Raised inside a ctypes callback (llvmlite's, while
-    numba compiles) the ``KeyboardInterrupt`` is printed and dropped by ctypes; the memory of it
-    stops the command at the next :func:`raise_if_interrupted`."""
-    global _interrupted
-    _interrupted = signum
-    raise KeyboardInterrupt("SIGINT")
-
-
-def raise_if_interrupted():
-    """Raise ``KeyboardInterrupt`` if a Ctrl-C arrived and was swallowed on its way (called before
-    an output set is written and when a command ends)."""
-    if _interrupted:
-        raise KeyboardInterrupt("SIGINT")
-
-
 def handle_termination():
     """SIGTERM and SIGHUP raise :class:`Terminated` in the main thread, SIGINT ``KeyboardInterrupt``
-    and is remembered (:func:`raise_if_interrupted`); call from the main thread."""
-    global _interrupted
-    _interrupted = 0
+    and is remembered (:mod:`harness.interrupts`); call from the main thread."""
+    from . import interrupts
+
     for sig in (signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, _raise_terminated)
-    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
-        signal.signal(signal.SIGINT, _raise_interrupt)
+    interrupts.remember_sigint()
 
 
 def exit_code(exc: KeyboardInterrupt) -> int:
