@@ -168,6 +168,23 @@ def _joint_velocity(S, i, dof, s0, s1, s2, vJ):
             vJ[k] = S[i, k, 0] * s0
 
 
+@njit(cache=True, inline='always')
+def _pose(i, p, Rrel, rrel, Rabs, pabs):
+    """Body ``i``'s rotation ``Rabs[i]`` (body -> ground) and origin ``pabs[i]`` from its parent
+    ``p``'s (``p < 0``: the ground) through its joint."""
+    for k in range(3):
+        if p < 0:
+            pabs[i, k] = rrel[i, k]
+            for l in range(3):
+                Rabs[i, k, l] = Rrel[i, k, l]
+        else:
+            pabs[i, k] = pabs[p, k] + Rabs[p, k, 0] * rrel[i, 0] + Rabs[p, k, 1] * rrel[i, 1] \
+                + Rabs[p, k, 2] * rrel[i, 2]
+            for l in range(3):
+                Rabs[i, k, l] = Rabs[p, k, 0] * Rrel[i, 0, l] + Rabs[p, k, 1] * Rrel[i, 1, l] \
+                    + Rabs[p, k, 2] * Rrel[i, 2, l]
+
+
 @njit(cache=True)
 def kinematics(fb, ib, sz, q, qd, qdd, lv, zero, Rabs, pabs, Rrel, rrel, S, dof, vel, acc, cb):
     """Every body's pose (``Rabs`` body -> ground, origin ``pabs``), velocity ``vel`` and
@@ -183,24 +200,17 @@ def kinematics(fb, ib, sz, q, qd, qdd, lv, zero, Rabs, pabs, Rrel, rrel, S, dof,
         dof[i] = d
         _joint_velocity(S, i, d, s0, s1, s2, vJ)
         p = ib[i, PAR]
+        _pose(i, p, Rrel, rrel, Rabs, pabs)
         if p < 0:
             wp = (zero, zero, zero)
             vp = (zero, zero, zero)
             alp = (zero, zero, zero)
             avp = (zero, zero, zero)
-            for k in range(3):
-                pabs[i, k] = rrel[i, k]
-                for l in range(3):
-                    Rabs[i, k, l] = Rrel[i, k, l]
         else:
             wp = (vel[p, 0], vel[p, 1], vel[p, 2])
             vp = (vel[p, 3], vel[p, 4], vel[p, 5])
             alp = (acc[p, 0], acc[p, 1], acc[p, 2])
             avp = (acc[p, 3], acc[p, 4], acc[p, 5])
-            for k in range(3):
-                pabs[i, k] = pabs[p, k] + Rabs[p, k, 0] * rrel[i, 0] + Rabs[p, k, 1] * rrel[i, 1] + Rabs[p, k, 2] * rrel[i, 2]
-                for l in range(3):
-                    Rabs[i, k, l] = Rabs[p, k, 0] * Rrel[i, 0, l] + Rabs[p, k, 1] * Rrel[i, 1, l] + Rabs[p, k, 2] * Rrel[i, 2, l]
         # X v_p, X a_p (Rrel^T, the origin moved by rrel)
         wr = _cross(wp[0], wp[1], wp[2], rrel[i, 0], rrel[i, 1], rrel[i, 2])
         ar = _cross(alp[0], alp[1], alp[2], rrel[i, 0], rrel[i, 1], rrel[i, 2])
@@ -738,17 +748,7 @@ def rates(data, q, qd, qdd, lv, J, out):
         dof[i] = d
         _joint_velocity(S, i, d, s0, s1, s2, vJ)
         p = ib[i, PAR]
-        for k in range(3):
-            if p < 0:
-                pabs[i, k] = rrel[i, k]
-                for l in range(3):
-                    Rabs[i, k, l] = Rrel[i, k, l]
-            else:
-                pabs[i, k] = pabs[p, k] + Rabs[p, k, 0] * rrel[i, 0] + Rabs[p, k, 1] * rrel[i, 1] \
-                    + Rabs[p, k, 2] * rrel[i, 2]
-                for l in range(3):
-                    Rabs[i, k, l] = Rabs[p, k, 0] * Rrel[i, 0, l] + Rabs[p, k, 1] * Rrel[i, 1, l] \
-                        + Rabs[p, k, 2] * Rrel[i, 2, l]
+        _pose(i, p, Rrel, rrel, Rabs, pabs)
         # the parent's quantities moved into this body: tmp rows 0..5 = X v0, X v1, X a0, X a1, X a2, X dv
         if p >= 0:
             _to_child(Rrel, rrel, i, v0, p, tmp, 0)
