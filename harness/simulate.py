@@ -543,7 +543,7 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
     if runner is not None or hasattr(ev, "jit_s"):
         stats.update(jit_s=(runner or ev).jit_s, load_s=(runner or ev).load_s)
     stats.update(run_stats)
-    postprocess = dispatch.postprocessor(problem, runner)
+    postprocess = dispatch.postprocessor(problem, runner, ev)
 
     step_cols = postprocess(problem, ts, ys)
     n = problem.n

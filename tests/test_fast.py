@@ -255,3 +255,65 @@ def test_both_backends_solve_with_one_lapack():
     S = np.array([[1.0, 2.0], [2.0, 4.0]])
     assert not solve_interpreted(S, np.ones(2), np.empty(2))
     assert not compiled(S, np.ones(2), np.empty(2))
+
+
+_ADAPTIVE_AUTO = """
+import json, sys
+from harness.case import get_case
+from harness.fast import dispatch
+from harness.simulate import run
+first = run("pendulum", "DOP853:rtol=1e-8:atol=1e-10", t_end=1.0)
+if sys.argv[1] == "warm":
+    dispatch.warm_adaptive(get_case("pendulum").setup().problem)
+second = run("pendulum", "DOP853:rtol=1e-8:atol=1e-10", t_end=1.0)
+py = run("pendulum", "DOP853:rtol=1e-8:atol=1e-10", t_end=1.0, backend="python")
+print(json.dumps([first.stats["backend"], second.stats["backend"],
+                  float(abs(second.q - py.q).max()), len(second.t) == len(py.t)]))
+"""
+
+
+def test_auto_adaptive_runs_use_the_kernels_once_compiled(tmp_path):
+    """``auto`` adaptive runs take the compiled kernels once they are in numba's cache, also under
+    ``$NUMBA_CACHE_DIR`` (numba's files are not beside the module there), and reproduce the
+    interpreted run; a sweep compiles them (:func:`harness.fast.dispatch.warm_adaptive`).  Real
+    processes: numba reads ``$NUMBA_CACHE_DIR`` once, at import."""
+    pytest.importorskip("numba")
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "HARNESS_CODE_CACHE": str(tmp_path / "code"),
+           "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+
+    def child(mode):
+        p = subprocess.run([sys.executable, "-c", _ADAPTIVE_AUTO, mode], env=env, capture_output=True,
+                           text=True, timeout=600)
+        assert p.returncode == 0, p.stderr
+        return json.loads(p.stdout.splitlines()[-1]), p.stderr
+
+    (first, second, err, same_steps), _ = child("warm")
+    assert (first, second) == ("python", "numba")
+    assert same_steps and err <= 1e-12
+    (first, second, err, same_steps), stderr = child("again")
+    assert (first, second) == ("numba", "numba") and same_steps and err <= 1e-12
+    assert "warning" not in stderr, stderr      # numba's files loaded as recorded, not recompiled
+
+
+def test_a_read_only_state_compiles_no_second_signature():
+    """A solver passing a read-only state (SciPy does) reuses the compiled kernels: a second numba
+    signature rewrote numba's index file, which then no longer matched its recorded digest (the
+    next run warned "edited or damaged" and compiled again)."""
+    pytest.importorskip("numba")
+    from harness.fast import compiled
+    from harness.fast.dispatch import CompiledEvaluator
+
+    problem = Bouncer().setup().problem
+    ev = CompiledEvaluator(problem, compiled.load(problem))
+    y = np.zeros(2 * problem.n + 2)
+    y[1] = 0.02
+    y.flags.writeable = False
+    ev.F(0.1, y)
+    ev.gaps(0.1, y)
+    ev.stop_values(0.1, y)
+    mod = ev.mod
+    assert [len(f.signatures) for f in (mod.rhs_nb, mod.gaps_nb, mod.stops_nb)] == [1, 1, 1]

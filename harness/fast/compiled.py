@@ -128,23 +128,35 @@ def _remove_temporary(folder: Path, owner: int):
     shutil.rmtree(folder, ignore_errors=True)
 
 
-def is_compiled(problem, kernel) -> bool:
-    """True if numba's on-disk cache already holds the loop of ``kernel`` for this problem."""
+def is_compiled(problem, kernel=None) -> bool:
+    """True if numba's on-disk cache already holds the loop of ``kernel`` for this problem (None:
+    the model's own kernels, which the adaptive solvers call: ``rhs_nb``)."""
     if problem.numba_source is None:
         return False
     from .. import cache
 
     if cache.cache_dir() is None or problem.cache_key_text is None:
         return False
-    if kernel.uses_jacobian:
-        entry = cache.load(problem.cache_key_text)
-        if not entry or not entry.get("numba_jac"):
-            return False
+    if kernel is not None and kernel.uses_jacobian and not has_jacobian_kernel(problem):
+        return False
     src = module_source(problem, kernel)
     path = cache.cache_dir() / f"nb_{cache.key_of(problem.cache_key_text + src)}.py"
     # the folder numba uses: $NUMBA_CACHE_DIR's subfolder where that is set, else __pycache__
     folder = cache.numba_folders(path.parent)[-1]
-    return path.exists() and folder.is_dir() and any(folder.glob(f"{path.stem}.loop_{kernel.name}-*.nbi"))
+    func = "rhs_nb" if kernel is None else f"loop_{kernel.name}"
+    return path.exists() and folder.is_dir() and any(folder.glob(f"{path.stem}.{func}-*.nbi"))
+
+
+def has_jacobian_kernel(problem) -> bool:
+    """True if the model's generated Jacobian kernel (``jac_nb``) is at hand: in this process or in
+    the code cache."""
+    from .. import cache
+
+    if problem.memo.get("numba_jac") is not None:
+        return True
+    if cache.cache_dir() is None or problem.cache_key_text is None:
+        return False
+    return bool((cache.load(problem.cache_key_text) or {}).get("numba_jac"))
 
 
 def load(problem, kernel=None):
@@ -225,8 +237,9 @@ def bind(mod, kernel):
     return getattr(mod, f"loop_{kernel.name}")
 
 
-def warm(mod, problem, kernel, par):
-    """Compile (or load from numba's cache) the module's loop and post-processing; returns s."""
+def warm(mod, problem, kernel=None, par=None):
+    """Compile (or load from numba's cache) the module's loop of ``kernel`` (None: the model's
+    kernels an adaptive run calls) and post-processing; returns s."""
     if mod.jit_s is not None:
         return 0.0
     t0 = time.perf_counter()
@@ -418,8 +431,14 @@ def _warm_calls(mod, problem, kernel, par):
     n = problem.n
     y0 = np.zeros(2 * n + 2)
     y0[:n] = 1.0  # any state: the loop runs no step (N = 0)
-    _, bps, ts, ys, G, EV, info = buffers(problem, 1.0, 0.0, False, False)
-    getattr(mod, f"loop_{kernel.name}")(y0, 1.0, 0, bps, False, par,
-                                        np.zeros(len(kernel.stats)), ts, ys, G, EV, info)
+    if kernel is None:
+        J = np.zeros(max(len(problem.contact_names), 1))
+        mod.rhs_nb(0.0, y0, 0.0, J, True, np.empty_like(y0))
+        mod.gaps_nb(0.0, y0, 0.0, np.empty(max(len(problem.contact_names), 1)))
+        mod.stops_nb(0.0, y0, 0.0, np.empty(max(len(problem.stop_names), 1)))
+    else:
+        _, bps, ts, ys, G, EV, info = buffers(problem, 1.0, 0.0, False, False)
+        getattr(mod, f"loop_{kernel.name}")(y0, 1.0, 0, bps, False, par,
+                                            np.zeros(len(kernel.stats)), ts, ys, G, EV, info)
     mod.post_all(np.empty(0), np.empty((0, 2 * n + 2)),
                  np.empty((0, 5 + len(problem.output_names) + len(problem.stop_names))))

@@ -66,29 +66,37 @@ def compiled_runner(problem, solver, backend: str, land_on_events: bool, h: floa
         if backend == "numba":
             raise InputError(f"backend='numba' is not available here: {why} (use backend='auto' or 'python')")
         return None
-    kernel = solver.kernel
-    if backend == "auto" and not compiled.is_compiled(problem, kernel):
-        n_lines = problem.numba_source.count("\n")
-        if y0 is None:
-            return None
-        try:
-            est = _interpreted_estimate_s(problem, y0, int(round(t_end / h)), kernel)
-        except ArithmeticError:  # singular mass matrix at t = 0: the driver reports "diverged"
-            return None
-        jit = (JIT_BASE_S + JIT_PER_LINE_S * n_lines) * (JIT_JAC_FACTOR if kernel.uses_jacobian else 1.0)
-        if est < jit:
+    if backend == "auto" and not compiled.is_compiled(problem, solver.kernel):
+        if y0 is None or not _pays_off(problem, solver.kernel, y0, int(round(t_end / h))):
             return None
     return CompiledRunner(problem, solver)
 
 
-def _kernel_compiled(problem) -> bool:
-    from .. import cache
-
-    if problem.numba_source is None or problem.cache_key_text is None or cache.cache_dir() is None:
+def _pays_off(problem, kernel, y0, n_steps: int) -> bool:
+    """True if ``n_steps`` interpreted steps of ``kernel`` would take longer than compiling its loop
+    (:data:`JIT_BASE_S` ...)."""
+    try:
+        est = _interpreted_estimate_s(problem, y0, n_steps, kernel)
+    except ArithmeticError:  # singular mass matrix at t = 0: the driver reports "diverged"
         return False
-    path = cache.cache_dir() / f"nb_{cache.key_of(problem.cache_key_text + problem.numba_source)}.py"
-    pyc = path.parent / "__pycache__"
-    return pyc.is_dir() and any(pyc.glob(f"{path.stem}.rhs_nb-*.nbi"))
+    n_lines = problem.numba_source.count("\n")
+    jit = (JIT_BASE_S + JIT_PER_LINE_S * n_lines) * (JIT_JAC_FACTOR if kernel.uses_jacobian else 1.0)
+    return est >= jit
+
+
+def warm_fixed(problem, solver, y0, n_steps: int) -> bool:
+    """Compile the fixed-step loop of ``solver`` now if ``n_steps`` steps in all (a sweep's runs of
+    one model and solver, which ``auto`` judges one at a time) take longer interpreted than the
+    compile; those runs then find it in numba's cache.  Returns True if it is compiled."""
+    if _why_not(problem, solver, False) is not None:
+        return False
+    if not compiled.is_compiled(problem, solver.kernel):
+        if solver.kernel.uses_jacobian and not compiled.has_jacobian_kernel(problem):
+            return False     # its generation (sympy) can take minutes on a large model: not here
+        if not _pays_off(problem, solver.kernel, y0, n_steps):
+            return False
+    CompiledRunner(problem, solver)
+    return True
 
 
 def adaptive_evaluator(problem, backend: str):
@@ -106,9 +114,28 @@ def adaptive_evaluator(problem, backend: str):
             raise InputError("backend='numba' is not available here: numba is not importable or the "
                              "model has no generated numba module (use backend='auto' or 'python')")
         return None
-    if backend == "auto" and not _kernel_compiled(problem):
+    if backend == "auto" and not compiled.is_compiled(problem):
         return None
     return CompiledEvaluator(problem, compiled.load(problem))
+
+
+def warm_adaptive(problem) -> None:
+    """Compile now (or load from numba's disk cache) the model's kernels that adaptive runs call,
+    so that ``auto`` runs of this model use them (:func:`adaptive_evaluator`): for a sweep, whose
+    tight reference and tolerance ladder make hundreds of thousands of evaluations (excavator3d:
+    137 us interpreted, 2.9 us compiled; its compile takes about 10 s once per machine).  A model
+    without a numba module, or numba missing: nothing."""
+    if problem.numba_source is None or not compiled.numba_available():
+        return
+    compiled.warm(compiled.load(problem), problem)
+
+
+def _state(y) -> np.ndarray:
+    """``y`` as the compiled kernels take it: float, C-contiguous and writeable (a read-only array,
+    as some solvers pass, is another numba signature: compiled anew, and numba's rewritten index
+    then no longer matches its recorded digest)."""
+    y = np.ascontiguousarray(y, dtype=float)
+    return y if y.flags.writeable else y.copy()
 
 
 class CompiledEvaluator(Evaluator):
@@ -117,22 +144,18 @@ class CompiledEvaluator(Evaluator):
 
     def __init__(self, problem, mod):
         super().__init__(problem)
+        self.mod = mod
         self._kernel = mod.rhs_nb
         self._J0 = np.zeros(max(len(problem.contact_names), 1))
         self._J_list, self._J_arr = None, self._J0
-        t0 = time.perf_counter()
-        y = np.zeros(2 * problem.n + 2)
-        self._kernel(0.0, y, 0.0, self._J0, True, np.empty_like(y))
+        self.jit_s = compiled.warm(mod, problem)
         self._gaps_k, self._stops_k = mod.gaps_nb, mod.stops_nb
         self._nc, self._ns = len(problem.contact_names), len(problem.stop_names)
-        self._gaps_k(0.0, y, 0.0, np.empty(max(self._nc, 1)))
-        self._stops_k(0.0, y, 0.0, np.empty(max(self._ns, 1)))
-        self.jit_s = time.perf_counter() - t0
         self.load_s = mod.load_s
 
     def F(self, t, y):
         self.n_rhs += 1
-        y = np.ascontiguousarray(y, dtype=float)
+        y = _state(y)
         out = np.empty(y.shape[0])
         sel = t if self.select is None else self.select
         J = self.J
@@ -151,7 +174,7 @@ class CompiledEvaluator(Evaluator):
         if not count:
             return []
         out = np.empty(count)
-        kernel(t, np.ascontiguousarray(y, dtype=float), t if self.select is None else self.select, out)
+        kernel(t, _state(y), t if self.select is None else self.select, out)
         return out
 
     def gaps(self, t, y):
@@ -161,9 +184,12 @@ class CompiledEvaluator(Evaluator):
     def stop_values(self, t, y):
         return self._values(self._stops_k, self._ns, t, y)
 
-def postprocessor(problem, runner):
+def postprocessor(problem, runner, evaluator=None):
     """The post-processing of a run (:func:`harness.fast.postprocess.columns`): the compiled table
-    of a compiled run, the generated one-call version for the interpreted backend."""
+    of a compiled run (a fixed-step ``runner`` or an adaptive run's compiled ``evaluator``), the
+    generated one-call version for the interpreted backend."""
     if runner is not None:
         return runner.post
+    if isinstance(evaluator, CompiledEvaluator):
+        return lambda p, ts, ys: postprocess.columns(p, ts, ys, postprocess.compiled_table(evaluator.mod))
     return lambda p, ts, ys: postprocess.columns(p, ts, ys, postprocess.interpreted_table)

@@ -112,6 +112,7 @@ class Context:
         while the main process builds the figures.  A section run that is also a sweep task is
         run once.  The models are compiled here first, so the forked workers inherit them."""
         from ..case import get_case
+        from ..fast import dispatch
         from ..processes import new_pool
 
         try:
@@ -124,7 +125,9 @@ class Context:
             self.progress(f"{c}: generating the models of its runs")
             for solver, h, params, kw in planned_runs(c):
                 runs.append(RunSpec.of(c, solver, params, h=h, **kw))
-                get_case(c).setup(params or None)
+                setup = get_case(c).setup(params or None)
+                if getattr(S.solver_class(solver), "adaptive", False):
+                    dispatch.warm_adaptive(setup.problem)   # compiled once here, not in each worker
             for sp in planned_sweeps(self, c):
                 tag = " ".join(f"{k}={v}" for k, v in (sp.get("params") or {}).items())
                 self.progress(f"{c}: planning the sweep {tag}".rstrip())

@@ -32,7 +32,7 @@ The package: :mod:`.plan` (inputs validated, reference grids, the run tasks), :m
 """
 from .analysis import SWEEP_FILES, Sweep, check_out
 from .driver import sweep
-from .execute import Task, run_of_task, run_task, task_cost, tight_task, warm_case
+from .execute import Task, run_of_task, run_task, solver_class, task_cost, tight_task, warm_case
 from .plan import SweepPlan, common_grid, defaults_for, parse_list, plan_sweep
 from .reference import (
                         CHECK_SOLVER,
@@ -48,4 +48,4 @@ from .reference import (
 __all__ = ["CHECK_SOLVER", "REFERENCE_SOLVER", "SWEEP_FILES", "PreparedReference", "Reference", "Sweep",
            "SweepPlan", "Task", "check_out", "common_grid", "default_cache_dir", "defaults_for",
            "get_reference", "parse_list", "plan_sweep", "prepare_reference",
-           "reference_key", "run_of_task", "run_task", "sweep", "task_cost", "tight_task", "warm_case"]
+           "reference_key", "run_of_task", "run_task", "solver_class", "sweep", "task_cost", "tight_task", "warm_case"]

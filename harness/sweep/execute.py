@@ -72,27 +72,41 @@ def task_result(task: Task, r) -> dict:
 _WARMED: set = set()
 
 
-def _implicit(solver: str) -> bool:
-    """True if the solver named by the spec ``solver`` uses the Jacobians (or is unknown here)."""
+def solver_class(solver: str):
+    """The registered class of the solver named by the spec ``solver`` (None: unknown here)."""
     from solvers import load_all, registry
 
     load_all()
-    cls = registry.get(str(solver).split(":")[0])
+    return registry.get(str(solver).split(":")[0])
+
+
+def _implicit(solver: str) -> bool:
+    """True if the solver named by the spec ``solver`` uses the Jacobians (or is unknown here)."""
+    cls = solver_class(solver)
     return True if cls is None else bool(getattr(cls, "implicit", True))
 
 
 def warm_case(case: str, params, solver: str) -> None:
     """Once per process and problem, for a run of ``solver`` that needs them: the lazily generated
-    Jacobians (see :func:`warm_jacobians`), so that a worker not forked from a warmed parent does
-    not count code generation in a run's ``wall_s``."""
-    if not _implicit(solver):
+    Jacobians (see :func:`warm_jacobians`) and, for an adaptive solver, the model's compiled kernels
+    (:func:`harness.fast.dispatch.warm_adaptive`), so that a worker not forked from a warmed parent
+    does not count code generation in a run's ``wall_s``, and a parent that warms before forking
+    compiles once for all its workers."""
+    from ..fast import dispatch
+
+    cls = solver_class(solver)
+    implicit = _implicit(solver)
+    adaptive = bool(getattr(cls, "adaptive", False))
+    if not (implicit or adaptive):
         return
-    case_obj = get_case(case)
-    setup = case_obj.setup(params)
-    key = id(setup.problem)
+    setup = get_case(case).setup(params)
+    key = (id(setup.problem), implicit, adaptive)
     if key not in _WARMED:
         _WARMED.add(key)
-        _generate_jacobians(setup)
+        if implicit:
+            _generate_jacobians(setup)
+        if adaptive:
+            dispatch.warm_adaptive(setup.problem)
 
 
 def _expected_cost(task) -> float:

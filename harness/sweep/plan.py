@@ -6,9 +6,12 @@ import os
 from dataclasses import dataclass
 from typing import Any, Callable
 
+import numpy as np
+
 from .. import budget
 from ..case import SweepDefaults, case_key, get_case
 from ..errors import InputError
+from ..fast import dispatch
 from ..runspec import RunSpec
 from ..settings import SAME_TIME
 from .analysis import Sweep, column_order, fitted_orders, table_row
@@ -188,6 +191,8 @@ def plan_sweep(case, solvers=None, hs=None, params: dict | None = None, tols=Non
     p = case_obj.resolve(params)
     setup = case_obj.setup(params)  # compiles the model once, before any worker is forked
     warm_jacobians(setup, objs, check)
+    # the tight reference and the adaptive runs on the compiled kernels, compiled once here
+    dispatch.warm_adaptive(setup.problem)
     t_end = setup.t_end
     fixed = [o for o in objs if not o.adaptive]
     adaptive = [o for o in objs if o.adaptive]
@@ -241,6 +246,10 @@ def plan_sweep(case, solvers=None, hs=None, params: dict | None = None, tols=Non
                                         breakpoint_aware=breakpoint_aware,
                                         land_on_events=land_on_events)))
     tasks = [Task(i, label, solver, tol, spec) for i, (solver, tol, label, spec) in enumerate(rows)]
+    if not land_on_events:      # the landed runs are interpreted
+        y0 = np.concatenate([setup.q0, setup.qd0, [0.0, 0.0]])
+        for o in fixed:
+            dispatch.warm_fixed(setup.problem, o, y0, sum(int(round(t_end / h)) for h in hs))
     return SweepPlan(case_obj, objs, params, p, setup, dflt, hs, tols, jobs, groups, refs, tasks,
                      damp, omega, executor, check, breakpoint_aware, land_on_events)
 
