@@ -51,8 +51,13 @@ LEADER = dict(arrowstyle="-", color="0.55", lw=0.6, shrinkA=0, shrinkB=4)
 
 
 def _drawn(fig):
-    """The renderer of ``fig`` after one draw (which fixes its layout)."""
-    fig.canvas.draw()
+    """The renderer of ``fig`` after a draw that fixes its layout.  The layout engine runs once, at
+    the first call, and is switched off after it: a later draw (a second label pass, the PNG) keeps
+    that layout instead of computing it again, the costliest part of a draw (about 0.4 s of 0.6 s
+    for a four-panel figure).  Nothing is rasterized here."""
+    fig.draw_without_rendering()
+    if fig.get_layout_engine() is not None:
+        fig.set_layout_engine("none")
     return fig.canvas.get_renderer()
 
 
