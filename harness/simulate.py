@@ -415,9 +415,10 @@ def _ticker(progress, t_end):
 
 
 def _fixed_step(setup: Setup, solver, ev: Evaluator, h: float, t_end: float, breakpoint_aware: bool,
-                land_on_events: bool, runner, progress=None):
+                land_on_events: bool, runner, progress=None, fns=None):
     """A fixed-step run on the loop skeleton (:mod:`harness.fast.skeleton`): the compiled loop of
-    ``runner``, or the interpreted one with the solver's kernel (or its start/step)."""
+    ``runner``, or the interpreted one with the solver's kernel (or its start/step) on the model's
+    step functions ``fns`` (default: the interpreted ones)."""
     problem = setup.problem
     y0 = np.concatenate([setup.q0, setup.qd0, [0.0, 0.0]])
     kernel = getattr(solver, "kernel", None)
@@ -425,13 +426,13 @@ def _fixed_step(setup: Setup, solver, ev: Evaluator, h: float, t_end: float, bre
     if runner is not None:
         loop, par, failure = runner.loop, runner.par, solver.kernel_failure
     elif kernel is not None:
-        fns = problem.step_functions()
+        fns = fns or problem.step_functions()
         loop = skeleton.make_loop(kernel.make(fns, no_jit), fns, no_jit, tick, land_on_events)
         par, failure = solver.kernel_params().tolist(), solver.kernel_failure
     else:
         kernel = _STATE_KERNEL
         kfns, failure = _state_kernel(solver, ev)
-        loop = skeleton.make_loop(kfns, problem.step_functions(), no_jit, tick, land_on_events)
+        loop = skeleton.make_loop(kfns, fns or problem.step_functions(), no_jit, tick, land_on_events)
         par = np.zeros(0)
     res = skeleton.run_loop(problem, loop, kernel, par, y0, h, t_end, breakpoint_aware,
                             land_on_events, failure)
@@ -524,6 +525,8 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
         problem, slv, backend, land_on_events, h, t_end,
         np.concatenate([setup.q0, setup.qd0, [0.0, 0.0]]))
     ev = (dispatch.adaptive_evaluator(problem, backend) if slv.adaptive else None) or Evaluator(problem)
+    # the interpreted fixed-step loop on the model's compiled kernels, where numba's cache has them
+    kmod = None if slv.adaptive or runner is not None else dispatch.kernel_module(problem, backend)
     # an adaptive solver builds its dense output only when the output grid or the contacts need it
     # (DOP853's interpolant costs 3 extra RHS evaluations a step): the check for switches inside a
     # step (_missed_switch) evaluates the gaps on it
@@ -532,7 +535,8 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
     if slv.adaptive:
         res = _adaptive_loop(setup, slv, ev, t_end, progress)
     else:
-        res = _fixed_step(setup, slv, ev, h, t_end, breakpoint_aware, land_on_events, runner, progress)
+        res = _fixed_step(setup, slv, ev, h, t_end, breakpoint_aware, land_on_events, runner, progress,
+                          None if kmod is None else dispatch.kernel_step_functions(problem, kmod))
     ts, ys, events, status, message, st, dense = (res.t, res.y, res.events, res.status, res.message,
                                                   res.stats, res.dense)
     wall = time.perf_counter() - wall0
@@ -542,8 +546,10 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
              "backend": "python" if runner is None and not hasattr(ev, "jit_s") else "numba"}
     if runner is not None or hasattr(ev, "jit_s"):
         stats.update(jit_s=(runner or ev).jit_s, load_s=(runner or ev).load_s)
+    if kmod is not None:
+        stats["kernels"] = "numba"      # the loop interpreted, the model's functions compiled
     stats.update(run_stats)
-    postprocess = dispatch.postprocessor(problem, runner, ev)
+    postprocess = dispatch.postprocessor(problem, runner, ev, kmod)
 
     step_cols = postprocess(problem, ts, ys)
     n = problem.n

@@ -317,3 +317,28 @@ def test_a_read_only_state_compiles_no_second_signature():
     ev.stop_values(0.1, y)
     mod = ev.mod
     assert [len(f.signatures) for f in (mod.rhs_nb, mod.gaps_nb, mod.stops_nb)] == [1, 1, 1]
+
+
+@pytest.mark.parametrize("solver,aware,land", [("rk4", False, False), ("rk4", True, False),
+                                               ("rk4", False, True), ("newmark-avg", True, False)])
+def test_interpreted_loop_on_the_compiled_kernels_reproduces_interpreted(code_cache, solver, aware,
+                                                                         land):
+    """Under ``auto``, a fixed-step run too short for its own compiled loop runs the interpreted
+    loop on the model's compiled kernels once numba's cache holds them: the same steps, status,
+    events and post-processed columns as the interpreted run; before they are compiled, and under
+    ``backend='python'``, it stays interpreted."""
+    pytest.importorskip("numba")
+    from harness.fast import dispatch
+
+    case = Bouncer()
+    before = run(case, solver, breakpoint_aware=aware, land_on_events=land)
+    assert "kernels" not in before.stats
+    dispatch.warm_adaptive(case.setup().problem)
+    a = run(case, solver, breakpoint_aware=aware, land_on_events=land, backend="python")
+    b = run(case, solver, breakpoint_aware=aware, land_on_events=land)
+    assert "kernels" not in a.stats
+    assert b.stats["kernels"] == "numba" and b.stats["backend"] == "python"
+    assert a.status == "stopped" and len(a.events) >= 2
+    assert _same_run(a, b) <= 1e-12
+    for col in a.columns:
+        assert np.allclose(a.columns[col], b.columns[col], rtol=1e-12, atol=1e-12), col

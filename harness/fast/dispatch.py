@@ -1,6 +1,7 @@
 """Choosing the backend of a fixed-step run (the driver's one hook into :mod:`harness.fast`)."""
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -184,12 +185,74 @@ class CompiledEvaluator(Evaluator):
     def stop_values(self, t, y):
         return self._values(self._stops_k, self._ns, t, y)
 
-def postprocessor(problem, runner, evaluator=None):
+def kernel_module(problem, backend: str):
+    """Under ``auto``, for a fixed-step run on the interpreted loop: the model's compiled module
+    (:func:`kernel_step_functions`) when numba's cache already holds its kernels (a sweep or an
+    adaptive run compiled them), else None.  It costs a load, never a compile."""
+    if (backend != "auto" or problem.numba_source is None or not compiled.numba_available()
+            or not compiled.is_compiled(problem)):
+        return None
+    mod = compiled.load(problem)
+    compiled.warm(mod, problem)
+    return mod
+
+
+def kernel_step_functions(problem, mod):
+    """:meth:`harness.problem.Problem.step_functions` with the model's compiled kernels (``rhs_nb``,
+    ``eom_nb``, ``gaps_nb``, ``stops_nb`` of ``mod``) in place of the interpreted generated code:
+    the interpreted loop's work vectors (lists) are copied to and from arrays at each call; the
+    Jacobian stays interpreted.  Built once per problem and module."""
+    from types import SimpleNamespace
+
+    memo = problem.memo.setdefault("kernel_step_functions", {})
+    if id(mod) in memo:
+        return memo[id(mod)]
+    base = problem.step_functions()
+    n, nc, ns, m = base.n, base.nc, base.ns, base.m
+    ne = n * n + 2 * n + 2
+    J0 = np.zeros(max(nc, 1))
+
+    def contacts(J, jfree):
+        return J0 if jfree or not nc else np.array(J, float)
+
+    def rhs(t, y, sel, J, jfree, out):
+        o = np.empty(m)
+        if mod.rhs_nb(float(t), np.array(y, float), float(sel), contacts(J, jfree), bool(jfree), o):
+            out[:] = [math.nan] * m
+            return 1
+        out[:] = o.tolist()
+        return 0
+
+    def eom(t, y, sel, J, jfree, out):
+        o = np.empty(ne)
+        mod.eom_nb(float(t), np.array(y, float), float(sel), contacts(J, jfree), bool(jfree), o)
+        out[:] = o.tolist()
+        return 0
+
+    def values(kernel, count):
+        def fn(t, y, sel, out):
+            if count:
+                o = np.empty(count)
+                kernel(float(t), np.array(y, float), float(sel), o)
+                out[:count] = o.tolist()
+            return 0
+        return fn
+
+    fns = SimpleNamespace(**{**vars(base), "rhs": rhs, "eom": eom, "gaps": values(mod.gaps_nb, nc),
+                             "stops": values(mod.stops_nb, ns)})
+    memo[id(mod)] = fns
+    return fns
+
+
+def postprocessor(problem, runner, evaluator=None, module=None):
     """The post-processing of a run (:func:`harness.fast.postprocess.columns`): the compiled table
-    of a compiled run (a fixed-step ``runner`` or an adaptive run's compiled ``evaluator``), the
-    generated one-call version for the interpreted backend."""
+    of a compiled run (a fixed-step ``runner``, an adaptive run's compiled ``evaluator``, an
+    interpreted loop on the compiled kernels of ``module``), the generated one-call version for the
+    interpreted backend."""
     if runner is not None:
         return runner.post
     if isinstance(evaluator, CompiledEvaluator):
-        return lambda p, ts, ys: postprocess.columns(p, ts, ys, postprocess.compiled_table(evaluator.mod))
+        module = evaluator.mod
+    if module is not None:
+        return lambda p, ts, ys: postprocess.columns(p, ts, ys, postprocess.compiled_table(module))
     return lambda p, ts, ys: postprocess.columns(p, ts, ys, postprocess.interpreted_table)
