@@ -549,7 +549,7 @@ def run(case: str | Case, solver: Any = "rk4", h: float | None = None, t_end: fl
     if kmod is not None:
         stats["kernels"] = "numba"      # the loop interpreted, the model's functions compiled
     stats.update(run_stats)
-    postprocess = dispatch.postprocessor(problem, runner, ev, kmod)
+    postprocess = dispatch.postprocessor(problem, runner, ev, kmod, backend)
 
     step_cols = postprocess(problem, ts, ys)
     n = problem.n

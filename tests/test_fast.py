@@ -319,21 +319,31 @@ def test_a_read_only_state_compiles_no_second_signature():
     assert [len(f.signatures) for f in (mod.rhs_nb, mod.gaps_nb, mod.stops_nb)] == [1, 1, 1]
 
 
-@pytest.mark.parametrize("solver,aware,land", [("rk4", False, False), ("rk4", True, False),
-                                               ("rk4", False, True), ("newmark-avg", True, False)])
+@pytest.mark.parametrize("solver,aware,land,extras", [
+    ("rk4", False, False, False), ("rk4", True, False, True), ("rk4", False, True, False),
+    ("newmark-avg", True, False, False), ("newmark-avg", True, False, True)])
 def test_interpreted_loop_on_the_compiled_kernels_reproduces_interpreted(code_cache, solver, aware,
-                                                                         land):
+                                                                         land, extras):
     """Under ``auto``, a fixed-step run too short for its own compiled loop runs the interpreted
     loop on the model's compiled kernels once numba's cache holds them: the same steps, status,
     events and post-processed columns as the interpreted run; before they are compiled, and under
-    ``backend='python'``, it stays interpreted."""
+    ``backend='python'``, it stays interpreted.  ``extras``: ``eom_nb`` and ``post_all`` compiled
+    too (by other runs), which the loop and the post-processing then take."""
     pytest.importorskip("numba")
-    from harness.fast import dispatch
+    from harness.fast import compiled, dispatch
 
     case = Bouncer()
     before = run(case, solver, breakpoint_aware=aware, land_on_events=land)
     assert "kernels" not in before.stats
-    dispatch.warm_adaptive(case.setup().problem)
+    problem = case.setup().problem
+    dispatch.warm_adaptive(problem)
+    if extras:
+        run(case, "DOP853:rtol=1e-6:atol=1e-8", t_end=0.1, backend="numba")   # compiles post_all
+        y = np.zeros(2 * problem.n + 2)
+        out = np.empty(problem.n ** 2 + 2 * problem.n + 2)
+        compiled.load(problem).eom_nb(0.0, y, 0.0, np.zeros(1), True, out)
+        assert compiled.is_compiled(problem, function="post_all")
+        assert compiled.is_compiled(problem, function="eom_nb")
     a = run(case, solver, breakpoint_aware=aware, land_on_events=land, backend="python")
     b = run(case, solver, breakpoint_aware=aware, land_on_events=land)
     assert "kernels" not in a.stats

@@ -128,9 +128,10 @@ def _remove_temporary(folder: Path, owner: int):
     shutil.rmtree(folder, ignore_errors=True)
 
 
-def is_compiled(problem, kernel=None) -> bool:
+def is_compiled(problem, kernel=None, function: str = "rhs_nb") -> bool:
     """True if numba's on-disk cache already holds the loop of ``kernel`` for this problem (None:
-    the model's own kernels, which the adaptive solvers call: ``rhs_nb``)."""
+    the model's own kernel ``function`` of its plain module, e.g. ``rhs_nb``, which the adaptive
+    solvers call, or ``post_all``)."""
     if problem.numba_source is None:
         return False
     from .. import cache
@@ -143,7 +144,7 @@ def is_compiled(problem, kernel=None) -> bool:
     path = cache.cache_dir() / f"nb_{cache.key_of(problem.cache_key_text + src)}.py"
     # the folder numba uses: $NUMBA_CACHE_DIR's subfolder where that is set, else __pycache__
     folder = cache.numba_folders(path.parent)[-1]
-    func = "rhs_nb" if kernel is None else f"loop_{kernel.name}"
+    func = function if kernel is None else f"loop_{kernel.name}"
     return path.exists() and folder.is_dir() and any(folder.glob(f"{path.stem}.{func}-*.nbi"))
 
 
@@ -238,8 +239,9 @@ def bind(mod, kernel):
 
 
 def warm(mod, problem, kernel=None, par=None):
-    """Compile (or load from numba's cache) the module's loop of ``kernel`` (None: the model's
-    kernels an adaptive run calls) and post-processing; returns s."""
+    """Compile (or load from numba's cache) the module's loop of ``kernel`` and post-processing
+    (None: only the kernels an adaptive run calls, ``rhs_nb``, ``gaps_nb``, ``stops_nb``; the others
+    are compiled on first use); returns s."""
     if mod.jit_s is not None:
         return 0.0
     t0 = time.perf_counter()
@@ -436,9 +438,9 @@ def _warm_calls(mod, problem, kernel, par):
         mod.rhs_nb(0.0, y0, 0.0, J, True, np.empty_like(y0))
         mod.gaps_nb(0.0, y0, 0.0, np.empty(max(len(problem.contact_names), 1)))
         mod.stops_nb(0.0, y0, 0.0, np.empty(max(len(problem.stop_names), 1)))
-    else:
-        _, bps, ts, ys, G, EV, info = buffers(problem, 1.0, 0.0, False, False)
-        getattr(mod, f"loop_{kernel.name}")(y0, 1.0, 0, bps, False, par,
-                                            np.zeros(len(kernel.stats)), ts, ys, G, EV, info)
+        return
+    _, bps, ts, ys, G, EV, info = buffers(problem, 1.0, 0.0, False, False)
+    getattr(mod, f"loop_{kernel.name}")(y0, 1.0, 0, bps, False, par,
+                                        np.zeros(len(kernel.stats)), ts, ys, G, EV, info)
     mod.post_all(np.empty(0), np.empty((0, 2 * n + 2)),
                  np.empty((0, 5 + len(problem.output_names) + len(problem.stop_names))))

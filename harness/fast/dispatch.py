@@ -85,21 +85,6 @@ def _pays_off(problem, kernel, y0, n_steps: int) -> bool:
     return est >= jit
 
 
-def warm_fixed(problem, solver, y0, n_steps: int) -> bool:
-    """Compile the fixed-step loop of ``solver`` now if ``n_steps`` steps in all (a sweep's runs of
-    one model and solver, which ``auto`` judges one at a time) take longer interpreted than the
-    compile; those runs then find it in numba's cache.  Returns True if it is compiled."""
-    if _why_not(problem, solver, False) is not None:
-        return False
-    if not compiled.is_compiled(problem, solver.kernel):
-        if solver.kernel.uses_jacobian and not compiled.has_jacobian_kernel(problem):
-            return False     # its generation (sympy) can take minutes on a large model: not here
-        if not _pays_off(problem, solver.kernel, y0, n_steps):
-            return False
-    CompiledRunner(problem, solver)
-    return True
-
-
 def adaptive_evaluator(problem, backend: str):
     """For adaptive (solve_ivp) runs: an evaluator whose ``F`` is the compiled kernel, or None.
 
@@ -124,8 +109,9 @@ def warm_adaptive(problem) -> None:
     """Compile now (or load from numba's disk cache) the model's kernels that adaptive runs call,
     so that ``auto`` runs of this model use them (:func:`adaptive_evaluator`): for a sweep, whose
     tight reference and tolerance ladder make hundreds of thousands of evaluations (excavator3d:
-    137 us interpreted, 2.9 us compiled; its compile takes about 10 s once per machine).  A model
-    without a numba module, or numba missing: nothing."""
+    137 us interpreted, 2.9 us compiled; its compile takes about 10 s once per machine).  The
+    post-processing kernel is not compiled here (excavator3d: 30 s more).  A model without a numba
+    module, or numba missing: nothing."""
     if problem.numba_source is None or not compiled.numba_available():
         return
     compiled.warm(compiled.load(problem), problem)
@@ -200,8 +186,9 @@ def kernel_module(problem, backend: str):
 def kernel_step_functions(problem, mod):
     """:meth:`harness.problem.Problem.step_functions` with the model's compiled kernels (``rhs_nb``,
     ``eom_nb``, ``gaps_nb``, ``stops_nb`` of ``mod``) in place of the interpreted generated code:
-    the interpreted loop's work vectors (lists) are copied to and from arrays at each call; the
-    Jacobian stays interpreted.  Built once per problem and module."""
+    the interpreted loop's work vectors (lists) are copied to and from arrays at each call.
+    ``eom_nb`` is taken where numba's cache holds it (it is not compiled for this: crane3d 10 s),
+    else the interpreted one; the Jacobian stays interpreted.  Built once per problem and module."""
     from types import SimpleNamespace
 
     memo = problem.memo.setdefault("kernel_step_functions", {})
@@ -238,21 +225,23 @@ def kernel_step_functions(problem, mod):
             return 0
         return fn
 
+    if not compiled.is_compiled(problem, function="eom_nb"):
+        eom = base.eom
     fns = SimpleNamespace(**{**vars(base), "rhs": rhs, "eom": eom, "gaps": values(mod.gaps_nb, nc),
                              "stops": values(mod.stops_nb, ns)})
     memo[id(mod)] = fns
     return fns
 
 
-def postprocessor(problem, runner, evaluator=None, module=None):
+def postprocessor(problem, runner, evaluator=None, module=None, backend: str = "auto"):
     """The post-processing of a run (:func:`harness.fast.postprocess.columns`): the compiled table
-    of a compiled run (a fixed-step ``runner``, an adaptive run's compiled ``evaluator``, an
-    interpreted loop on the compiled kernels of ``module``), the generated one-call version for the
-    interpreted backend."""
+    of a compiled run (a fixed-step ``runner``; an adaptive run's compiled ``evaluator`` or an
+    interpreted loop on the compiled kernels of ``module`` where ``post_all`` is in numba's cache,
+    or compiled now under ``backend='numba'``), else the generated one-call version."""
     if runner is not None:
         return runner.post
     if isinstance(evaluator, CompiledEvaluator):
         module = evaluator.mod
-    if module is not None:
+    if module is not None and (backend == "numba" or compiled.is_compiled(problem, function="post_all")):
         return lambda p, ts, ys: postprocess.columns(p, ts, ys, postprocess.compiled_table(module))
     return lambda p, ts, ys: postprocess.columns(p, ts, ys, postprocess.interpreted_table)

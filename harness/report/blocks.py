@@ -110,31 +110,31 @@ class Context:
         """Start, in one process pool of ``jobs`` workers, every sweep's reference and grid runs
         and every run the sections will ask for, the longest first, so that both cores stay busy
         while the main process builds the figures.  A section run that is also a sweep task is
-        run once.  The models are compiled here first, so the forked workers inherit them."""
+        run once.  The models are compiled here first, so the forked workers inherit them (on a
+        cold cache they are generated in a pool first, :meth:`_generate`)."""
         from ..case import get_case
-        from ..fast import dispatch
         from ..processes import new_pool
 
         try:
             from .. import sweep as S
         except ModuleNotFoundError:     # the sections say so; nothing to start
             return
+        planned = [(c, [("run", c, params or None, solver) for solver, _, params, _ in planned_runs(c)]
+                    + [("sweep", c, sweep_inputs(self, c, sp)) for sp in planned_sweeps(self, c)])
+                   for c in cases]
+        self._generate([t for _, tasks in planned for t in tasks])
         runs, sweeps = [], []
-        for c in cases:
-            # generating a model (and a sweep's Jacobians) takes minutes for a large one, cold
-            self.progress(f"{c}: generating the models of its runs")
+        for c, tasks in planned:
+            self.progress(f"{c}: loading the models of its runs")
             for solver, h, params, kw in planned_runs(c):
                 runs.append(RunSpec.of(c, solver, params, h=h, **kw))
-                setup = get_case(c).setup(params or None)
-                if getattr(S.solver_class(solver), "adaptive", False):
-                    dispatch.warm_adaptive(setup.problem)   # compiled once here, not in each worker
-            for sp in planned_sweeps(self, c):
-                tag = " ".join(f"{k}={v}" for k, v in (sp.get("params") or {}).items())
-                self.progress(f"{c}: planning the sweep {tag}".rstrip())
-                a = sweep_inputs(self, c, sp)
-                plan = S.plan_sweep(a["case"], a["solvers"], a["hs"], params=a["params"],
-                                    tols=a["tols"], jobs=a["jobs"], **a["kw"])
-                sweeps.append((a, plan))
+            for task in tasks:
+                if task[0] == "sweep":
+                    tag = " ".join(f"{k}={v}" for k, v in (task[2]["params"] or {}).items())
+                    self.progress(f"{c}: planning the sweep {tag}".rstrip())
+                    sweeps.append((task[2], _prepare(*task)))
+                else:
+                    _prepare(*task)
         jobs = []                                   # (cost, kind, key, fn, args)
         for a, plan in sweeps:
             ref_f = {}
@@ -161,6 +161,35 @@ class Context:
         self.progress(f"pool: {len(self.futures)} runs and "
                       f"{sum(len(r) for _, r in self.pending_sweeps.values())} reference runs "
                       f"on {self.jobs} workers")
+
+    def _generate(self, tasks):
+        """Generate and compile, into the disk caches, the models the tasks (:func:`_prepare`) need:
+        in this process while they are found in the code cache; from the first one that is not
+        (a cold cache: sympy and numba take minutes for the large models) the rest in a pool of
+        ``jobs`` workers, so that the cores share the generation.  The sections then load them."""
+        from ..processes import kill_pool, new_pool
+
+        gen, rest = None, {}
+        try:
+            for k, task in enumerate(tasks):
+                if gen is not None:
+                    # one worker per model: two would generate the same one at the same time
+                    params = task[2]["params"] if task[0] == "sweep" else task[2]
+                    rest.setdefault(repr((task[1], sorted((params or {}).items()))), []).append(task)
+                    continue
+                self.progress(f"{task[1]}: generating the models of its runs")
+                if not _prepare(*task, report=True) and self.jobs > 1 and k + 1 < len(tasks):
+                    gen = new_pool(self.jobs)
+            pending = [gen.submit(_prepare_quietly, group) for group in rest.values()] if gen else []
+            for k, fut in enumerate(pending):
+                self.progress(f"generating the models: {k}/{len(pending)} in {self.jobs} workers")
+                fut.result()
+        except BaseException:
+            if gen is not None:
+                kill_pool(gen)
+            raise
+        if gen is not None:
+            gen.shutdown(wait=True)
 
     def sweep(self, mod, a):
         """``harness.sweep.sweep`` with the inputs ``a`` (:func:`sections.sweep_inputs`), from the
@@ -194,6 +223,37 @@ class Context:
             else:
                 self.pool.shutdown(wait=False, cancel_futures=True)
             self.pool = None
+
+
+def _prepare(kind, case, params, solver=None, report=False):
+    """What a task of the report's pool needs in this process: the model of a run (``kind="run"``,
+    with the compiled kernels of an adaptive ``solver``) or a sweep's plan (``kind="sweep"``,
+    ``params``: its :func:`sections.sweep_inputs`; the plan is returned).  With ``report``: True if
+    every model it set up was found in the code cache (False: generated now)."""
+    from .. import sweep as S
+    from ..case import get_case
+    from ..fast import dispatch
+
+    if kind == "sweep":
+        a = params
+        plan = S.plan_sweep(a["case"], a["solvers"], a["hs"], params=a["params"], tols=a["tols"],
+                            jobs=a["jobs"], **a["kw"])
+        setup = plan.setup
+    else:
+        setup = plan = get_case(case).setup(params)
+        if getattr(S.solver_class(solver), "adaptive", False):
+            dispatch.warm_adaptive(setup.problem)   # compiled once here, not in each worker
+    return getattr(setup.problem, "cache_hit", True) if report else plan
+
+
+def _prepare_quietly(tasks):
+    """:func:`_prepare` of each task in a worker of the generation pool: the results stay in the
+    disk caches, and an error is left for the main process, which meets it again and reports it."""
+    for task in tasks:
+        try:
+            _prepare(*task)
+        except Exception:  # noqa: BLE001
+            pass
 
 
 def _sweep_key(a: dict) -> str:

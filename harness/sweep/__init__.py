@@ -48,4 +48,5 @@ from .reference import (
 __all__ = ["CHECK_SOLVER", "REFERENCE_SOLVER", "SWEEP_FILES", "PreparedReference", "Reference", "Sweep",
            "SweepPlan", "Task", "check_out", "common_grid", "default_cache_dir", "defaults_for",
            "get_reference", "parse_list", "plan_sweep", "prepare_reference",
-           "reference_key", "run_of_task", "run_task", "solver_class", "sweep", "task_cost", "tight_task", "warm_case"]
+           "reference_key", "run_of_task", "run_task", "solver_class", "sweep", "task_cost",
+           "tight_task", "warm_case"]

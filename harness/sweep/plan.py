@@ -6,8 +6,6 @@ import os
 from dataclasses import dataclass
 from typing import Any, Callable
 
-import numpy as np
-
 from .. import budget
 from ..case import SweepDefaults, case_key, get_case
 from ..errors import InputError
@@ -246,10 +244,6 @@ def plan_sweep(case, solvers=None, hs=None, params: dict | None = None, tols=Non
                                         breakpoint_aware=breakpoint_aware,
                                         land_on_events=land_on_events)))
     tasks = [Task(i, label, solver, tol, spec) for i, (solver, tol, label, spec) in enumerate(rows)]
-    if not land_on_events:      # the landed runs are interpreted
-        y0 = np.concatenate([setup.q0, setup.qd0, [0.0, 0.0]])
-        for o in fixed:
-            dispatch.warm_fixed(setup.problem, o, y0, sum(int(round(t_end / h)) for h in hs))
     return SweepPlan(case_obj, objs, params, p, setup, dflt, hs, tols, jobs, groups, refs, tasks,
                      damp, omega, executor, check, breakpoint_aware, land_on_events)
 
