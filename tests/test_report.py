@@ -560,3 +560,29 @@ def test_table_headers_and_cells_wrap_at_spaces_and_underscores_only():
     page = table_html(Table(key="m", title="m", data=df), None)
     assert "<th>power_<wbr>free</th>" in page and "<th>threshold</th>" in page
     assert '<td class="text">drop_mass_rate</td>' in page
+
+
+_COLD_GENERATION = """
+import json
+from harness.case import get_case
+from harness.report.blocks import Context
+tasks = [("run", "oscillator", None, "rk4"), ("run", "pendulum", None, "rk4"),
+         ("run", "rocket", None, "rk4"), ("run", "pendulum", None, "DOP853")]
+Context(jobs=2, progress=False)._generate(tasks)
+print(json.dumps([get_case(c).setup(p).problem.cache_hit for _, c, p, _ in tasks]))
+"""
+
+
+def test_a_cold_report_generates_its_models_in_a_pool(tmp_path):
+    """On a cold code cache the report generates its models from the first miss on in a pool of
+    workers (one model each) into the disk cache, and the main process then loads them: the first
+    model is generated here (no hit), the others are found in the cache.  A fresh process, so that
+    no case object holds a problem from an earlier test."""
+    import os
+
+    env = {**os.environ, "HARNESS_CODE_CACHE": str(tmp_path / "code"),
+           "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+    p = subprocess.run([sys.executable, "-c", _COLD_GENERATION], env=env, capture_output=True,
+                       text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout.splitlines()[-1]) == [False, True, True, True]
