@@ -34,6 +34,7 @@ import numpy as np
 import sympy as sp
 
 from harness.case import Case, InputError, SweepDefaults, register_case
+from harness.codegen import cached_function, source_tag
 from harness.damping import DampingSpec
 from harness.laws import Constant, Linear, Smooth
 from harness.model import Model, t
@@ -291,21 +292,31 @@ def cord_static_functions(problem, free, held, load="load"):
     qf = [S.q[k] for k in free]
     qh = [S.q[k] for k in held]
     F = sp.symbols(f"F0:{model.dimension}", real=True)
-    vert = model.dimension - 1
-    Vg = sum((b.mass * model.g * (b.position[vert] - model.datum)
-              for b in model.bodies if b.name != load), sp.S.Zero)
-    V = Vg + eq.en.V_s
-    rest = {v: 0 for v in S.qd}
-    rest.update({J: 1 for J in S.J})
-    body = next(b for b in model.bodies if b.name == load)
-    res = []
-    for k, qk in zip(free, qf):
-        cord = sum((Fj * sp.diff(rj, qk) for Fj, rj in zip(F, body.position)), sp.S.Zero)
-        res.append(sp.sympify(-sp.diff(V, qk) + eq.en.f[k] + cord).xreplace(rest))
-    jac = [[sp.diff(r, x) for x in qf] for r in res]
-    args = (qf, qh, F, S.laws_all, S.t)
-    fr = sp.lambdify(args, res, "math")
-    fj = sp.lambdify(args, jac, "math")
+
+    def build():
+        vert = model.dimension - 1
+        Vg = sum((b.mass * model.g * (b.position[vert] - model.datum)
+                  for b in model.bodies if b.name != load), sp.S.Zero)
+        V = Vg + eq.en.V_s
+        rest = {v: 0 for v in S.qd}
+        rest.update({J: 1 for J in S.J})
+        body = next(b for b in model.bodies if b.name == load)
+        res = []
+        for k, qk in zip(free, qf):
+            cord = sum((Fj * sp.diff(rj, qk) for Fj, rj in zip(F, body.position)), sp.S.Zero)
+            res.append(sp.sympify(-sp.diff(V, qk) + eq.en.f[k] + cord).xreplace(rest))
+        return [res, [[sp.diff(r, x) for x in qf] for r in res]]
+
+    # generated once per machine: the derivatives took 0.4 s a parameter set, each report
+    both = cached_function(problem, f"crane static {key} {load} {source_tag(cord_static_functions)}",
+                           (qf, qh, F, S.laws_all, S.t), build)
+
+    def fr(*args):
+        return both(*args)[0]
+
+    def fj(*args):
+        return both(*args)[1]
+
     problem.memo[key] = (fr, fj)
     return fr, fj
 

@@ -31,6 +31,7 @@ import numpy as np
 import sympy as sp
 
 from harness.case import Case, InputError, SweepDefaults, register_case
+from harness.codegen import cached_function, source_tag
 from harness.damping import DampingSpec
 from harness.laws import Constant, Linear, PiecewiseLinear, Trapezoidal
 from harness.model import Ejection, Model
@@ -236,15 +237,20 @@ def _static_functions(problem):
     fns = problem.memo.get("excavator_static")
     if fns is None:
         S = problem.eq.S
-        # the static load of the force elements' springs (shear=f) acts as a potential at rest
-        Jof = {c.name: J for c, J in zip(problem.model.contacts, S.J)}
-        V = problem.eq.en.V + sum((sp.Rational(1, 2) * e.stiffness * e.deformation**2
-                                   * (Jof[e.gate] if e.gate else 1)
-                                   for e in problem.model.force_elements), sp.S.Zero)
-        grad = [sp.diff(V, qi) for qi in S.q]
-        hess = [[sp.diff(gi, qj) for qj in S.q] for gi in grad]
-        args = (S.q, S.laws_all, S.J)
-        fns = (sp.lambdify(args, grad, "math"), sp.lambdify(args, hess, "math"))
+
+        def build():
+            # the static load of the force elements' springs (shear=f) acts as a potential at rest
+            Jof = {c.name: J for c, J in zip(problem.model.contacts, S.J)}
+            V = problem.eq.en.V + sum((sp.Rational(1, 2) * e.stiffness * e.deformation**2
+                                       * (Jof[e.gate] if e.gate else 1)
+                                       for e in problem.model.force_elements), sp.S.Zero)
+            grad = [sp.diff(V, qi) for qi in S.q]
+            return [grad, [[sp.diff(gi, qj) for qj in S.q] for gi in grad]]
+
+        # generated once per machine: the derivatives took seconds for excavator3d, each report
+        both = cached_function(problem, f"excavator static {source_tag(_static_functions)}",
+                               (S.q, S.laws_all, S.J), build)
+        fns = (lambda q, lv, J: both(q, lv, J)[0], lambda q, lv, J: both(q, lv, J)[1])
         problem.memo["excavator_static"] = fns
     return fns
 

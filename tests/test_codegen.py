@@ -104,3 +104,49 @@ def test_the_code_cache_key_covers_every_module_that_shapes_the_code():
                 dep = (base / mod.replace(".", "/")).with_suffix(".py").as_posix().lstrip("./")
                 if (root / dep).is_file():
                     assert dep in listed | runtime_only, f"{rel} imports {dep}, which the cache key does not hash"
+
+
+def test_cached_function_is_generated_once_and_equals_lambdify(tmp_path, monkeypatch, capsys):
+    """``cached_function``: the first call builds the expressions and stores lambdify's source; a
+    later one (another problem of the same model: a new process) takes it from the code cache
+    without building, and evaluates to the same bits as ``sympy.lambdify``; another tag builds
+    anew; a damaged entry is recomputed with one warning line."""
+    import json
+
+    import sympy as sp
+
+    from harness.codegen import cached_function
+    from harness.model import Model
+    from harness.problem import compile_model
+
+    monkeypatch.setenv("HARNESS_CODE_CACHE", str(tmp_path))
+
+    def problem():
+        m = Model("cached")
+        x, z = m.coordinates("x z")
+        m.add_body("b", 2.0, (x, z), inertia=0)
+        return compile_model(m)
+
+    built = []
+    x, z = sp.symbols("x z", real=True)
+
+    def build():
+        built.append(1)
+        e = sp.sin(x) * sp.exp(z) / 3 + x**2
+        return [[e.diff(x), e.diff(z)], [[e.diff(x, 2)]]]
+
+    f = cached_function(problem(), "grad", ([x, z],), build)
+    g = cached_function(problem(), "grad", ([x, z],), build)
+    assert len(built) == 1
+    ref = sp.lambdify(([x, z],), build(), "math")
+    for q in ([0.3, -0.2], [1.7, 0.4]):
+        assert f(q) == g(q) == ref(q)
+    cached_function(problem(), "other tag", ([x, z],), build)
+    assert len(built) == 3                     # the reference above, and the other tag
+    entry = next(f for f in tmp_path.glob("derived_*.json") if "derived: grad" in f.read_text())
+    data = json.loads(entry.read_text())
+    data["python"] = data["python"].replace("return", "return -1.0 *")
+    entry.write_text(json.dumps(data))
+    h = cached_function(problem(), "grad", ([x, z],), build)
+    assert h([0.3, -0.2]) == ref([0.3, -0.2]) and len(built) == 4
+    assert "does not match its digest" in capsys.readouterr().err
