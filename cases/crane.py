@@ -34,8 +34,8 @@ import numpy as np
 import sympy as sp
 
 from harness.case import Case, InputError, SweepDefaults, register_case
-from harness.codegen import cached_function, source_tag
 from harness.damping import DampingSpec
+from harness.derived import cached_function, source_tag
 from harness.laws import Constant, Linear, Smooth
 from harness.model import Model, t
 from harness.nielsen import make_symbols, total_derivative

@@ -31,8 +31,8 @@ import numpy as np
 import sympy as sp
 
 from harness.case import Case, InputError, SweepDefaults, register_case
-from harness.codegen import cached_function, source_tag
 from harness.damping import DampingSpec
+from harness.derived import cached_function, source_tag
 from harness.laws import Constant, Linear, PiecewiseLinear, Trapezoidal
 from harness.model import Ejection, Model
 

@@ -115,7 +115,7 @@ def test_cached_function_is_generated_once_and_equals_lambdify(tmp_path, monkeyp
 
     import sympy as sp
 
-    from harness.codegen import cached_function
+    from harness.derived import cached_function
     from harness.model import Model
     from harness.problem import compile_model
 

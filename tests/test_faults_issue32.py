@@ -508,7 +508,10 @@ def test_a_ctrl_c_swallowed_in_a_ctypes_callback_still_stops_the_command(tmp_pat
     anything: exit 130, the one line ``interrupted (SIGINT); ...`` (the reason was empty), no
     output folder.  Without the mend the run completed and exited 0."""
     model = ROOT / "tests" / "user_models" / "swallowed_interrupt.py"
-    r = harness(["run", f"{model}:Swallow", "--out", "out"], tmp_path, tmp_path)
+    # a background job of a non-interactive shell inherits SIGINT ignored (POSIX), and Python then
+    # keeps it ignored: the child gets the default, as in a terminal, wherever the suite runs
+    r = harness(["run", f"{model}:Swallow", "--out", "out"], tmp_path, tmp_path,
+                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     assert r.returncode == 130, r.stderr
     assert r.stderr.strip().splitlines()[-1] == "interrupted (SIGINT); no partial output left"
     assert not (tmp_path / "out").exists()

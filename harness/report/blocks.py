@@ -229,7 +229,7 @@ def _prepare(kind, case, params, solver=None, report=False):
     """What a task of the report's pool needs in this process: the model of a run (``kind="run"``,
     with the compiled kernels of an adaptive ``solver``) or a sweep's plan (``kind="sweep"``,
     ``params``: its :func:`sections.sweep_inputs`; the plan is returned).  With ``report``: True if
-    every model it set up was found in the code cache (False: generated now)."""
+    its model was found in the code cache, False if it was generated in this process."""
     from .. import sweep as S
     from ..case import get_case
     from ..fast import dispatch
