@@ -108,16 +108,10 @@ def compile_source(src: str, fname: str, label: str):
     return fn
 
 
-def function_source(fname: str, args: Sequence[Sequence[sp.Symbol]], arg_names: Sequence[str],
-                    exprs: Sequence[sp.Expr]) -> str:
-    """The source of ``fname(*arg_names) -> tuple of floats`` evaluating ``exprs`` (each argument a
-    sequence, unpacked into the symbols of its group)."""
-    lines, results, _ = emit_block(args, arg_names, exprs)
-    body = "\n    ".join(lines + [f"return ({', '.join(results)}{',' if len(results) == 1 else ''})"])
-    return f"def {fname}({', '.join(arg_names)}):\n    {body}\n"
-
-
 def make_function(fname: str, args: Sequence[Sequence[sp.Symbol]], arg_names: Sequence[str],
                   exprs: Sequence[sp.Expr], label: str = "") -> callable:
     """A function ``fname(*arg_names) -> tuple of floats`` evaluating ``exprs``."""
-    return compile_source(function_source(fname, args, arg_names, exprs), fname, label or fname)
+    lines, results, _ = emit_block(args, arg_names, exprs)
+    body = "\n    ".join(lines + [f"return ({', '.join(results)}{',' if len(results) == 1 else ''})"])
+    src = f"def {fname}({', '.join(arg_names)}):\n    {body}\n"
+    return compile_source(src, fname, label or fname)

@@ -80,9 +80,10 @@ def solver_class(solver: str):
     return registry.get(str(solver).split(":")[0])
 
 
-def _implicit(solver: str) -> bool:
-    """True if the solver named by the spec ``solver`` uses the Jacobians (or is unknown here)."""
-    cls = solver_class(solver)
+def _implicit(solver: str, cls=None) -> bool:
+    """True if the solver named by the spec ``solver`` (its class ``cls`` where known) uses the
+    Jacobians (or is unknown here)."""
+    cls = cls or solver_class(solver)
     return True if cls is None else bool(getattr(cls, "implicit", True))
 
 
@@ -95,7 +96,7 @@ def warm_case(case: str, params, solver: str) -> None:
     from ..fast import dispatch
 
     cls = solver_class(solver)
-    implicit = _implicit(solver)
+    implicit = _implicit(solver, cls)
     adaptive = bool(getattr(cls, "adaptive", False))
     if not (implicit or adaptive):
         return
